@@ -11,7 +11,7 @@
 //! never hidden.
 
 use crate::physics::{Cons, Vect};
-use crate::sph_ale::{DmpVar, Motion, Particles, SphAle, StageStart};
+use crate::sph_ale::{DmpVar, MoodLoop, Motion, Particles, SphAle, StageStart};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -38,6 +38,10 @@ pub struct MoodStats {
     pub plateau: u64,
     /// Times a candidate position left the region of its DMP neighbours (→ degree 0).
     pub region: u64,
+    /// Bounded loop only: accepted candidates that changed afterwards because a
+    /// neighbour was lowered, and were kept without a new examination.
+    #[serde(default)]
+    pub unchecked: u64,
 }
 
 impl MoodStats {
@@ -90,7 +94,10 @@ impl std::fmt::Display for StageFailure {
             if self.degree == 0 {
                 "with the first-order (parachute) scheme".to_string()
             } else {
-                format!("at degree {} (MOOD off)", self.degree)
+                format!(
+                    "at degree {} (a candidate MOOD did not examine: MOOD off, or kept by the bounded loop)",
+                    self.degree
+                )
             },
             self.rho,
             self.p,
@@ -285,7 +292,25 @@ fn mood_loop<const D: usize>(
         for (&i, r) in changed.iter().zip(&rates) {
             cand.q[i] = p.q[i] + *r * dt;
         }
-        check = changed;
+        check = match scheme.params.mood_loop {
+            MoodLoop::Recheck => changed,
+            MoodLoop::Bounded => {
+                // Only the particles lowered at this pass are examined again;
+                // with the schedule rule they are at cascade[passes − 1] or
+                // lower, so pass len(cascade) examines only degree-0 particles.
+                failed.sort_unstable();
+                stats.unchecked += changed
+                    .iter()
+                    .filter(|i| failed.binary_search(i).is_err())
+                    .count() as u64;
+                debug_assert!(
+                    passes as usize <= scheme.params.cascade.len(),
+                    "bounded MOOD loop exceeded len(cascade) = {} passes: {passes}",
+                    scheme.params.cascade.len()
+                );
+                failed
+            }
+        };
     }
     stats.stages += 1;
     stats.passes_total += passes;

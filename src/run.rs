@@ -12,6 +12,7 @@ use crate::scene::{ResidualVar, Scene, SchemeName};
 use crate::sph_ale::{Particles, SphAle, Work};
 use crate::time::ssp_rk3_step;
 use serde::{Deserialize, Serialize};
+use std::io::Write as _;
 use std::time::Instant;
 
 /// Options of a run that are not part of the scene.
@@ -19,6 +20,8 @@ use std::time::Instant;
 pub struct RunOptions {
     /// Draw a progress bar on the terminal (stderr).
     pub progress: bool,
+    /// Steady runs: write `step,t,dt,residual` of every step to this CSV file.
+    pub residual_log: Option<std::path::PathBuf>,
 }
 
 /// A progress bar on stderr for a run named `name`, if the options ask for one
@@ -73,6 +76,10 @@ pub struct SteadyInfo {
     pub converged: bool,
     /// The step cap or the time cap stopped the run first.
     pub hit_cap: bool,
+    /// Converged at the round-off floor (`r · dt < floor_ulps · ε`) before the
+    /// threshold was reached.
+    #[serde(default)]
+    pub at_floor: bool,
 }
 
 /// What a run did.
@@ -159,6 +166,16 @@ pub fn run<const D: usize>(
     let bar = progress_bar(opts, &scene.name);
     let start = Instant::now();
     let mut t = 0.0;
+    let mut log = match &opts.residual_log {
+        Some(path) if scene.time.steady.is_some() => {
+            let mut f = std::fs::File::create(path)
+                .map(std::io::BufWriter::new)
+                .map_err(|e| format!("{}: cannot create the residual log: {e}", path.display()))?;
+            writeln!(f, "step,t,dt,residual").map_err(|e| e.to_string())?;
+            Some(f)
+        }
+        _ => None,
+    };
     let mut steady = scene.time.steady.as_ref().map(|_| SteadyInfo {
         residual: f64::INFINITY,
         ..Default::default()
@@ -199,6 +216,17 @@ pub fn run<const D: usize>(
                         })
                         .fold(0.0, f64::max);
                     s.residual = res;
+                    if let Some(f) = log.as_mut() {
+                        writeln!(
+                            f,
+                            "{},{:.17e},{:.17e},{:.17e}",
+                            summary.steps + 1,
+                            t + dt,
+                            dt,
+                            res
+                        )
+                        .map_err(|e| format!("residual log: {e}"))?;
+                    }
                     if summary.steps == 0 {
                         s.initial_residual = res;
                     }
@@ -207,8 +235,13 @@ pub fn run<const D: usize>(
                     } else {
                         rule.tol
                     };
-                    if res < threshold && summary.steps as usize >= rule.min_steps {
-                        s.converged = true;
+                    if summary.steps as usize >= rule.min_steps {
+                        if res < threshold {
+                            s.converged = true;
+                        } else if res * dt < rule.floor_ulps * f64::EPSILON {
+                            s.converged = true;
+                            s.at_floor = true;
+                        }
                     }
                 }
                 p = next;

@@ -8,7 +8,7 @@
 //! are checked the same way.
 
 use crate::flux::FluxKind;
-use crate::sph_ale::{DmpVar, Motion, ReconVars, SchemeParams};
+use crate::sph_ale::{DmpVar, MoodLoop, Motion, ReconVars, SchemeParams};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -203,6 +203,11 @@ pub struct SchemeSpec {
     pub mood: bool,
     /// MOOD cascade (default: `[3,2,1,0]` truncated to `degree`).
     pub cascade: Option<Vec<usize>>,
+    /// Which changed candidates MOOD examines again (`recheck`, default, or
+    /// `bounded`); omitted from the serialised scene when default, so stored
+    /// cases of default scenes keep their fingerprint.
+    #[serde(skip_serializing_if = "MoodLoop::is_default")]
+    pub mood_loop: MoodLoop,
     /// DMP variables.
     pub dmp_vars: Vec<DmpVar>,
     /// Absolute plateau threshold.
@@ -230,6 +235,7 @@ impl Default for SchemeSpec {
             degree: p.degree,
             mood: p.mood,
             cascade: None,
+            mood_loop: p.mood_loop,
             dmp_vars: p.dmp_vars,
             plateau_eps: p.plateau_eps,
             reconstruct: p.reconstruct,
@@ -256,6 +262,7 @@ impl SchemeSpec {
             degree: self.degree,
             mood: self.mood,
             cascade,
+            mood_loop: self.mood_loop,
             dmp_vars: self.dmp_vars.clone(),
             plateau_eps: self.plateau_eps,
             reconstruct: self.reconstruct,
@@ -316,6 +323,19 @@ pub struct Steady {
     /// Steps before the rule is checked.
     #[serde(default)]
     pub min_steps: usize,
+    /// Round-off floor in units of ε (f64 machine epsilon) per step: the run also
+    /// counts as converged when `r · dt < floor_ulps · ε`, i.e. no particle's
+    /// variable changes by more than `floor_ulps` ulps in a step (relative). A
+    /// relative rule can ask for a threshold below what round-off in the flux
+    /// sums lets the residual reach (fine lattices, cubic Ringleb); this ends
+    /// such runs at the floor instead of at the step cap. Default 0 (no floor);
+    /// omitted from the stored scene when 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub floor_ulps: f64,
+}
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// Output options.
@@ -701,6 +721,12 @@ impl Scene {
                 return Err(format!(
                     "field `time.steady.tol`: must be > 0, got {}",
                     s.tol
+                ));
+            }
+            if !(s.floor_ulps.is_finite() && s.floor_ulps >= 0.0 && s.floor_ulps <= 1e6) {
+                return Err(format!(
+                    "field `time.steady.floor_ulps`: must be in [0, 1e6], got {}",
+                    s.floor_ulps
                 ));
             }
         }

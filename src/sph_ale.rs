@@ -57,6 +57,33 @@ pub enum DmpVar {
     P,
 }
 
+/// Which candidates the MOOD loop examines again after a neighbour's degree was
+/// lowered (SCHEME.md §4, step 2; see `docs/scenes.md`, `scheme.mood_loop`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum MoodLoop {
+    /// The paper's loop (§3.1): every candidate that changed is examined again,
+    /// so every accepted state passed the whole detector chain. It terminates
+    /// (each particle is lowered at most `d_max` times: at most `1 + d_max·N`
+    /// passes) but has no bound of `d_max + 1` passes: a neighbour whose
+    /// candidate changed can fail at a later pass.
+    #[default]
+    Recheck,
+    /// Bounded loop: pass `p` examines only the particles lowered at pass `p − 1`;
+    /// a candidate that changed only because a neighbour was lowered is kept
+    /// without a new examination (counted as `unchecked`; the end-of-stage
+    /// admissibility check still applies). With the schedule rule the loop ends
+    /// after at most `len(cascade) ≤ d_max + 1` passes.
+    Bounded,
+}
+
+impl MoodLoop {
+    /// True for the default (used to keep default scenes' serialisation unchanged).
+    pub fn is_default(&self) -> bool {
+        *self == MoodLoop::default()
+    }
+}
+
 /// Settings of the SPH-ALE / SPH-MOOD-MLS scheme. Each field's range is checked by
 /// [`SchemeParams::validate`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -77,6 +104,8 @@ pub struct SchemeParams {
     /// Degree cascade of MOOD, strictly decreasing, ending at 0 (default `[3, 2, 1, 0]`
     /// truncated to `degree`).
     pub cascade: Vec<usize>,
+    /// Which changed candidates the MOOD loop examines again (default: all).
+    pub mood_loop: MoodLoop,
     /// Variables bounded by the DMP detector (default `[rho]`).
     pub dmp_vars: Vec<DmpVar>,
     /// Plateau threshold ε_P, an **absolute** difference (paper: 1e−15); ≥ 0.
@@ -102,6 +131,7 @@ impl Default for SchemeParams {
             degree: 0,
             mood: true,
             cascade: vec![3, 2, 1, 0],
+            mood_loop: MoodLoop::Recheck,
             dmp_vars: vec![DmpVar::Rho],
             plateau_eps: 1e-15,
             reconstruct: ReconVars::Conservative,

@@ -374,6 +374,91 @@ fn mood_loop_terminates_within_its_bound() {
     );
 }
 
+/// The bounded loop (`scheme.mood_loop = "bounded"`, SCHEME.md §4 step 4): every
+/// stage ends within `len(cascade) ≤ d_max + 1` passes — checked here at every
+/// stage of Sod T1, the dense spike and the pressure dip, for the cascades
+/// `[3,2,1,0]`, `[3,1,0]` and `[3,0]` (and asserted inside the loop in debug
+/// builds) — and no accepted state is inadmissible. The price: candidates that
+/// changed after their examination are kept unexamined, so the DMP guarantee of
+/// the test above no longer holds everywhere; the count is printed and reported.
+///
+/// Measured (Sod T1, N = 200, `[3,2,1,0]`): passes_max 4, mean 4.00 (recheck: 8,
+/// 4.99); 125 405 changed candidates kept unexamined, 3 159 accepted densities
+/// outside their DMP range beyond round-off (recheck: none); on the dense spike
+/// an unexamined neighbour goes negative (ρ = −0.45, stage 4) and the run fails.
+/// `[3,1,0]`: 3 passes, 3 360 DMP violations, the spike fails at stage 12;
+/// `[3,0]`: 2 passes, 1 612 violations, the spike survives. This is why the bound
+/// of SCHEME.md §4 and the DMP/PAD guarantees cannot hold together.
+#[test]
+fn bounded_mood_loop_ends_within_d_max_plus_one_passes() {
+    let dip = json!({
+        "name": "pressure-dip",
+        "dimension": 1,
+        "particles": {"layout": "lattice", "min": [0.0], "max": [1.0], "n": 100},
+        "initial": {"type": "radial", "center": [0.5], "radius": 0.006,
+                    "inside": [1.0, 0.0, 1e-4], "outside": [1.0, 0.0, 1.0]},
+        "scheme": {"degree": 3, "mood": true, "mood_loop": "bounded"},
+        "time": {"t_end": 0.02}
+    });
+    for cascade in ["[3,2,1,0]", "[3,1,0]", "[3,0]"] {
+        let len = cascade.split(',').count() as u64;
+        let set = format!("scheme.cascade={cascade}");
+        let mut scenes = vec![
+            named(
+                "sod-t1",
+                &["scheme.degree=3", "scheme.mood_loop=bounded", &set],
+            ),
+            Scene::from_value(dip.clone()).unwrap(),
+        ];
+        let mut spike = dense_spike(true);
+        spike.scheme.mood_loop = sphmood::sph_ale::MoodLoop::Bounded;
+        scenes.push(spike);
+        scenes[1].scheme.cascade = scenes[0].scheme.cascade.clone();
+        scenes[2].scheme.cascade = scenes[0].scheme.cascade.clone();
+        for scene in &scenes {
+            let a = audit(scene, 1000);
+            if scene.name == "dense-spike" {
+                // The price of the bound: a neighbour's unexamined candidate
+                // next to the spike is inadmissible, and the stage fails
+                // (reported, never accepted).
+                // Measured: [3,2,1,0] fails at stage 4 (ρ = −0.45), [3,1,0] at
+                // stage 12 (ρ = −1.94); [3,0] survives.
+                let f = a.failure.as_deref().unwrap_or("");
+                eprintln!("bounded {cascade} dense-spike: {f} {:?}", a.stats);
+                if cascade == "[3,2,1,0]" {
+                    assert!(f.contains("inadmissible"), "{cascade}: {:?}", a.stats);
+                }
+                assert!(a.stages.iter().all(|c| c.passes <= len));
+                continue;
+            }
+            assert!(a.failure.is_none(), "{}: {:?}", scene.name, a.failure);
+            let worst = a.stages.iter().map(|c| c.passes).max().unwrap();
+            eprintln!(
+                "bounded {cascade} {}: passes max {worst}, mean {:.3}; unchecked {}; \
+                 DMP outside {} (beyond round-off {}), plateau {}; {:?}",
+                scene.name,
+                a.stats.passes_mean(),
+                a.stats.unchecked,
+                a.total(|c| c.outside),
+                a.total(|c| c.outside_beyond_roundoff),
+                a.total(|c| c.plateau),
+                a.stats
+            );
+            for (k, c) in a.stages.iter().enumerate() {
+                assert!(
+                    c.passes <= len && c.passes <= 4,
+                    "{} {cascade}: stage {} took {} passes",
+                    scene.name,
+                    k + 1,
+                    c.passes
+                );
+            }
+            assert!(a.min_rho > 0.0 && a.min_p > 0.0);
+            assert!(a.stats.passes_max >= 2, "MOOD never lowered: {:?}", a.stats);
+        }
+    }
+}
+
 fn assert_bitwise<const D: usize>(a: &Particles<D>, b: &Particles<D>) {
     assert_eq!(a.len(), b.len());
     for i in 0..a.len() {

@@ -33,6 +33,9 @@ enum Cmd {
         /// Override a scene field by its dotted path, e.g. --set particles.n=400 --set scheme.degree=3.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
+        /// Steady scenes: write the residual of every step (step,t,dt,residual) to this CSV file.
+        #[arg(long, value_name = "FILE")]
+        residual_log: Option<PathBuf>,
     },
     /// Sod shock tubes T1 and T2 (paper Figs. 6-8): reports/sod/.
     Sod {
@@ -67,7 +70,12 @@ fn main() -> ExitCode {
         }
     }
     let result = match cli.cmd {
-        Cmd::Run { scene, out, sets } => run_one(&scene, &out, &sets),
+        Cmd::Run {
+            scene,
+            out,
+            sets,
+            residual_log,
+        } => run_one(&scene, &out, &sets, residual_log),
         Cmd::Sod { fresh } => study::sod::run(fresh).map(|()| true),
         Cmd::Ringleb(args) => study::ringleb::run(&args),
         Cmd::Blast(args) => study::blast::run(&args).map(|()| true),
@@ -84,9 +92,18 @@ fn main() -> ExitCode {
     }
 }
 
-fn run_one(scene: &str, out: &std::path::Path, sets: &[String]) -> Result<bool, String> {
+fn run_one(
+    scene: &str,
+    out: &std::path::Path,
+    sets: &[String],
+    residual_log: Option<PathBuf>,
+) -> Result<bool, String> {
     let scene = study::named_scene(scene, sets)?;
-    let case = study::run_case(&scene, &RunOptions { progress: true })?;
+    let opts = RunOptions {
+        progress: true,
+        residual_log,
+    };
+    let case = study::run_case(&scene, &opts)?;
     let files = study::write_run_dir(out, &scene, &case)?;
     let s = &case.summary;
     eprintln!(

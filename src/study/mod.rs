@@ -322,7 +322,13 @@ pub fn cached_case_from(
         }
     }
     eprintln!("  {id}: running");
-    let out = run_case(scene, &RunOptions { progress: true })?;
+    let out = run_case(
+        scene,
+        &RunOptions {
+            progress: true,
+            ..Default::default()
+        },
+    )?;
     let gas = IdealGas::new(scene.gamma)?;
     let profile = keep_profile.then(|| match &out.particles {
         DynParticles::One(p) => Profile::of(p, &gas),

@@ -89,7 +89,7 @@ pub fn measure(
         format!("scheme.cascade=[{cas}]"),
     ];
     let scene = named_scene(case, &sets)?;
-    let opts = RunOptions { progress: false };
+    let opts = RunOptions::default();
     let warm = run_case(&scene, &opts)?;
     let mut walls = Vec::new();
     for _ in 0..repeats {
