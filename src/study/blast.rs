@@ -5,7 +5,7 @@
 //! is compared with a converged 1D radial finite-volume reference of the
 //! `sphmood-reference` crate (cylindrical source term, 10⁴ cells by default).
 
-use super::{StoredCase, cached_case, named_scene, reports_dir, sci};
+use super::{StoredCase, named_scene, reports_dir, sci};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save, save_png};
 use crate::provenance::Provenance;
 use crate::store::CaseStore;
@@ -25,9 +25,57 @@ pub struct Args {
     /// Recompute every case.
     #[arg(long)]
     pub fresh: bool,
-    /// Output directory (default reports/blast).
+    /// Output directory (default reports/blast at the paper's resolution,
+    /// reports/blast-gN for `--particles N`).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Only these problems (bwp1, bwp2); default both.
+    #[arg(long, value_delimiter = ',', default_value = "bwp1,bwp2")]
+    pub problems: Vec<String>,
+    /// Only these particle sets (polar, random); default both.
+    #[arg(long, value_delimiter = ',', default_value = "polar,random")]
+    pub sets: Vec<String>,
+    /// Run nothing: report the finished cases of the store, list the others as
+    /// not computed (for a long study still running, or interrupted).
+    #[arg(long)]
+    pub stored_only: bool,
+    /// Also reuse finished cases computed by the solver with this source hash (an
+    /// earlier version shown to give identical numbers); the report lists them.
+    #[arg(long, value_name = "SOLVER_HASH")]
+    pub reuse_code: Option<String>,
+}
+
+const PROBLEMS: [&str; 2] = ["bwp1", "bwp2"];
+const SETS: [&str; 2] = ["polar", "random"];
+
+impl Args {
+    fn check(&self) -> Result<(), String> {
+        if self.particles < 3 {
+            return Err(format!(
+                "--particles: must be >= 3 generators, got {}",
+                self.particles
+            ));
+        }
+        for p in &self.problems {
+            if !PROBLEMS.contains(&p.as_str()) {
+                return Err(format!(
+                    "--problems: unknown problem `{p}` (allowed: bwp1, bwp2)"
+                ));
+            }
+        }
+        for s in &self.sets {
+            if !SETS.contains(&s.as_str()) {
+                return Err(format!(
+                    "--sets: unknown particle set `{s}` (allowed: polar, random)"
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn paper_resolution(&self) -> bool {
+        self.particles == 74_651
+    }
 }
 
 struct Case {
@@ -132,10 +180,14 @@ fn reference_line(reference: &RadialSolution, rmax: f64, which: usize) -> (Vec<f
 
 /// Runs the blast study and writes `reports/blast/`.
 pub fn run(args: &Args) -> Result<(), String> {
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| reports_dir().join("blast"));
+    args.check()?;
+    let out = args.out.clone().unwrap_or_else(|| {
+        if args.paper_resolution() {
+            reports_dir().join("blast")
+        } else {
+            reports_dir().join(format!("blast-g{}", args.particles))
+        }
+    });
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let store = CaseStore::open(&out.join("cases"))?;
     if args.fresh {
@@ -154,8 +206,16 @@ pub fn run(args: &Args) -> Result<(), String> {
         ));
     }
     let mut cases = Vec::new();
+    let mut missing = Vec::new();
+    let mut reused = Vec::new();
     for (problem, reference) in &refs {
-        for set in ["polar", "random"] {
+        if !args.problems.iter().any(|p| p == problem) {
+            continue;
+        }
+        for set in SETS {
+            if !args.sets.iter().any(|s| s == set) {
+                continue;
+            }
             for (scheme, degree) in [("base", 0), ("cubic", 3)] {
                 let sets = vec![
                     format!("particles.generators={}", args.particles),
@@ -164,7 +224,26 @@ pub fn run(args: &Args) -> Result<(), String> {
                 ];
                 let scene = named_scene(problem, &sets)?;
                 let id = format!("{problem}-{set}-{scheme}-g{}", args.particles);
-                let data = cached_case(&store, &id, &scene, true, args.fresh)?;
+                let found = if args.stored_only {
+                    super::stored_case(&store, &id, &scene, true, args.reuse_code.as_deref())?
+                } else {
+                    Some(super::cached_case_from(
+                        &store,
+                        &id,
+                        &scene,
+                        true,
+                        args.fresh,
+                        args.reuse_code.as_deref(),
+                    )?)
+                };
+                let Some((data, from_alt)) = found else {
+                    eprintln!("  {id}: not computed (--stored-only)");
+                    missing.push(id);
+                    continue;
+                };
+                if from_alt {
+                    reused.push(id.clone());
+                }
                 let m = if data.summary.failure.is_none() {
                     measures(&data, reference)?
                 } else {
@@ -202,7 +281,7 @@ pub fn run(args: &Args) -> Result<(), String> {
     std::fs::write(out.join("results.csv"), csv).map_err(|e| e.to_string())?;
     // Figures.
     for (problem, reference) in &refs {
-        for set in ["polar", "random"] {
+        for set in SETS {
             let find = |s: &str| {
                 cases
                     .iter()
@@ -312,27 +391,64 @@ pub fn run(args: &Args) -> Result<(), String> {
             save_png(&fig, &stem("scatter")).map_err(|e| e.to_string())?;
         }
     }
-    std::fs::write(out.join("report.md"), report(args, &cases)).map_err(|e| e.to_string())?;
+    std::fs::write(
+        out.join("report.md"),
+        report(args, &cases, &missing, &reused),
+    )
+    .map_err(|e| e.to_string())?;
     eprintln!("wrote {}", out.join("report.md").display());
     Ok(())
 }
 
-fn report(args: &Args, cases: &[Case]) -> String {
+fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) -> String {
     let mut m = String::new();
     let _ = writeln!(
         m,
         "# Cylindrical blast waves BWP1 and BWP2 (paper §4.3, Figs. 9–13)\n"
     );
-    let default = args.particles == 74_651;
+    let default = args.paper_resolution();
+    let mut cmd = String::new();
+    if !default {
+        let _ = write!(cmd, " --particles {}", args.particles);
+    }
+    if args.problems.len() < PROBLEMS.len() {
+        let _ = write!(cmd, " --problems {}", args.problems.join(","));
+    }
+    if args.sets.len() < SETS.len() {
+        let _ = write!(cmd, " --sets {}", args.sets.join(","));
+    }
+    if args.stored_only {
+        cmd.push_str(" --stored-only");
+    }
+    if let Some(h) = &args.reuse_code {
+        let _ = write!(cmd, " --reuse-code {h}");
+    }
     let _ = writeln!(
         m,
         "Generated by `cargo run --release --bin study blast{}`. Do not edit: rerun the study.\n",
-        if default {
+        if cmd.is_empty() {
             String::new()
         } else {
-            format!(" -- --particles {}", args.particles)
+            format!(" --{cmd}")
         }
     );
+    if !missing.is_empty() {
+        let _ = writeln!(
+            m,
+            "**Incomplete:** {} of the study's cases are not computed yet and are missing below: {}. Each case is stored when it finishes; `study blast` (same options, without `--stored-only`) computes the rest.\n",
+            missing.len(),
+            missing.join(", ")
+        );
+    }
+    if !reused.is_empty() {
+        let _ = writeln!(
+            m,
+            "**Reused:** {} cases were computed by the solver with source hash {} and reused here (`--reuse-code`; that version gives bitwise the same particles on the blast scenes — see the closing notes): {}.\n",
+            reused.len(),
+            args.reuse_code.as_deref().unwrap_or(""),
+            reused.join(", ")
+        );
+    }
     if !default {
         let _ = writeln!(
             m,
@@ -388,8 +504,8 @@ fn report(args: &Args, cases: &[Case]) -> String {
             .find(|c| c.problem == p && c.set == set && c.scheme == sc)
             .filter(|c| c.data.summary.failure.is_none())
     };
-    for p in ["bwp1", "bwp2"] {
-        for set in ["polar", "random"] {
+    for p in PROBLEMS {
+        for set in SETS {
             if let (Some(cu), Some(ba)) = (get(p, set, "cubic"), get(p, set, "base")) {
                 let holds = cu.m.l1_rho < ba.m.l1_rho && cu.m.l1_p < ba.m.l1_p;
                 let _ = writeln!(
@@ -435,8 +551,16 @@ fn report(args: &Args, cases: &[Case]) -> String {
         }
     }
     let _ = writeln!(m, "\n## Figures\n");
-    for p in ["bwp1", "bwp2"] {
-        for set in ["polar", "random"] {
+    for p in PROBLEMS {
+        for set in SETS {
+            let have = |sc: &str| {
+                cases
+                    .iter()
+                    .any(|c| c.problem == p && c.set == set && c.scheme == sc)
+            };
+            if !(have("base") && have("cubic")) {
+                continue;
+            }
             let _ = writeln!(
                 m,
                 "### {} on the {set} set\n\n![density map]({p}_{set}_density_map.png)\n\n![cut at y = 0]({p}_{set}_cut.png)\n\n![every particle against its radius]({p}_{set}_scatter.png)\n",

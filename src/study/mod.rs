@@ -288,6 +288,41 @@ pub fn cached_case(
     cached_case_from(store, id, scene, keep_profile, fresh, None).map(|c| c.0)
 }
 
+fn code_hash(scene: &Scene) -> &'static str {
+    if scene.scheme.name == crate::scene::SchemeName::AvSph {
+        AV_HASH
+    } else {
+        SOLVER_HASH
+    }
+}
+
+/// The finished case `id` of `scene` in `store`, if there is one (computed by this
+/// code, or by the solver hash `alt_code`: the second value is then true);
+/// never runs anything.
+pub fn stored_case(
+    store: &crate::store::CaseStore,
+    id: &str,
+    scene: &Scene,
+    keep_profile: bool,
+    alt_code: Option<&str>,
+) -> Result<Option<(StoredCase, bool)>, String> {
+    let scene_json = serde_json::to_string(scene).map_err(|e| e.to_string())?;
+    let tag = if keep_profile { "profile" } else { "" };
+    let fp = crate::store::fingerprint(&[&scene_json, code_hash(scene), tag]);
+    if let Some(c) = store.get::<StoredCase>(id, &fp) {
+        eprintln!("  {id}: reused (finished earlier with the same scene and code)");
+        return Ok(Some((c, false)));
+    }
+    if let Some(alt) = alt_code {
+        let fp_alt = crate::store::fingerprint(&[&scene_json, alt, tag]);
+        if let Some(c) = store.get::<StoredCase>(id, &fp_alt) {
+            eprintln!("  {id}: reused from solver {alt} (--reuse-code)");
+            return Ok(Some((c, true)));
+        }
+    }
+    Ok(None)
+}
+
 /// As [`cached_case`]; with `alt_code`, a case stored by the solver whose hash is
 /// `alt_code` (same scene) is reused too, and the second value says so — for
 /// reusing results of an earlier code version that the caller has shown to give
@@ -300,27 +335,14 @@ pub fn cached_case_from(
     fresh: bool,
     alt_code: Option<&str>,
 ) -> Result<(StoredCase, bool), String> {
-    let scene_json = serde_json::to_string(scene).map_err(|e| e.to_string())?;
-    let code = if scene.scheme.name == crate::scene::SchemeName::AvSph {
-        AV_HASH
-    } else {
-        SOLVER_HASH
-    };
-    let tag = if keep_profile { "profile" } else { "" };
-    let fp = crate::store::fingerprint(&[&scene_json, code, tag]);
     if !fresh {
-        if let Some(c) = store.get::<StoredCase>(id, &fp) {
-            eprintln!("  {id}: reused (finished earlier with the same scene and code)");
-            return Ok((c, false));
-        }
-        if let Some(alt) = alt_code {
-            let fp_alt = crate::store::fingerprint(&[&scene_json, alt, tag]);
-            if let Some(c) = store.get::<StoredCase>(id, &fp_alt) {
-                eprintln!("  {id}: reused from solver {alt} (--reuse-code)");
-                return Ok((c, true));
-            }
+        if let Some(found) = stored_case(store, id, scene, keep_profile, alt_code)? {
+            return Ok(found);
         }
     }
+    let scene_json = serde_json::to_string(scene).map_err(|e| e.to_string())?;
+    let tag = if keep_profile { "profile" } else { "" };
+    let fp = crate::store::fingerprint(&[&scene_json, code_hash(scene), tag]);
     eprintln!("  {id}: running");
     let out = run_case(
         scene,
