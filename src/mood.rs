@@ -38,8 +38,9 @@ pub struct MoodStats {
     pub plateau: u64,
     /// Times a candidate position left the region of its DMP neighbours (→ degree 0).
     pub region: u64,
-    /// Bounded loop only: accepted candidates that changed afterwards because a
-    /// neighbour was lowered, and were kept without a new examination.
+    /// Bounded loop only: candidates of particles at degree > 0 that changed
+    /// after their examination because a neighbour was lowered, and were kept
+    /// without a new one (counted once per pass in which that happened).
     #[serde(default)]
     pub unchecked: u64,
 }
@@ -82,6 +83,9 @@ pub struct StageFailure {
     pub p: f64,
     /// Candidate volume.
     pub vol: f64,
+    /// MOOD was on (a failure at degree > 0 is then a candidate the bounded loop
+    /// kept unexamined).
+    pub mood: bool,
 }
 
 impl std::fmt::Display for StageFailure {
@@ -95,8 +99,13 @@ impl std::fmt::Display for StageFailure {
                 "with the first-order (parachute) scheme".to_string()
             } else {
                 format!(
-                    "at degree {} (a candidate MOOD did not examine: MOOD off, or kept by the bounded loop)",
-                    self.degree
+                    "at degree {} ({})",
+                    self.degree,
+                    if self.mood {
+                        "a candidate the bounded MOOD loop kept unexamined"
+                    } else {
+                        "MOOD off"
+                    }
                 )
             },
             self.rho,
@@ -301,7 +310,7 @@ fn mood_loop<const D: usize>(
                 failed.sort_unstable();
                 stats.unchecked += changed
                     .iter()
-                    .filter(|i| failed.binary_search(i).is_err())
+                    .filter(|&&i| ppd[i] > 0 && failed.binary_search(&i).is_err())
                     .count() as u64;
                 debug_assert!(
                     passes as usize <= scheme.params.cascade.len(),
@@ -330,6 +339,7 @@ fn mood_loop<const D: usize>(
                 rho: u.rho,
                 p: gas.pressure(&u),
                 vol: cand.vol[i],
+                mood: use_mood,
             });
         }
     }

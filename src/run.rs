@@ -13,6 +13,7 @@ use crate::sph_ale::{Particles, SphAle, Work};
 use crate::time::ssp_rk3_step;
 use serde::{Deserialize, Serialize};
 use std::io::Write as _;
+use std::path::Path;
 use std::time::Instant;
 
 /// Options of a run that are not part of the scene.
@@ -166,15 +167,31 @@ pub fn run<const D: usize>(
     let bar = progress_bar(opts, &scene.name);
     let start = Instant::now();
     let mut t = 0.0;
+    let log_err = |e: std::io::Error| {
+        format!(
+            "residual log {}: {e}",
+            opts.residual_log
+                .as_deref()
+                .unwrap_or(Path::new(""))
+                .display()
+        )
+    };
     let mut log = match &opts.residual_log {
-        Some(path) if scene.time.steady.is_some() => {
+        Some(path) => {
+            if scene.time.steady.is_none() {
+                return Err(format!(
+                    "residual log {}: scene `{}` has no `time.steady` rule (the log records the steady-state residual)",
+                    path.display(),
+                    scene.name
+                ));
+            }
             let mut f = std::fs::File::create(path)
                 .map(std::io::BufWriter::new)
-                .map_err(|e| format!("{}: cannot create the residual log: {e}", path.display()))?;
-            writeln!(f, "step,t,dt,residual").map_err(|e| e.to_string())?;
+                .map_err(log_err)?;
+            writeln!(f, "step,t,dt,residual").map_err(log_err)?;
             Some(f)
         }
-        _ => None,
+        None => None,
     };
     let mut steady = scene.time.steady.as_ref().map(|_| SteadyInfo {
         residual: f64::INFINITY,
@@ -198,6 +215,7 @@ pub fn run<const D: usize>(
             break;
         }
         // Land exactly on t_end; avoid a sliver step just before it.
+        let dt_cfl = dt;
         if t + dt >= t_end || t + 1.000001 * dt >= t_end {
             dt = t_end - t;
         }
@@ -225,7 +243,7 @@ pub fn run<const D: usize>(
                             dt,
                             res
                         )
-                        .map_err(|e| format!("residual log: {e}"))?;
+                        .map_err(log_err)?;
                     }
                     if summary.steps == 0 {
                         s.initial_residual = res;
@@ -238,7 +256,9 @@ pub fn run<const D: usize>(
                     if summary.steps as usize >= rule.min_steps {
                         if res < threshold {
                             s.converged = true;
-                        } else if res * dt < rule.floor_ulps * f64::EPSILON {
+                        } else if dt == dt_cfl && res * dt < rule.floor_ulps * f64::EPSILON {
+                            // (Not on a step shortened to land on the time cap,
+                            // whose small dt says nothing about round-off.)
                             s.converged = true;
                             s.at_floor = true;
                         }
@@ -275,6 +295,9 @@ pub fn run<const D: usize>(
     }
     if let Some(b) = bar {
         b.finish_and_clear();
+    }
+    if let Some(mut f) = log {
+        f.flush().map_err(log_err)?;
     }
     summary.wall_s = start.elapsed().as_secs_f64();
     summary.t_final = t;

@@ -73,7 +73,8 @@ pub enum MoodLoop {
     /// a candidate that changed only because a neighbour was lowered is kept
     /// without a new examination (counted as `unchecked`; the end-of-stage
     /// admissibility check still applies). With the schedule rule the loop ends
-    /// after at most `len(cascade) ≤ d_max + 1` passes.
+    /// after at most `len(cascade)` passes (`d_max + 1` for the default cascade,
+    /// fewer for a shorter one).
     Bounded,
 }
 

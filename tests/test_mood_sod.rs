@@ -455,6 +455,12 @@ fn bounded_mood_loop_ends_within_d_max_plus_one_passes() {
             }
             assert!(a.min_rho > 0.0 && a.min_p > 0.0);
             assert!(a.stats.passes_max >= 2, "MOOD never lowered: {:?}", a.stats);
+            if scene.name == "sod-t1" {
+                // The price is real: unexamined candidates, and accepted
+                // densities outside their DMP range that no plateau released.
+                assert!(a.stats.unchecked > 0, "{:?}", a.stats);
+                assert!(a.total(|c| c.outside_beyond_roundoff) > 0);
+            }
         }
     }
 }

@@ -71,15 +71,68 @@ fn round_off_floor_ends_a_run_whose_threshold_is_unreachable() {
     );
 }
 
-/// A reachable threshold is not affected by a floor below it, and the Ringleb
-/// scene's own floor (16 ulps) does not end the linear 16² run early: it stops
-/// where a run without floor stops.
+/// A floor below the level at which the threshold is met changes nothing; a
+/// floor above it ends the run earlier, at the floor. Linear 16², whose stop
+/// residual is measured first (in ulps per step, `r · dt / ε`).
 #[test]
-fn floor_below_the_threshold_changes_nothing() {
-    let (a, na, _) = steady(&ringleb(&["time.steady.floor_ulps=0"]));
-    let (b, nb, _) = steady(&ringleb(&[]));
-    assert!(a.converged && b.converged && !b.at_floor);
+fn floor_acts_only_above_the_residual_level_of_the_threshold() {
+    let (a, na, dt) = steady(&ringleb(&["time.steady.floor_ulps=0"]));
+    assert!(a.converged && !a.at_floor);
+    let level = a.residual * dt / f64::EPSILON;
+    let below = format!("time.steady.floor_ulps={}", 0.5 * level);
+    let (b, nb, _) = steady(&ringleb(&[&below]));
+    assert!(b.converged && !b.at_floor, "{b:?}");
     assert_eq!((na, a.residual), (nb, b.residual));
+    let above = format!("time.steady.floor_ulps={}", 2.0 * level);
+    let (c, nc, _) = steady(&ringleb(&[&above]));
+    assert!(c.converged && c.at_floor, "{c:?}");
+    assert!(nc < na, "{nc} vs {na}");
+    eprintln!("stop level {level:.0} ulps at step {na}; floor 2x: step {nc}");
+}
+
+/// Default scenes serialise without the new fields, so the fingerprints of the
+/// cases stored before `mood_loop` and `floor_ulps` existed stay valid.
+#[test]
+fn default_fields_are_not_serialised() {
+    let s = Scene::load(&scenes_dir().join("sod-t1.json"), &[]).unwrap();
+    let j = serde_json::to_string(&s).unwrap();
+    assert!(!j.contains("mood_loop"), "{j}");
+    let r = Scene::load(
+        &scenes_dir().join("ringleb.json"),
+        &["time.steady.floor_ulps=0".to_string()],
+    )
+    .unwrap();
+    let j = serde_json::to_string(&r).unwrap();
+    assert!(
+        !j.contains("\"floor_ulps\"") && j.contains("\"steady\""),
+        "{j}"
+    );
+    let b = Scene::load(
+        &scenes_dir().join("sod-t1.json"),
+        &["scheme.mood_loop=\"bounded\"".to_string()],
+    )
+    .unwrap();
+    assert!(
+        serde_json::to_string(&b)
+            .unwrap()
+            .contains("\"mood_loop\":\"bounded\"")
+    );
+}
+
+/// `--residual-log` on a transient scene is an error that says why.
+#[test]
+fn residual_log_needs_a_steady_scene() {
+    let s = Scene::load(&scenes_dir().join("sod-t1.json"), &[]).unwrap();
+    let p0 = build::<1>(&s, None).unwrap();
+    let opts = RunOptions {
+        progress: false,
+        residual_log: Some(std::env::temp_dir().join("sphmood-never-written.csv")),
+    };
+    let e = run(&s, p0, &opts).unwrap_err();
+    assert!(
+        e.contains("time.steady") && e.contains("residual log"),
+        "{e}"
+    );
 }
 
 /// Bad floors are rejected with the field's name and range.

@@ -45,7 +45,7 @@ enum Cmd {
     },
     /// Ringleb convergence study (paper Table 1, Fig. 5): reports/ringleb/.
     Ringleb(study::ringleb::Args),
-    /// Cylindrical blast waves BWP1, BWP2 (paper Figs. 9-13): reports/blast/.
+    /// Cylindrical blast waves BWP1, BWP2 (paper Figs. 9-13): reports/blast/ (reports/blast-gN/ with --particles N).
     Blast(study::blast::Args),
     /// Strong shocks, near-vacuum, disorder and a CFL sweep: reports/extremes/.
     Extremes(study::extremes::Args),

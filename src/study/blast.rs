@@ -37,7 +37,7 @@ pub struct Args {
     pub sets: Vec<String>,
     /// Run nothing: report the finished cases of the store, list the others as
     /// not computed (for a long study still running, or interrupted).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "fresh")]
     pub stored_only: bool,
     /// Also reuse finished cases computed by the solver with this source hash (an
     /// earlier version shown to give identical numbers); the report lists them.
@@ -49,7 +49,11 @@ const PROBLEMS: [&str; 2] = ["bwp1", "bwp2"];
 const SETS: [&str; 2] = ["polar", "random"];
 
 impl Args {
-    fn check(&self) -> Result<(), String> {
+    fn check(&mut self) -> Result<(), String> {
+        self.problems.sort();
+        self.problems.dedup();
+        self.sets.sort();
+        self.sets.dedup();
         if self.particles < 3 {
             return Err(format!(
                 "--particles: must be >= 3 generators, got {}",
@@ -180,7 +184,9 @@ fn reference_line(reference: &RadialSolution, rmax: f64, which: usize) -> (Vec<f
 
 /// Runs the blast study and writes `reports/blast/`.
 pub fn run(args: &Args) -> Result<(), String> {
+    let mut args = args.clone();
     args.check()?;
+    let args = &args;
     let out = args.out.clone().unwrap_or_else(|| {
         if args.paper_resolution() {
             reports_dir().join("blast")
@@ -443,7 +449,7 @@ fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) ->
     if !reused.is_empty() {
         let _ = writeln!(
             m,
-            "**Reused:** {} cases were computed by the solver with source hash {} and reused here (`--reuse-code`; that version gives bitwise the same particles on the blast scenes — see the closing notes): {}.\n",
+            "**Reused:** {} cases were computed by the solver with source hash {} and reused here (`--reuse-code`: the person running the study states that this version gives the same particles as the current one; for the committed report the evidence is in `docs/studies.md`, § study blast): {}.\n",
             reused.len(),
             args.reuse_code.as_deref().unwrap_or(""),
             reused.join(", ")

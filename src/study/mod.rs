@@ -288,6 +288,14 @@ pub fn cached_case(
     cached_case_from(store, id, scene, keep_profile, fresh, None).map(|c| c.0)
 }
 
+/// Fingerprint of a stored case: the scene as run, the solver source hash, and
+/// whether the final particles are kept.
+fn case_fingerprint(scene: &Scene, code: &str, keep_profile: bool) -> Result<String, String> {
+    let scene_json = serde_json::to_string(scene).map_err(|e| e.to_string())?;
+    let tag = if keep_profile { "profile" } else { "" };
+    Ok(crate::store::fingerprint(&[&scene_json, code, tag]))
+}
+
 fn code_hash(scene: &Scene) -> &'static str {
     if scene.scheme.name == crate::scene::SchemeName::AvSph {
         AV_HASH
@@ -306,15 +314,13 @@ pub fn stored_case(
     keep_profile: bool,
     alt_code: Option<&str>,
 ) -> Result<Option<(StoredCase, bool)>, String> {
-    let scene_json = serde_json::to_string(scene).map_err(|e| e.to_string())?;
-    let tag = if keep_profile { "profile" } else { "" };
-    let fp = crate::store::fingerprint(&[&scene_json, code_hash(scene), tag]);
+    let fp = case_fingerprint(scene, code_hash(scene), keep_profile)?;
     if let Some(c) = store.get::<StoredCase>(id, &fp) {
         eprintln!("  {id}: reused (finished earlier with the same scene and code)");
         return Ok(Some((c, false)));
     }
     if let Some(alt) = alt_code {
-        let fp_alt = crate::store::fingerprint(&[&scene_json, alt, tag]);
+        let fp_alt = case_fingerprint(scene, alt, keep_profile)?;
         if let Some(c) = store.get::<StoredCase>(id, &fp_alt) {
             eprintln!("  {id}: reused from solver {alt} (--reuse-code)");
             return Ok(Some((c, true)));
@@ -340,9 +346,7 @@ pub fn cached_case_from(
             return Ok(found);
         }
     }
-    let scene_json = serde_json::to_string(scene).map_err(|e| e.to_string())?;
-    let tag = if keep_profile { "profile" } else { "" };
-    let fp = crate::store::fingerprint(&[&scene_json, code_hash(scene), tag]);
+    let fp = case_fingerprint(scene, code_hash(scene), keep_profile)?;
     eprintln!("  {id}: running");
     let out = run_case(
         scene,

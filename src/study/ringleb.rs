@@ -660,7 +660,13 @@ fn markdown(r: &Results) -> String {
                 .map(|x| format!(
                     "{:.2e}{}",
                     x.residual,
-                    if x.hit_cap { " (cap hit)" } else { "" }
+                    if x.hit_cap {
+                        " (cap hit)"
+                    } else if x.at_floor {
+                        " (floor)"
+                    } else {
+                        ""
+                    }
                 ))
                 .unwrap_or_else(|| "n/a".into()),
             s.wall_s,
