@@ -179,6 +179,9 @@ pub struct Results {
     pub study: StudyFile,
     /// Overrides applied to every case.
     pub sets: Vec<String>,
+    /// The `--out` directory given on the command line, if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub out_arg: Option<String>,
     /// Every case.
     pub rows: Vec<Row>,
     /// Per-degree orders.
@@ -311,6 +314,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
     let results = Results {
         study: study.clone(),
         sets: args.sets.clone(),
+        out_arg: args.out.as_ref().map(|p| p.display().to_string()),
         total_wall_s: rows.iter().map(|r| r.case.summary.wall_s).sum(),
         rows,
         fits,
@@ -538,18 +542,32 @@ fn markdown(r: &Results) -> String {
                 .filter(|x| x.degree == r.study.degrees[0])
                 .map(|x| x.n_axis)
                 .collect();
-            if ran == r.study.resolutions {
+            let mut cmd = if ran == r.study.resolutions {
                 String::new()
             } else if ran == r.study.quick_resolutions {
-                " -- --quick".to_string()
+                " --quick".to_string()
             } else {
                 format!(
-                    " -- --resolutions {}",
+                    " --resolutions {}",
                     ran.iter()
                         .map(|n| n.to_string())
                         .collect::<Vec<_>>()
                         .join(",")
                 )
+            };
+            for s in &r.sets {
+                let _ = write!(cmd, " --set {s}");
+            }
+            if let Some((h, _)) = &r.reused_from_code {
+                let _ = write!(cmd, " --reuse-code {h}");
+            }
+            if let Some(dir) = &r.out_arg {
+                let _ = write!(cmd, " --out {dir}");
+            }
+            if cmd.is_empty() {
+                cmd
+            } else {
+                format!(" --{cmd}")
             }
         }
     );
