@@ -510,8 +510,23 @@ fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) ->
             .find(|c| c.problem == p && c.set == set && c.scheme == sc)
             .filter(|c| c.data.summary.failure.is_none())
     };
+    let failed = |p: &str, set: &str, sc: &str| {
+        cases
+            .iter()
+            .find(|c| c.problem == p && c.set == set && c.scheme == sc)
+            .and_then(|c| c.data.summary.failure.as_ref())
+    };
     for p in PROBLEMS {
         for set in SETS {
+            for sc in ["base", "cubic"] {
+                if let Some(f) = failed(p, set, sc) {
+                    let _ = writeln!(
+                        m,
+                        "- {} {set}: **not checked** — the {sc} run failed ({f}); the claims that need it are left out.",
+                        p.to_uppercase()
+                    );
+                }
+            }
             if let (Some(cu), Some(ba)) = (get(p, set, "cubic"), get(p, set, "base")) {
                 let holds = cu.m.l1_rho < ba.m.l1_rho && cu.m.l1_p < ba.m.l1_p;
                 let _ = writeln!(
