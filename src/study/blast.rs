@@ -35,6 +35,14 @@ pub struct Args {
     /// Only these particle sets (polar, random); default both.
     #[arg(long, value_delimiter = ',', default_value = "polar,random")]
     pub sets: Vec<String>,
+    /// Only these schemes (base, cubic); default both.
+    #[arg(long, value_delimiter = ',', default_value = "base,cubic")]
+    pub schemes: Vec<String>,
+    /// Extra scene overrides applied to every case, e.g.
+    /// --set 'scheme.dmp_vars=["rho","p"]' (use with --out: the report does not
+    /// compare with cases run without them).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub overrides: Vec<String>,
     /// Run nothing: report the finished cases of the store, list the others as
     /// not computed (for a long study still running, or interrupted).
     #[arg(long, conflicts_with = "fresh")]
@@ -64,6 +72,15 @@ impl Args {
             if !PROBLEMS.contains(&p.as_str()) {
                 return Err(format!(
                     "--problems: unknown problem `{p}` (allowed: bwp1, bwp2)"
+                ));
+            }
+        }
+        self.schemes.sort();
+        self.schemes.dedup();
+        for s in &self.schemes {
+            if s != "base" && s != "cubic" {
+                return Err(format!(
+                    "--schemes: unknown scheme `{s}` (allowed: base, cubic)"
                 ));
             }
         }
@@ -223,11 +240,15 @@ pub fn run(args: &Args) -> Result<(), String> {
                 continue;
             }
             for (scheme, degree) in [("base", 0), ("cubic", 3)] {
-                let sets = vec![
+                if !args.schemes.iter().any(|s| s == scheme) {
+                    continue;
+                }
+                let mut sets = vec![
                     format!("particles.generators={}", args.particles),
                     format!("particles.set=\"{set}\""),
                     format!("scheme.degree={degree}"),
                 ];
+                sets.extend(args.overrides.iter().cloned());
                 let scene = named_scene(problem, &sets)?;
                 let id = format!("{problem}-{set}-{scheme}-g{}", args.particles);
                 let found = if args.stored_only {
@@ -422,6 +443,15 @@ fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) ->
     }
     if args.sets.len() < SETS.len() {
         let _ = write!(cmd, " --sets {}", args.sets.join(","));
+    }
+    if args.schemes.len() < 2 {
+        let _ = write!(cmd, " --schemes {}", args.schemes.join(","));
+    }
+    for o in &args.overrides {
+        let _ = write!(cmd, " --set '{o}'");
+    }
+    if let Some(o) = &args.out {
+        let _ = write!(cmd, " --out {}", o.display());
     }
     if args.stored_only {
         cmd.push_str(" --stored-only");
