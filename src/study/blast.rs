@@ -552,7 +552,7 @@ fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) ->
                 if let Some(f) = failed(p, set, sc) {
                     let _ = writeln!(
                         m,
-                        "- {} {set}: **not checked** — the {sc} run failed ({f}); the claims that need it are left out.",
+                        "- {} {set}: **not checked** — the {sc} run failed ({f}); the claims that need it are left out. A failed case can be replayed from its stored particles (`examples/blast_failure.rs`; docs/studies.md, § study blast, has the diagnosis of the known one).",
                         p.to_uppercase()
                     );
                 }
