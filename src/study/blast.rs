@@ -601,6 +601,12 @@ fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) ->
             );
         }
     }
+    if m.ends_with("## The paper's qualitative claims, checked\n\n") {
+        let _ = writeln!(
+            m,
+            "No claim can be checked here: each needs the base and the cubic run of one problem on one set (or the cubic runs on both sets)."
+        );
+    }
     let _ = writeln!(m, "\n## Figures\n");
     for p in PROBLEMS {
         for set in SETS {
