@@ -534,17 +534,16 @@ fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) ->
         );
     }
     let _ = writeln!(m, "\n## The paper's qualitative claims, checked\n");
-    let get = |p: &str, set: &str, sc: &str| {
+    let find = |p: &str, set: &str, sc: &str| {
         cases
             .iter()
             .find(|c| c.problem == p && c.set == set && c.scheme == sc)
-            .filter(|c| c.data.summary.failure.is_none())
+    };
+    let get = |p: &str, set: &str, sc: &str| {
+        find(p, set, sc).filter(|c| c.data.summary.failure.is_none())
     };
     let failed = |p: &str, set: &str, sc: &str| {
-        cases
-            .iter()
-            .find(|c| c.problem == p && c.set == set && c.scheme == sc)
-            .and_then(|c| c.data.summary.failure.as_ref())
+        find(p, set, sc).and_then(|c| c.data.summary.failure.as_ref())
     };
     for p in PROBLEMS {
         for set in SETS {
