@@ -8,6 +8,7 @@
 use super::{StoredCase, named_scene, reports_dir, sci};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save, save_png};
 use crate::provenance::Provenance;
+use crate::sph_ale::DmpVar;
 use crate::store::CaseStore;
 use sphmood_reference::radial::{RadialProblem, RadialSolution};
 use std::fmt::Write as _;
@@ -38,9 +39,9 @@ pub struct Args {
     /// Only these schemes (base, cubic); default both.
     #[arg(long, value_delimiter = ',', default_value = "base,cubic")]
     pub schemes: Vec<String>,
-    /// Extra scene overrides applied to every case, e.g.
-    /// --set 'scheme.dmp_vars=["rho","p"]' (use with --out: the report does not
-    /// compare with cases run without them).
+    /// Extra scene overrides applied to every case (after the study's own), e.g.
+    /// --set 'scheme.dmp_vars=["rho"]' for the paper's density-only DMP (use
+    /// with --out: the report does not compare with cases run without them).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub overrides: Vec<String>,
     /// Run nothing: report the finished cases of the store, list the others as
@@ -54,6 +55,14 @@ pub struct Args {
 }
 
 const PROBLEMS: [&str; 2] = ["bwp1", "bwp2"];
+
+/// The DMP of the study's SPH-MOOD-MLS runs: on density *and* pressure, not on
+/// density alone as in the paper (§3.1, eq. 16). With the paper's detector the
+/// BWP1 random cubic run at the paper's resolution accepts a cubic candidate
+/// with |v| 1.12 → 6.00 and p 0.21 → 4.0 at unchanged density, and the next
+/// stage's parachute is inadmissible (docs/studies.md, § study blast). A
+/// `--set 'scheme.dmp_vars=["rho"]'` restores the paper's detector.
+pub const CUBIC_DMP: &str = r#"scheme.dmp_vars=["rho","p"]"#;
 const SETS: [&str; 2] = ["polar", "random"];
 
 impl Args {
@@ -99,24 +108,78 @@ impl Args {
     }
 }
 
+/// Errors against the reference and the symmetry measures of one run
+/// (the blast-wave issue; SCHEME.md §6): volume-weighted L1 errors against the
+/// radial reference at each particle's radius, and the volume-weighted standard
+/// deviation within radial bins one mean spacing wide, averaged over the bins.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Measures {
+    /// Σ V_i |ρ_i − ρ_ref(r_i)| / Σ V_i.
+    pub l1_rho: f64,
+    /// Σ V_i ||v_i| − |u_ref(r_i)|| / Σ V_i.
+    pub l1_v: f64,
+    /// Σ V_i |p_i − p_ref(r_i)| / Σ V_i.
+    pub l1_p: f64,
+    /// Volume-weighted standard deviation of ρ within radial bins, averaged over bins.
+    pub sym_rho: f64,
+    /// The same for |v|.
+    pub sym_v: f64,
+}
+
+/// Particle columns of a run: radius, volume, density, speed, pressure, each
+/// indexed by particle.
+pub struct RadialColumns<'a> {
+    /// Distance from the disk's centre.
+    pub r: &'a [f64],
+    /// Volume V_i (the weight).
+    pub vol: &'a [f64],
+    /// Density.
+    pub rho: &'a [f64],
+    /// |v|.
+    pub speed: &'a [f64],
+    /// Pressure.
+    pub p: &'a [f64],
+}
+
+impl Measures {
+    /// The measures of particles against a radial reference; radii beyond the
+    /// reference's domain are clamped to its edge.
+    pub fn of(c: &RadialColumns, reference: &RadialSolution) -> Result<Self, String> {
+        let (mut e_r, mut e_v, mut e_p, mut sw) = (0.0, 0.0, 0.0, 0.0);
+        for k in 0..c.r.len() {
+            let s = reference
+                .state_at(c.r[k].min(reference.r_max))
+                .map_err(|e| e.to_string())?;
+            let w = c.vol[k];
+            e_r += w * (c.rho[k] - s.rho).abs();
+            e_v += w * (c.speed[k] - s.u.abs()).abs();
+            e_p += w * (c.p[k] - s.p).abs();
+            sw += w;
+        }
+        if sw.is_nan() || sw <= 0.0 {
+            return Err("no particle volume to weight the errors".into());
+        }
+        let width = (sw / c.r.len() as f64).sqrt();
+        Ok(Self {
+            l1_rho: e_r / sw,
+            l1_v: e_v / sw,
+            l1_p: e_p / sw,
+            sym_rho: binned_spread(c.r, c.vol, c.rho, width),
+            sym_v: binned_spread(c.r, c.vol, c.speed, width),
+        })
+    }
+}
+
 struct Case {
     problem: &'static str,
     set: &'static str,
     scheme: &'static str,
     data: StoredCase,
     m: Measures,
-}
-
-/// Errors against the reference and the symmetry measures of one run.
-#[derive(Clone, Copy, Debug, Default)]
-struct Measures {
-    l1_rho: f64,
-    l1_v: f64,
-    l1_p: f64,
-    /// Volume-weighted standard deviation of ρ within radial bins, averaged over bins.
-    sym_rho: f64,
-    /// The same for |v|.
-    sym_v: f64,
+    /// The MOOD detector settings of this run, in words.
+    dmp: String,
+    /// Whether the DMP of this run bounds the pressure too.
+    dmp_p: bool,
 }
 
 /// Particle columns `(r, x, y, V, ρ, |v|, p)`.
@@ -157,27 +220,43 @@ fn binned_spread(r: &[f64], w: &[f64], val: &[f64], width: f64) -> f64 {
 }
 
 fn measures(c: &StoredCase, reference: &RadialSolution) -> Result<Measures, String> {
-    let Some([r, _, _, w, rho, speed, p]) = particle_columns(c) else {
+    let Some([r, _, _, vol, rho, speed, p]) = particle_columns(c) else {
         return Err("no particles stored".into());
     };
-    let (mut e_r, mut e_v, mut e_p, mut sw) = (0.0, 0.0, 0.0, 0.0);
-    for k in 0..r.len() {
-        let s = reference
-            .state_at(r[k].min(reference.r_max))
-            .map_err(|e| e.to_string())?;
-        e_r += w[k] * (rho[k] - s.rho).abs();
-        e_v += w[k] * (speed[k] - s.u.abs()).abs();
-        e_p += w[k] * (p[k] - s.p).abs();
-        sw += w[k];
-    }
-    let width = (sw / r.len() as f64).sqrt();
-    Ok(Measures {
-        l1_rho: e_r / sw,
-        l1_v: e_v / sw,
-        l1_p: e_p / sw,
-        sym_rho: binned_spread(&r, &w, &rho, width),
-        sym_v: binned_spread(&r, &w, &speed, width),
-    })
+    Measures::of(
+        &RadialColumns {
+            r: &r,
+            vol: &vol,
+            rho: &rho,
+            speed: &speed,
+            p: &p,
+        },
+        reference,
+    )
+}
+
+/// The MOOD settings of a scheme in words: detectors, cascade, plateau threshold.
+fn detector(s: &crate::scene::SchemeSpec) -> String {
+    let vars: Vec<&str> = s
+        .dmp_vars
+        .iter()
+        .map(|v| match v {
+            DmpVar::Rho => "ρ",
+            DmpVar::P => "p",
+        })
+        .collect();
+    let cascade = s.params(crate::sph_ale::Motion::Lagrangian).cascade;
+    format!(
+        "MOOD {} with PAD, DMP on {}, plateau ε_P = {:e} (absolute), cascade {}",
+        if s.mood { "on" } else { "off" },
+        vars.join(", "),
+        s.plateau_eps,
+        cascade
+            .iter()
+            .map(|d| d.to_string())
+            .collect::<Vec<_>>()
+            .join(" → ")
+    )
 }
 
 fn reference_line(reference: &RadialSolution, rmax: f64, which: usize) -> (Vec<f64>, Vec<f64>) {
@@ -248,6 +327,9 @@ pub fn run(args: &Args) -> Result<(), String> {
                     format!("particles.set=\"{set}\""),
                     format!("scheme.degree={degree}"),
                 ];
+                if degree > 0 {
+                    sets.push(CUBIC_DMP.to_string());
+                }
                 sets.extend(args.overrides.iter().cloned());
                 let scene = named_scene(problem, &sets)?;
                 let id = format!("{problem}-{set}-{scheme}-g{}", args.particles);
@@ -276,12 +358,16 @@ pub fn run(args: &Args) -> Result<(), String> {
                 } else {
                     Measures::default()
                 };
+                let dmp = detector(&scene.scheme);
+                let dmp_p = scene.scheme.dmp_vars.contains(&DmpVar::P);
                 cases.push(Case {
                     problem,
                     set,
                     scheme,
                     data,
                     m,
+                    dmp,
+                    dmp_p,
                 });
             }
         }
@@ -309,10 +395,15 @@ pub fn run(args: &Args) -> Result<(), String> {
     // Figures.
     for (problem, reference) in &refs {
         for set in SETS {
+            // A failed run's particles are those of its last accepted step, not
+            // t_end: no figure of them against the reference at t_end.
             let find = |s: &str| {
-                cases
-                    .iter()
-                    .find(|c| c.problem == *problem && c.set == set && c.scheme == s)
+                cases.iter().find(|c| {
+                    c.problem == *problem
+                        && c.set == set
+                        && c.scheme == s
+                        && c.data.summary.failure.is_none()
+                })
             };
             let (Some(cu), Some(ba)) = (find("cubic"), find("base")) else {
                 continue;
@@ -497,6 +588,25 @@ fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) ->
         "Scenes `studies/scenes/bwp1.json`, `bwp2.json`: open disk of radius 1.5, interface at r = 0.5, t = 0.2, free outer edge, Lagrangian particles at the barycentres of a Delaunay triangulation of the generators (polar: concentric rings; random: hard-core random points), volume = triangle area. Reference: 1D radial finite-volume solution with the cylindrical source term (MUSCL–HLLC, SSP-RK2, {} cells; its convergence is tested in `reference/tests/test_radial_blast.rs`). L1 errors are volume-weighted against the reference interpolated at each particle's radius; |v| is compared with |u_ref|. Symmetry: volume-weighted standard deviation within radial bins one mean spacing wide, averaged over the bins (0 for a perfectly radial field).\n",
         args.cells
     );
+    let mut dmps: Vec<&str> = cases
+        .iter()
+        .filter(|c| c.scheme == "cubic")
+        .map(|c| c.dmp.as_str())
+        .collect();
+    dmps.sort_unstable();
+    dmps.dedup();
+    if !dmps.is_empty() {
+        let _ = writeln!(
+            m,
+            "SPH-MOOD-MLS cubic: {} (the paper's DMP, eq. 16, bounds ρ alone).{}\n",
+            dmps.join("; "),
+            if cases.iter().any(|c| c.scheme == "cubic" && c.dmp_p) {
+                " The DMP bounds the pressure too by default in this study: with the paper's detector the BWP1 random cubic run at the paper's resolution fails — it accepts a cubic candidate with |v| 1.12 → 6.00 and p 0.21 → 4.0 at unchanged density, and the next stage's first-order (parachute) update is inadmissible (docs/studies.md, § study blast). The paper's detector's results: `reports/blast-dmp-rho/`."
+            } else {
+                " This is the paper's detector; the study's default bounds the pressure too (docs/studies.md, § study blast, for why; its report is `reports/blast/`)."
+            }
+        );
+    }
     let _ = writeln!(
         m,
         "| problem | particles | scheme | N | L1(ρ) | L1(|v|) | L1(p) | symmetry ρ | spread of |v| | steps | wall s | MOOD passes mean / max | share at degree 0/1/2/3 |"
@@ -609,11 +719,7 @@ fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) ->
     let _ = writeln!(m, "\n## Figures\n");
     for p in PROBLEMS {
         for set in SETS {
-            let have = |sc: &str| {
-                cases
-                    .iter()
-                    .any(|c| c.problem == p && c.set == set && c.scheme == sc)
-            };
+            let have = |sc: &str| get(p, set, sc).is_some();
             if !(have("base") && have("cubic")) {
                 continue;
             }
