@@ -55,6 +55,9 @@ struct StageCheck {
     outside: u64,
     /// The same, beyond a round-off margin of 1e-13 relative.
     outside_beyond_roundoff: u64,
+    /// Accepted non-parachute pressures outside the pressure range of the DMP
+    /// set beyond 1e-13 relative (bounded only when `dmp_vars` contains `p`).
+    outside_p_beyond_roundoff: u64,
     /// Plateau releases MOOD counted in this stage.
     plateau: u64,
     /// Particles whose candidate is bitwise the degree-0 (parachute) candidate.
@@ -146,6 +149,15 @@ fn audit(scene: &Scene, max_steps: usize) -> Audit {
             }
             let is_para = cand.q[i] == para.q[i];
             c.parachute += is_para as u64;
+            let pv = gas.pressure(&u);
+            let (mut plo, mut phi) = (gas.pressure(&x.u(i)), gas.pressure(&x.u(i)));
+            for &j in &dmp[i] {
+                plo = plo.min(gas.pressure(&x.u(j)));
+                phi = phi.max(gas.pressure(&x.u(j)));
+            }
+            if !is_para && (pv < plo - 1e-13 * phi || pv > phi + 1e-13 * phi) {
+                c.outside_p_beyond_roundoff += 1;
+            }
             if v < lo || v > hi {
                 if is_para {
                     c.parachute_outside += 1;
@@ -245,6 +257,46 @@ fn sod_t1_cubic_mood_accepts_no_density_outside_its_dmp_range_unless_released() 
     // Positivity held at every stage and step (the audit checks every particle).
     assert!(a.min_rho > 0.0 && a.min_p > 0.0);
     assert_eq!(a.stats.stages as usize, a.stages.len());
+}
+
+/// With `dmp_vars = ["rho", "p"]` (what `study blast` uses for its cubic runs)
+/// no accepted candidate of degree > 0 has a pressure outside the pressure range
+/// of its DMP set beyond round-off; with the paper's density-only DMP some do,
+/// so the check can fail. Sod T1, N = 200, d_max = 3, to t = 0.2. Measured: 0
+/// with (ρ, p) (906 stages, MOOD passes max 9, PAD never fired), 4 321 with ρ
+/// alone (1 029 stages, passes max 8, PAD fired 5 times).
+#[test]
+fn sod_t1_cubic_mood_with_the_pressure_dmp_accepts_no_pressure_outside_its_range() {
+    let count = |vars: &str| {
+        let a = audit(
+            &named(
+                "sod-t1",
+                &[
+                    "scheme.degree=3",
+                    "scheme.mood=true",
+                    &format!("scheme.dmp_vars={vars}"),
+                ],
+            ),
+            1000,
+        );
+        assert!(a.failure.is_none(), "{:?}", a.failure);
+        assert!(a.min_rho > 0.0 && a.min_p > 0.0);
+        eprintln!(
+            "dmp_vars {vars}: pressures outside beyond round-off {}, density {}; {:?}",
+            a.total(|c| c.outside_p_beyond_roundoff),
+            a.total(|c| c.outside_beyond_roundoff),
+            a.stats
+        );
+        (
+            a.total(|c| c.outside_p_beyond_roundoff),
+            a.total(|c| c.outside_beyond_roundoff),
+        )
+    };
+    let (p_both, rho_both) = count(r#"["rho","p"]"#);
+    assert_eq!(p_both, 0, "pressure DMP let pressures through");
+    assert_eq!(rho_both, 0, "density DMP let densities through");
+    let (p_rho, _) = count(r#"["rho"]"#);
+    assert!(p_rho > 0, "the check cannot tell the detectors apart");
 }
 
 /// The audit above can fail: without MOOD the cubic scheme leaves densities
