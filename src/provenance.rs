@@ -17,9 +17,9 @@ pub struct Provenance {
     /// `git rev-parse HEAD` in the crate directory, or `"unknown"` when git or
     /// the repository is unavailable.
     pub commit: String,
-    /// `true` when `git status --porcelain` lists anything except untracked
-    /// files under the crate's `reports/` directory (where results are
-    /// written, so a run would otherwise mark its own tree dirty). `true` if
+    /// `true` when `git status --porcelain` lists a change outside the crate's
+    /// `reports/` directory (where results are written, so a run would
+    /// otherwise mark its own tree dirty). `true` if
     /// the commit is known but the status cannot be read; always `false`
     /// when `commit` is `"unknown"`, where it carries no information.
     pub dirty: bool,
@@ -132,8 +132,8 @@ impl Provenance {
 }
 
 /// Commit and dirty flag of the git work tree containing `dir`:
-/// `git rev-parse HEAD` and `git status --porcelain`, ignoring untracked files
-/// under `dir/reports/`. Returns `("unknown", false)` if git is missing or
+/// `git rev-parse HEAD` and `git status --porcelain`, ignoring changes under
+/// `dir/reports/` (what the studies write). Returns `("unknown", false)` if git is missing or
 /// `dir` is not inside a repository.
 ///
 /// Uses `--no-optional-locks` so that collecting provenance never takes the
@@ -166,14 +166,27 @@ pub fn git_state(dir: &Path) -> (String, bool) {
     (commit, dirty)
 }
 
-/// Whether NUL-separated `git status --porcelain -z` output lists a change,
-/// ignoring untracked entries (`?? path`) whose path starts with
-/// `ignored_untracked_prefix`.
-fn porcelain_is_dirty(status: &str, ignored_untracked_prefix: &str) -> bool {
-    status.split('\0').filter(|rec| !rec.is_empty()).any(|rec| {
-        !rec.strip_prefix("?? ")
-            .is_some_and(|path| path.starts_with(ignored_untracked_prefix))
-    })
+/// Whether NUL-separated `git status --porcelain -z` output lists a change
+/// outside `reports_prefix`: the reports are what the studies write, so a study
+/// rewriting a committed report does not make the code it ran "uncommitted". A
+/// rename or copy (`R`/`C`, followed by its source path) is ignored only when
+/// both paths lie under the prefix.
+fn porcelain_is_dirty(status: &str, reports_prefix: &str) -> bool {
+    let mut recs = status.split('\0').filter(|rec| !rec.is_empty());
+    while let Some(rec) = recs.next() {
+        // "XY path": two ASCII status letters and a space.
+        let (xy, path) = rec.split_at(rec.len().min(3));
+        let mut outside = !path.starts_with(reports_prefix);
+        if xy.starts_with(['R', 'C'])
+            && let Some(src) = recs.next()
+        {
+            outside |= !src.starts_with(reports_prefix);
+        }
+        if outside {
+            return true;
+        }
+    }
+    false
 }
 
 /// Stdout of a command that ran and exited successfully, as UTF-8.
@@ -318,13 +331,27 @@ mod tests {
     }
 
     #[test]
-    fn untracked_reports_do_not_make_the_tree_dirty() {
+    fn changes_under_reports_do_not_make_the_tree_dirty() {
         let ignore = "reports/";
         assert!(!porcelain_is_dirty("", ignore));
         assert!(!porcelain_is_dirty("?? reports/\0", ignore));
         assert!(!porcelain_is_dirty("?? reports/run 1/table.md\0", ignore));
         assert!(porcelain_is_dirty("?? src/new.rs\0", ignore));
-        assert!(porcelain_is_dirty(" M reports/summary.md\0", ignore));
+        // A study rewriting a committed report.
+        assert!(!porcelain_is_dirty(" M reports/summary.md\0", ignore));
+        assert!(!porcelain_is_dirty(" D reports/old/fig.png\0", ignore));
+        assert!(porcelain_is_dirty(" M src/lib.rs\0", ignore));
+        assert!(porcelain_is_dirty(
+            "M  README.md\0 M reports/a.md\0",
+            ignore
+        ));
+        // Renames: both paths must be under reports/.
+        assert!(!porcelain_is_dirty(
+            "R  reports/b.md\0reports/a.md\0",
+            ignore
+        ));
+        assert!(porcelain_is_dirty("R  reports/b.md\0src/a.rs\0", ignore));
+        assert!(porcelain_is_dirty("R  src/b.rs\0reports/a.md\0", ignore));
         assert!(porcelain_is_dirty(
             "?? reports/a.md\0 M src/lib.rs\0",
             ignore
