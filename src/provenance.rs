@@ -19,7 +19,7 @@ pub struct Provenance {
     pub commit: String,
     /// `true` when `git status --porcelain` lists a change outside the crate's
     /// `reports/` directory (where results are written, so a run would
-    /// otherwise mark its own tree dirty). `true` if
+    /// otherwise mark its own tree dirty) or in a case store under it. `true` if
     /// the commit is known but the status cannot be read; always `false`
     /// when `commit` is `"unknown"`, where it carries no information.
     pub dirty: bool,
@@ -133,7 +133,7 @@ impl Provenance {
 
 /// Commit and dirty flag of the git work tree containing `dir`:
 /// `git rev-parse HEAD` and `git status --porcelain`, ignoring changes under
-/// `dir/reports/` (what the studies write). Returns `("unknown", false)` if git is missing or
+/// `dir/reports/` (what the studies write) except in case stores. Returns `("unknown", false)` if git is missing or
 /// `dir` is not inside a repository.
 ///
 /// Uses `--no-optional-locks` so that collecting provenance never takes the
@@ -168,21 +168,27 @@ pub fn git_state(dir: &Path) -> (String, bool) {
 
 /// Whether NUL-separated `git status --porcelain -z` output lists a change
 /// outside `reports_prefix`: the reports are what the studies write, so a study
-/// rewriting a committed report does not make the code it ran "uncommitted". A
-/// rename or copy (`R`/`C`, followed by its source path) is ignored only when
-/// both paths lie under the prefix.
+/// rewriting a committed report does not make the code it ran "uncommitted".
+/// Case stores (any path with a `cases/` component under the prefix) still
+/// count: a study reuses them as results. A rename or copy (`R`/`C` in either
+/// status letter, followed by its source path) is ignored only when both paths
+/// are.
 fn porcelain_is_dirty(status: &str, reports_prefix: &str) -> bool {
+    let counts = |path: &str| match path.strip_prefix(reports_prefix) {
+        Some(rest) => rest.starts_with("cases/") || rest.contains("/cases/"),
+        None => true,
+    };
     let mut recs = status.split('\0').filter(|rec| !rec.is_empty());
     while let Some(rec) = recs.next() {
         // "XY path": two ASCII status letters and a space.
-        let (xy, path) = rec.split_at(rec.len().min(3));
-        let mut outside = !path.starts_with(reports_prefix);
-        if xy.starts_with(['R', 'C'])
+        let xy = rec.get(..2).unwrap_or("");
+        let mut dirty = counts(rec.get(3..).unwrap_or(""));
+        if xy.contains(['R', 'C'])
             && let Some(src) = recs.next()
         {
-            outside |= !src.starts_with(reports_prefix);
+            dirty |= counts(src);
         }
-        if outside {
+        if dirty {
             return true;
         }
     }
@@ -352,6 +358,23 @@ mod tests {
         ));
         assert!(porcelain_is_dirty("R  reports/b.md\0src/a.rs\0", ignore));
         assert!(porcelain_is_dirty("R  src/b.rs\0reports/a.md\0", ignore));
+        // A work-tree rename (second status letter), and a non-ASCII source path.
+        assert!(!porcelain_is_dirty(
+            " R reports/b.md\0reports/a.md\0",
+            ignore
+        ));
+        assert!(porcelain_is_dirty(" R reports/b.md\0abé.rs\0", ignore));
+        assert!(porcelain_is_dirty(" M é\0", ignore));
+        // Case stores are results a study reuses: they count.
+        assert!(porcelain_is_dirty(
+            " M reports/ringleb-quick/cases/c.json\0",
+            ignore
+        ));
+        assert!(porcelain_is_dirty("?? reports/cases/c.json\0", ignore));
+        assert!(!porcelain_is_dirty(
+            " M reports/ringleb-quick/casesx.md\0",
+            ignore
+        ));
         assert!(porcelain_is_dirty(
             "?? reports/a.md\0 M src/lib.rs\0",
             ignore

@@ -57,12 +57,12 @@ pub struct Args {
 const PROBLEMS: [&str; 2] = ["bwp1", "bwp2"];
 
 /// The DMP of the study's SPH-MOOD-MLS runs: on density *and* pressure, not on
-/// density alone as in the paper (§3.1, eq. 16). With the paper's detector the
-/// BWP1 random cubic run at the paper's resolution accepts a cubic candidate
-/// with |v| 1.12 → 6.00 and p 0.21 → 4.0 at unchanged density, and the next
-/// stage's parachute is inadmissible (docs/studies.md, § study blast). A
-/// `--set 'scheme.dmp_vars=["rho"]'` restores the paper's detector.
+/// density alone as in the paper (§3.1, eq. 16), because with the paper's
+/// detector the BWP1 random cubic run at the paper's resolution fails
+/// (docs/studies.md, § study blast). `--set 'scheme.dmp_vars=["rho"]'` restores
+/// the paper's detector.
 pub const CUBIC_DMP: &str = r#"scheme.dmp_vars=["rho","p"]"#;
+
 const SETS: [&str; 2] = ["polar", "random"];
 
 impl Args {
@@ -128,25 +128,59 @@ pub struct Measures {
 
 /// Particle columns of a run: radius, volume, density, speed, pressure, each
 /// indexed by particle.
-pub struct RadialColumns<'a> {
-    /// Distance from the disk's centre.
-    pub r: &'a [f64],
+#[derive(Clone, Debug, Default)]
+pub struct RadialColumns {
+    /// Distance from the disk's centre (the origin).
+    pub r: Vec<f64>,
     /// Volume V_i (the weight).
-    pub vol: &'a [f64],
+    pub vol: Vec<f64>,
     /// Density.
-    pub rho: &'a [f64],
+    pub rho: Vec<f64>,
     /// |v|.
-    pub speed: &'a [f64],
+    pub speed: Vec<f64>,
     /// Pressure.
-    pub p: &'a [f64],
+    pub p: Vec<f64>,
+}
+
+impl RadialColumns {
+    /// The columns of 2D particles (fixed ones included) for an ideal gas.
+    pub fn from_particles(
+        p: &crate::sph_ale::Particles<2>,
+        gas: &crate::physics::IdealGas,
+    ) -> Self {
+        let mut c = Self::default();
+        for i in 0..p.len() {
+            let w = gas.to_prim(&p.u(i));
+            c.r.push(p.pos[i][0].hypot(p.pos[i][1]));
+            c.vol.push(p.vol[i]);
+            c.rho.push(w.rho);
+            c.speed.push(w.vel[0].hypot(w.vel[1]));
+            c.p.push(w.p);
+        }
+        c
+    }
 }
 
 impl Measures {
     /// The measures of particles against a radial reference; radii beyond the
-    /// reference's domain are clamped to its edge.
+    /// reference's domain are clamped to its edge. Errors on columns of unequal
+    /// length, a radius that is negative or not finite, or no positive volume.
     pub fn of(c: &RadialColumns, reference: &RadialSolution) -> Result<Self, String> {
+        let n = c.r.len();
+        if [c.vol.len(), c.rho.len(), c.speed.len(), c.p.len()]
+            .iter()
+            .any(|&l| l != n)
+        {
+            return Err("particle columns of unequal length".into());
+        }
+        if let Some(k) = c.r.iter().position(|r| !(r.is_finite() && *r >= 0.0)) {
+            return Err(format!(
+                "particle {k}: radius {} (allowed: finite, >= 0)",
+                c.r[k]
+            ));
+        }
         let (mut e_r, mut e_v, mut e_p, mut sw) = (0.0, 0.0, 0.0, 0.0);
-        for k in 0..c.r.len() {
+        for k in 0..n {
             let s = reference
                 .state_at(c.r[k].min(reference.r_max))
                 .map_err(|e| e.to_string())?;
@@ -159,13 +193,13 @@ impl Measures {
         if sw.is_nan() || sw <= 0.0 {
             return Err("no particle volume to weight the errors".into());
         }
-        let width = (sw / c.r.len() as f64).sqrt();
+        let width = (sw / n as f64).sqrt();
         Ok(Self {
             l1_rho: e_r / sw,
             l1_v: e_v / sw,
             l1_p: e_p / sw,
-            sym_rho: binned_spread(c.r, c.vol, c.rho, width),
-            sym_v: binned_spread(c.r, c.vol, c.speed, width),
+            sym_rho: binned_spread(&c.r, &c.vol, &c.rho, width),
+            sym_v: binned_spread(&c.r, &c.vol, &c.speed, width),
         })
     }
 }
@@ -178,8 +212,22 @@ struct Case {
     m: Measures,
     /// The MOOD detector settings of this run, in words.
     dmp: String,
-    /// Whether the DMP of this run bounds the pressure too.
-    dmp_p: bool,
+    /// Which detector that is.
+    kind: Detector,
+}
+
+impl Case {
+    /// The run reached its final time.
+    fn ok(&self) -> bool {
+        self.data.summary.failure.is_none()
+    }
+}
+
+/// The case of a problem, particle set and scheme, if it was run.
+fn find_case<'a>(cases: &'a [Case], problem: &str, set: &str, scheme: &str) -> Option<&'a Case> {
+    cases
+        .iter()
+        .find(|c| c.problem == problem && c.set == set && c.scheme == scheme)
 }
 
 /// Particle columns `(r, x, y, V, ρ, |v|, p)`.
@@ -225,18 +273,40 @@ fn measures(c: &StoredCase, reference: &RadialSolution) -> Result<Measures, Stri
     };
     Measures::of(
         &RadialColumns {
-            r: &r,
-            vol: &vol,
-            rho: &rho,
-            speed: &speed,
-            p: &p,
+            r,
+            vol,
+            rho,
+            speed,
+            p,
         },
         reference,
     )
 }
 
-/// The MOOD settings of a scheme in words: detectors, cascade, plateau threshold.
-fn detector(s: &crate::scene::SchemeSpec) -> String {
+/// Which detector a cubic run used, against the paper's and the study's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Detector {
+    /// MOOD with the DMP on ρ alone (paper eq. 16).
+    Paper,
+    /// MOOD with the DMP on ρ and p ([`CUBIC_DMP`]).
+    Study,
+    /// Anything else (MOOD off, DMP off, other variables).
+    Other,
+}
+
+/// The MOOD settings of a scene in words (detectors, plateau threshold,
+/// cascade), and which detector that is.
+fn detector(scene: &crate::scene::Scene) -> (String, Detector) {
+    let s = &scene.scheme;
+    if !s.mood {
+        return ("MOOD off (the unlimited scheme)".into(), Detector::Other);
+    }
+    let has = |v| s.dmp_vars.contains(&v);
+    let kind = match (has(DmpVar::Rho), has(DmpVar::P)) {
+        (true, false) => Detector::Paper,
+        (true, true) => Detector::Study,
+        _ => Detector::Other,
+    };
     let vars: Vec<&str> = s
         .dmp_vars
         .iter()
@@ -245,18 +315,22 @@ fn detector(s: &crate::scene::SchemeSpec) -> String {
             DmpVar::P => "p",
         })
         .collect();
-    let cascade = s.params(crate::sph_ale::Motion::Lagrangian).cascade;
-    format!(
-        "MOOD {} with PAD, DMP on {}, plateau ε_P = {:e} (absolute), cascade {}",
-        if s.mood { "on" } else { "off" },
-        vars.join(", "),
+    let dmp = if vars.is_empty() {
+        "DMP off".to_string()
+    } else {
+        format!("DMP on {}", vars.join(", "))
+    };
+    let cascade = s.params(scene.motion).cascade;
+    let text = format!(
+        "MOOD with PAD, {dmp}, plateau ε_P = {:e} (absolute), cascade {}",
         s.plateau_eps,
         cascade
             .iter()
             .map(|d| d.to_string())
             .collect::<Vec<_>>()
             .join(" → ")
-    )
+    );
+    (text, kind)
 }
 
 fn reference_line(reference: &RadialSolution, rmax: f64, which: usize) -> (Vec<f64>, Vec<f64>) {
@@ -358,8 +432,7 @@ pub fn run(args: &Args) -> Result<(), String> {
                 } else {
                     Measures::default()
                 };
-                let dmp = detector(&scene.scheme);
-                let dmp_p = scene.scheme.dmp_vars.contains(&DmpVar::P);
+                let (dmp, kind) = detector(&scene);
                 cases.push(Case {
                     problem,
                     set,
@@ -367,7 +440,7 @@ pub fn run(args: &Args) -> Result<(), String> {
                     data,
                     m,
                     dmp,
-                    dmp_p,
+                    kind,
                 });
             }
         }
@@ -375,7 +448,7 @@ pub fn run(args: &Args) -> Result<(), String> {
     // results.csv
     let mut csv = String::from("problem,particles,scheme,n,l1_rho,l1_v,l1_p,symmetry,wall_s\n");
     for c in &cases {
-        let ok = c.data.summary.failure.is_none();
+        let ok = c.ok();
         let f = |x: f64| if ok { format!("{x:.6e}") } else { "n/a".into() };
         let _ = writeln!(
             csv,
@@ -395,24 +468,27 @@ pub fn run(args: &Args) -> Result<(), String> {
     // Figures.
     for (problem, reference) in &refs {
         for set in SETS {
+            let stem = |k: &str| out.join(format!("{problem}_{set}_{k}"));
             // A failed run's particles are those of its last accepted step, not
-            // t_end: no figure of them against the reference at t_end.
-            let find = |s: &str| {
-                cases.iter().find(|c| {
-                    c.problem == *problem
-                        && c.set == set
-                        && c.scheme == s
-                        && c.data.summary.failure.is_none()
-                })
-            };
-            let (Some(cu), Some(ba)) = (find("cubic"), find("base")) else {
+            // t_end: no figure of them against the reference at t_end, and none
+            // left over from an earlier run into this directory.
+            let (Some(cu), Some(ba)) = (
+                find_case(&cases, problem, set, "cubic").filter(|c| c.ok()),
+                find_case(&cases, problem, set, "base").filter(|c| c.ok()),
+            ) else {
+                for f in ["density_map.png", "cut.png", "cut.svg", "scatter.png"] {
+                    let path = stem(f);
+                    if path.exists() {
+                        std::fs::remove_file(&path)
+                            .map_err(|e| format!("{}: {e}", path.display()))?;
+                    }
+                }
                 continue;
             };
             let (Some(cc), Some(bc)) = (particle_columns(&cu.data), particle_columns(&ba.data))
             else {
                 continue;
             };
-            let stem = |k: &str| out.join(format!("{problem}_{set}_{k}"));
             // Density map.
             let map = Figure {
                 panels: vec![Panel::ColorMap {
@@ -588,24 +664,20 @@ fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) ->
         "Scenes `studies/scenes/bwp1.json`, `bwp2.json`: open disk of radius 1.5, interface at r = 0.5, t = 0.2, free outer edge, Lagrangian particles at the barycentres of a Delaunay triangulation of the generators (polar: concentric rings; random: hard-core random points), volume = triangle area. Reference: 1D radial finite-volume solution with the cylindrical source term (MUSCL–HLLC, SSP-RK2, {} cells; its convergence is tested in `reference/tests/test_radial_blast.rs`). L1 errors are volume-weighted against the reference interpolated at each particle's radius; |v| is compared with |u_ref|. Symmetry: volume-weighted standard deviation within radial bins one mean spacing wide, averaged over the bins (0 for a perfectly radial field).\n",
         args.cells
     );
-    let mut dmps: Vec<&str> = cases
-        .iter()
-        .filter(|c| c.scheme == "cubic")
-        .map(|c| c.dmp.as_str())
-        .collect();
-    dmps.sort_unstable();
-    dmps.dedup();
-    if !dmps.is_empty() {
-        let _ = writeln!(
-            m,
-            "SPH-MOOD-MLS cubic: {} (the paper's DMP, eq. 16, bounds ρ alone).{}\n",
-            dmps.join("; "),
-            if cases.iter().any(|c| c.scheme == "cubic" && c.dmp_p) {
-                " The DMP bounds the pressure too by default in this study: with the paper's detector the BWP1 random cubic run at the paper's resolution fails — it accepts a cubic candidate with |v| 1.12 → 6.00 and p 0.21 → 4.0 at unchanged density, and the next stage's first-order (parachute) update is inadmissible (docs/studies.md, § study blast). The paper's detector's results: `reports/blast-dmp-rho/`."
-            } else {
-                " This is the paper's detector; the study's default bounds the pressure too (docs/studies.md, § study blast, for why; its report is `reports/blast/`)."
-            }
-        );
+    let cubic: Vec<&Case> = cases.iter().filter(|c| c.scheme == "cubic").collect();
+    if !cubic.is_empty() {
+        let mut texts: Vec<&str> = cubic.iter().map(|c| c.dmp.as_str()).collect();
+        texts.sort_unstable();
+        texts.dedup();
+        let all = |k: Detector| cubic.iter().all(|c| c.kind == k);
+        let why = if all(Detector::Study) {
+            "This study bounds the pressure in the DMP too, unlike the paper (eq. 16 bounds ρ alone): with the paper's detector the BWP1 random cubic run at the paper's resolution fails (docs/studies.md, § study blast; the report with the paper's detector: `reports/blast-dmp-rho/`)."
+        } else if all(Detector::Paper) {
+            "This is the paper's detector (eq. 16 bounds ρ alone); the study's default bounds the pressure too (docs/studies.md, § study blast, for why; its report: `reports/blast/`)."
+        } else {
+            "This is neither the paper's detector (DMP on ρ, eq. 16) nor the study's default (DMP on ρ, p)."
+        };
+        let _ = writeln!(m, "SPH-MOOD-MLS cubic: {}. {why}\n", texts.join("; "));
     }
     let _ = writeln!(
         m,
@@ -644,16 +716,9 @@ fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) ->
         );
     }
     let _ = writeln!(m, "\n## The paper's qualitative claims, checked\n");
-    let find = |p: &str, set: &str, sc: &str| {
-        cases
-            .iter()
-            .find(|c| c.problem == p && c.set == set && c.scheme == sc)
-    };
-    let get = |p: &str, set: &str, sc: &str| {
-        find(p, set, sc).filter(|c| c.data.summary.failure.is_none())
-    };
+    let get = |p: &str, set: &str, sc: &str| find_case(cases, p, set, sc).filter(|c| c.ok());
     let failed = |p: &str, set: &str, sc: &str| {
-        find(p, set, sc).and_then(|c| c.data.summary.failure.as_ref())
+        find_case(cases, p, set, sc).and_then(|c| c.data.summary.failure.as_ref())
     };
     for p in PROBLEMS {
         for set in SETS {
