@@ -671,9 +671,9 @@ fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) ->
         texts.dedup();
         let all = |k: Detector| cubic.iter().all(|c| c.kind == k);
         let why = if all(Detector::Study) {
-            "This study bounds the pressure in the DMP too, unlike the paper (eq. 16 bounds ρ alone): with the paper's detector the BWP1 random cubic run at the paper's resolution fails (docs/studies.md, § study blast; the report with the paper's detector: `reports/blast-dmp-rho/`)."
+            "This study bounds the pressure in the DMP too, unlike the paper (eq. 16 bounds ρ alone): with the paper's detector the BWP1 random cubic run at the paper's resolution fails (docs/studies.md, § study blast; the paper's detector at the paper's resolution: `reports/blast-dmp-rho/`, at 8 000 generators: `reports/blast-g8000-dmp-rho/`)."
         } else if all(Detector::Paper) {
-            "This is the paper's detector (eq. 16 bounds ρ alone); the study's default bounds the pressure too (docs/studies.md, § study blast, for why; its report: `reports/blast/`)."
+            "This is the paper's detector (eq. 16 bounds ρ alone); the study's default bounds the pressure too (docs/studies.md, § study blast, for why; at the paper's resolution: `reports/blast/`, at 8 000 generators: `reports/blast-g8000/`)."
         } else {
             "This is neither the paper's detector (DMP on ρ, eq. 16) nor the study's default (DMP on ρ, p)."
         };
