@@ -8,6 +8,7 @@
 use sphmood::mood::{MoodStats, forward_euler};
 use sphmood::physics::{IdealGas, Prim, Vect};
 use sphmood::sph_ale::{DmpVar, Motion, Particles, SchemeParams, SphAle};
+use sphmood::study::StoredCase;
 use sphmood::time::ssp_rk3_step;
 
 fn main() -> Result<(), String> {
@@ -15,26 +16,24 @@ fn main() -> Result<(), String> {
         .nth(1)
         .ok_or("usage: blast_failure CASE.json")?;
     let text = std::fs::read_to_string(&path).map_err(|e| format!("{path}: {e}"))?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{path}: {e}"))?;
-    let prof = &v["value"]["profile"];
-    let cols: Vec<String> =
-        serde_json::from_value(prof["columns"].clone()).map_err(|e| e.to_string())?;
-    let rows: Vec<Vec<f64>> =
-        serde_json::from_value(prof["rows"].clone()).map_err(|e| e.to_string())?;
-    let c = |name: &str| {
-        cols.iter()
-            .position(|x| x == name)
-            .ok_or(format!("no column {name}"))
-    };
-    let (cx, cy, cv, cr, cu, cw, cp) = (
-        c("x")?,
-        c("y")?,
-        c("V")?,
-        c("rho")?,
-        c("u")?,
-        c("v")?,
-        c("p")?,
-    );
+    // A case-store entry: {"format", "case_id", "fingerprint", "value": StoredCase}.
+    let mut entry: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| format!("{path}: {e}"))?;
+    let case: StoredCase =
+        serde_json::from_value(entry["value"].take()).map_err(|e| format!("{path}: {e}"))?;
+    let prof = case
+        .profile
+        .ok_or(format!("{path}: the case kept no particles"))?;
+    let [x, y, vol, rho, u, v, pr] = ["x", "y", "V", "rho", "u", "v", "p"].map(|c| prof.col(c));
+    if x.is_empty()
+        || [&y, &vol, &rho, &u, &v, &pr]
+            .iter()
+            .any(|c| c.len() != x.len())
+    {
+        return Err(format!(
+            "{path}: the particle table lacks a column of x, y, V, rho, u, v, p"
+        ));
+    }
     let gas = IdealGas::new(1.4)?;
     let mut p = Particles::<2> {
         pos: Vec::new(),
@@ -42,17 +41,22 @@ fn main() -> Result<(), String> {
         q: Vec::new(),
         fixed: Vec::new(),
     };
-    for r in &rows {
-        let u = gas.to_cons(&Prim {
-            rho: r[cr],
-            vel: Vect::<2>::new(r[cu], r[cw]),
-            p: r[cp],
+    for k in 0..x.len() {
+        let cons = gas.to_cons(&Prim {
+            rho: rho[k],
+            vel: Vect::<2>::new(u[k], v[k]),
+            p: pr[k],
         });
-        p.pos.push(Vect::<2>::new(r[cx], r[cy]));
-        p.vol.push(r[cv]);
-        p.q.push(u * r[cv]);
+        p.pos.push(Vect::<2>::new(x[k], y[k]));
+        p.vol.push(vol[k]);
+        p.q.push(cons * vol[k]);
         p.fixed.push(false);
     }
+    let minp = |x: &Particles<2>| {
+        (0..x.len())
+            .map(|i| gas.pressure(&x.u(i)))
+            .fold(f64::INFINITY, f64::min)
+    };
     println!("{} particles from {path}", p.len());
     for cfl in [0.3, 0.2, 0.15, 0.1] {
         let params = SchemeParams {
@@ -67,11 +71,6 @@ fn main() -> Result<(), String> {
         let mut stats = MoodStats::default();
         let stage = forward_euler(&mut s, &p, dt, &mut stats);
         let step = ssp_rk3_step(&mut s, &p, dt, &mut stats);
-        let minp = |x: &Particles<2>| {
-            (0..x.len())
-                .map(|i| gas.pressure(&x.u(i)))
-                .fold(f64::INFINITY, f64::min)
-        };
         println!(
             "CFL {cfl}: dt = {dt:.4e}; one stage: {}; one SSP-RK3 step: {}",
             match &stage {
@@ -107,9 +106,7 @@ fn main() -> Result<(), String> {
         let y2 = forward_euler(&mut s, &y1, dt, &mut stats);
         println!(
             "cubic, DMP {dmp:?}, dt = {dt:.4e}: stage 1 accepted (min p {:.4e}); stage 2 {}; {stats:?}",
-            (0..y1.len())
-                .map(|i| gas.pressure(&y1.u(i)))
-                .fold(f64::INFINITY, f64::min),
+            minp(&y1),
             match &y2 {
                 Ok(_) => "accepted".to_string(),
                 Err(f) => format!("FAILS: {f}"),

@@ -31,13 +31,13 @@ pub struct Args {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Only these problems (bwp1, bwp2); default both.
-    #[arg(long, value_delimiter = ',', default_value = "bwp1,bwp2")]
+    #[arg(long, value_delimiter = ',', default_value = "bwp1,bwp2", value_parser = PROBLEMS)]
     pub problems: Vec<String>,
     /// Only these particle sets (polar, random); default both.
-    #[arg(long, value_delimiter = ',', default_value = "polar,random")]
+    #[arg(long, value_delimiter = ',', default_value = "polar,random", value_parser = SETS)]
     pub sets: Vec<String>,
     /// Only these schemes (base, cubic); default both.
-    #[arg(long, value_delimiter = ',', default_value = "base,cubic")]
+    #[arg(long, value_delimiter = ',', default_value = "base,cubic", value_parser = SCHEME_NAMES)]
     pub schemes: Vec<String>,
     /// Extra scene overrides applied to every case (after the study's own), e.g.
     /// --set 'scheme.dmp_vars=["rho"]' for the paper's density-only DMP (use
@@ -65,40 +65,23 @@ pub const CUBIC_DMP: &str = r#"scheme.dmp_vars=["rho","p"]"#;
 
 const SETS: [&str; 2] = ["polar", "random"];
 
+/// The study's schemes and their MLS degree: the base scheme and SPH-MOOD-MLS cubic.
+const SCHEMES: [(&str, usize); 2] = [("base", 0), ("cubic", 3)];
+const SCHEME_NAMES: [&str; 2] = [SCHEMES[0].0, SCHEMES[1].0];
+
 impl Args {
+    /// Checks what clap cannot (the names are checked by its value parsers) and
+    /// puts the lists in a canonical order.
     fn check(&mut self) -> Result<(), String> {
-        self.problems.sort();
-        self.problems.dedup();
-        self.sets.sort();
-        self.sets.dedup();
+        for list in [&mut self.problems, &mut self.sets, &mut self.schemes] {
+            list.sort();
+            list.dedup();
+        }
         if self.particles < 3 {
             return Err(format!(
                 "--particles: must be >= 3 generators, got {}",
                 self.particles
             ));
-        }
-        for p in &self.problems {
-            if !PROBLEMS.contains(&p.as_str()) {
-                return Err(format!(
-                    "--problems: unknown problem `{p}` (allowed: bwp1, bwp2)"
-                ));
-            }
-        }
-        self.schemes.sort();
-        self.schemes.dedup();
-        for s in &self.schemes {
-            if s != "base" && s != "cubic" {
-                return Err(format!(
-                    "--schemes: unknown scheme `{s}` (allowed: base, cubic)"
-                ));
-            }
-        }
-        for s in &self.sets {
-            if !SETS.contains(&s.as_str()) {
-                return Err(format!(
-                    "--sets: unknown particle set `{s}` (allowed: polar, random)"
-                ));
-            }
         }
         Ok(())
     }
@@ -392,7 +375,7 @@ pub fn run(args: &Args) -> Result<(), String> {
             if !args.sets.iter().any(|s| s == set) {
                 continue;
             }
-            for (scheme, degree) in [("base", 0), ("cubic", 3)] {
+            for (scheme, degree) in SCHEMES {
                 if !args.schemes.iter().any(|s| s == scheme) {
                     continue;
                 }
@@ -611,7 +594,7 @@ fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) ->
     if args.sets.len() < SETS.len() {
         let _ = write!(cmd, " --sets {}", args.sets.join(","));
     }
-    if args.schemes.len() < 2 {
+    if args.schemes.len() < SCHEMES.len() {
         let _ = write!(cmd, " --schemes {}", args.schemes.join(","));
     }
     for o in &args.overrides {
@@ -722,7 +705,7 @@ fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) ->
     };
     for p in PROBLEMS {
         for set in SETS {
-            for sc in ["base", "cubic"] {
+            for sc in SCHEME_NAMES {
                 if let Some(f) = failed(p, set, sc) {
                     let _ = writeln!(
                         m,
