@@ -5,17 +5,27 @@
 
 use std::path::Path;
 
-const EXCLUDED: [&str; 7] = [
-    "av_sph.rs",
-    "study",
-    "bin",
-    "plot.rs",
-    "analysis.rs",
-    "store.rs",
-    "provenance.rs",
+/// Files whose code decides the numbers of a run: the solver (AV-SPH apart, it
+/// has a hash of its own), the scene set-up, and the harness's runner, exact
+/// adapter and particle writer. Reports, plots, analysis, the case store and
+/// provenance are left out.
+const ROOTS: [&str; 6] = [
+    "src/solver",
+    "src/scene",
+    "src/study/run.rs",
+    "src/study/exact.rs",
+    "src/study/output.rs",
+    "reference/src",
 ];
 
+const EXCLUDED: [&str; 2] = ["av_sph.rs", "bin"];
+const AV: &str = "src/solver/av_sph.rs";
+
 fn visit(dir: &Path, files: &mut Vec<std::path::PathBuf>) {
+    if dir.is_file() {
+        files.push(dir.to_path_buf());
+        return;
+    }
     let Ok(rd) = std::fs::read_dir(dir) else {
         return;
     };
@@ -35,8 +45,9 @@ fn visit(dir: &Path, files: &mut Vec<std::path::PathBuf>) {
 
 fn main() {
     let mut files = Vec::new();
-    visit(Path::new("src"), &mut files);
-    visit(Path::new("reference/src"), &mut files);
+    for root in ROOTS {
+        visit(Path::new(root), &mut files);
+    }
     files.sort();
     let mut h: u64 = 0xcbf29ce484222325;
     for f in &files {
@@ -61,7 +72,7 @@ fn main() {
     println!("cargo:rerun-if-changed=reference/src");
     println!("cargo:rustc-env=SPHMOOD_SOLVER_HASH={h:016x}");
     // AV-SPH results also depend on their own module.
-    let av = std::fs::read_to_string("src/av_sph.rs").unwrap_or_default();
+    let av = std::fs::read_to_string(AV).unwrap_or_default();
     let av: String = av
         .split("#[cfg(test)]")
         .next()
@@ -75,6 +86,6 @@ fn main() {
         h ^= u64::from(b);
         h = h.wrapping_mul(0x100000001b3);
     }
-    println!("cargo:rerun-if-changed=src/av_sph.rs");
+    println!("cargo:rerun-if-changed={AV}");
     println!("cargo:rustc-env=SPHMOOD_AV_HASH={h:016x}");
 }

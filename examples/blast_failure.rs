@@ -5,11 +5,14 @@
 //! `cargo run --release --example blast_failure -- reports/blast-dmp-rho/cases/<case>.json`
 //! (the known failure: BWP1 random cubic with the paper's density-only DMP).
 
-use sphmood::mood::{MoodStats, forward_euler};
-use sphmood::physics::{IdealGas, Prim, Vect};
-use sphmood::sph_ale::{DmpVar, Motion, Particles, SchemeParams, SphAle};
+use sphmood::solver::mood::detectors::{DmpVar, MoodStats};
+use sphmood::solver::mood::{SphAleMood, forward_euler};
+use sphmood::solver::particles::{Motion, Particles};
+use sphmood::solver::physics::{IdealGas, Prim, Vect};
+use sphmood::solver::settings::SchemeParams;
+use sphmood::solver::sph_ale::SphAle;
+use sphmood::solver::time::ssp_rk3_step;
 use sphmood::study::StoredCase;
-use sphmood::time::ssp_rk3_step;
 
 fn main() -> Result<(), String> {
     let path = std::env::args()
@@ -61,16 +64,16 @@ fn main() -> Result<(), String> {
     for cfl in [0.3, 0.2, 0.15, 0.1] {
         let params = SchemeParams {
             cfl,
-            motion: Motion::Lagrangian,
             degree: 0,
-            cascade: vec![0],
+            cascade: Some(vec![0]),
             ..SchemeParams::default()
         };
-        let mut s = SphAle::<2>::new(gas, params)?;
+        let mut s = SphAle::<2>::new(gas, params.clone(), Motion::Lagrangian)?;
         let dt = s.time_step(&p);
         let mut stats = MoodStats::default();
         let stage = forward_euler(&mut s, &p, dt, &mut stats);
-        let step = ssp_rk3_step(&mut s, &p, dt, &mut stats);
+        let mut whole = SphAleMood::<2>::new(gas, params, Motion::Lagrangian)?;
+        let step = ssp_rk3_step(&mut whole, &p, dt);
         println!(
             "CFL {cfl}: dt = {dt:.4e}; one stage: {}; one SSP-RK3 step: {}",
             match &stage {
@@ -79,7 +82,7 @@ fn main() -> Result<(), String> {
             },
             match &step {
                 Ok(x) => format!("min p = {:.4e}", minp(x)),
-                Err((k, f)) => format!("FAILS at stage {k}: {f}"),
+                Err((k, f)) => format!("FAILS at {k}: {f}"),
             }
         );
     }
@@ -88,12 +91,11 @@ fn main() -> Result<(), String> {
     for dmp in [vec![DmpVar::Rho], vec![DmpVar::Rho, DmpVar::P]] {
         let params = SchemeParams {
             cfl: 0.3,
-            motion: Motion::Lagrangian,
             degree: 3,
             dmp_vars: dmp.clone(),
             ..SchemeParams::default()
         };
-        let mut s = SphAle::<2>::new(gas, params)?;
+        let mut s = SphAle::<2>::new(gas, params, Motion::Lagrangian)?;
         let dt = s.time_step(&p);
         let mut stats = MoodStats::default();
         let y1 = match forward_euler(&mut s, &p, dt, &mut stats) {

@@ -3,11 +3,14 @@
 
 fn main() {
     for (name, set) in [
-        ("polar", sphmood::disk::GeneratorSet::Polar),
-        ("random", sphmood::disk::GeneratorSet::Random { seed: 2016 }),
+        ("polar", sphmood::scene::disk::GeneratorSet::Polar),
+        (
+            "random",
+            sphmood::scene::disk::GeneratorSet::Random { seed: 2016 },
+        ),
     ] {
         let t = std::time::Instant::now();
-        let p = sphmood::disk::blast_disk_particles(&set, 74_651, 1.5).expect("disk");
+        let p = sphmood::scene::disk::blast_disk_particles(&set, 74_651, 1.5).expect("disk");
         let mean = p.volumes.iter().sum::<f64>() / p.volumes.len() as f64;
         let mut v: Vec<f64> = p.volumes.iter().map(|x| x / mean).collect();
         v.sort_by(f64::total_cmp);

@@ -6,8 +6,8 @@
 //! and the work-precision timing protocol excludes the warm-up and reports the
 //! spread of the repeats.
 
-use sphmood::run::RunOptions;
 use sphmood::study::extremes::{failure_reason, passed};
+use sphmood::study::run::RunOptions;
 use sphmood::study::{StoredCase, named_scene, run_case};
 
 fn quick(scene: &str, degree: usize, extra: &[&str]) -> StoredCase {

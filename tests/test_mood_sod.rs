@@ -3,17 +3,20 @@
 //! degree 0 is the base scheme bit for bit, and that it does not depend on the
 //! thread count.
 //!
-//! The stage-level checks drive [`sphmood::mood::forward_euler`] directly, stage by
+//! The stage-level checks drive [`sphmood::solver::mood::forward_euler`] directly, stage by
 //! stage of the SSP-RK3 scheme (SCHEME.md §2), because a run does not expose its
 //! stages.
 
 use serde_json::json;
-use sphmood::mood::{MoodStats, admissible, forward_euler};
-use sphmood::physics::IdealGas;
-use sphmood::run::{RunOptions, RunResult, run};
+use sphmood::scene::setup::build;
 use sphmood::scene::{Scene, scenes_dir};
-use sphmood::setup::build;
-use sphmood::sph_ale::{Particles, SchemeParams, SphAle};
+use sphmood::solver::mood::detectors::{MoodLoop, MoodStats, admissible};
+use sphmood::solver::mood::forward_euler;
+use sphmood::solver::particles::Particles;
+use sphmood::solver::physics::IdealGas;
+use sphmood::solver::settings::SchemeParams;
+use sphmood::solver::sph_ale::SphAle;
+use sphmood::study::run::{RunOptions, RunResult, run};
 
 /// A scene file of `studies/scenes/` with `--set` overrides.
 fn named(name: &str, sets: &[&str]) -> Scene {
@@ -34,7 +37,7 @@ fn solve<const D: usize>(scene: &Scene) -> RunResult<D> {
     r
 }
 
-/// `a·X + b·Y`, the SSP-RK3 combination of `sphmood::time` (no fixed particles here).
+/// `a·X + b·Y`, the SSP-RK3 combination of `sphmood::solver::time` (no fixed particles here).
 fn combine<const D: usize>(a: f64, x: &Particles<D>, b: f64, y: &Particles<D>) -> Particles<D> {
     let mut out = y.clone();
     for i in 0..out.len() {
@@ -96,17 +99,17 @@ impl Audit {
 /// could not or did not lower) ends the run and is recorded.
 fn audit(scene: &Scene, max_steps: usize) -> Audit {
     let gas = IdealGas::new(scene.gamma).unwrap();
-    let params = scene.scheme.params(scene.motion);
-    let mut scheme = SphAle::<1>::new(gas, params.clone()).unwrap();
+    let params = scene.scheme.clone();
+    let mut scheme = SphAle::<1>::new(gas, params.clone(), scene.motion).unwrap();
     // The parachute: the same scheme at degree 0. A particle that MOOD lowered to
     // degree 0 has only degree-0 faces (face degree = min(PPD_i, PPD_j)), so its
     // candidate is the parachute's bit for bit.
     let base_params = SchemeParams {
         degree: 0,
-        cascade: vec![0],
+        cascade: Some(vec![0]),
         ..params
     };
-    let mut base = SphAle::<1>::new(gas, base_params).unwrap();
+    let mut base = SphAle::<1>::new(gas, base_params, scene.motion).unwrap();
     let clock = base.clone();
     let mut out = Audit {
         min_rho: f64::INFINITY,
@@ -463,7 +466,7 @@ fn bounded_mood_loop_ends_within_d_max_plus_one_passes() {
             Scene::from_value(dip.clone()).unwrap(),
         ];
         let mut spike = dense_spike(true);
-        spike.scheme.mood_loop = sphmood::sph_ale::MoodLoop::Bounded;
+        spike.scheme.mood_loop = MoodLoop::Bounded;
         scenes.push(spike);
         scenes[1].scheme.cascade = scenes[0].scheme.cascade.clone();
         scenes[2].scheme.cascade = scenes[0].scheme.cascade.clone();

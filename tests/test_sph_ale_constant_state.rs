@@ -3,9 +3,9 @@
 //! round-off (SCHEME.md §2: what the flux-difference form guarantees).
 
 use serde_json::json;
-use sphmood::run::{RunOptions, run};
+use sphmood::scene::setup::build;
 use sphmood::scene::{Scene, scenes_dir};
-use sphmood::setup::build;
+use sphmood::study::run::{RunOptions, run};
 
 /// The uniform state every test here starts from: (ρ, u, v, p).
 const STATE: [f64; 4] = [1.3, 0.4, -0.25, 2.0];
@@ -44,7 +44,7 @@ fn max_deviation(s: &Scene) -> f64 {
     let r = run(s, p0, &RunOptions::default()).unwrap();
     assert!(r.summary.failure.is_none(), "{:?}", r.summary.failure);
     assert_eq!(r.summary.steps as usize, steps);
-    let gas = sphmood::physics::IdealGas::default();
+    let gas = sphmood::solver::physics::IdealGas::default();
     let mut dev: f64 = 0.0;
     for i in 0..r.particles.len() {
         let w = gas.to_prim(&r.particles.u(i));

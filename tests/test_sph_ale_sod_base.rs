@@ -4,12 +4,12 @@
 //! conservation, mirror symmetry, and independence of the thread count.
 
 use serde_json::json;
-use sphmood::analysis::lsq_order;
-use sphmood::physics::IdealGas;
-use sphmood::run::{RunOptions, RunResult, run};
+use sphmood::scene::setup::build;
 use sphmood::scene::{Scene, scenes_dir};
-use sphmood::setup::build;
-use sphmood::sph_ale::Particles;
+use sphmood::solver::particles::Particles;
+use sphmood::solver::physics::IdealGas;
+use sphmood::study::analysis::lsq_order;
+use sphmood::study::run::{RunOptions, RunResult, run};
 use sphmood::study::run_case;
 
 /// The Sod T1 scene file with `--set` overrides.

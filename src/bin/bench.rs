@@ -40,13 +40,14 @@
 use clap::Parser;
 use serde::Serialize;
 use serde_json::json;
-use sphmood::mood::MoodStats;
-use sphmood::physics::{IdealGas, Prim, Vect};
-use sphmood::provenance::Provenance;
 use sphmood::scene::Scene;
-use sphmood::setup;
-use sphmood::sph_ale::{Motion, Particles, SphAle, Work};
-use sphmood::time::ssp_rk3_step;
+use sphmood::scene::setup;
+use sphmood::solver::mood::SphAleMood;
+use sphmood::solver::mood::detectors::MoodStats;
+use sphmood::solver::particles::{Motion, Particles, Work};
+use sphmood::solver::physics::{IdealGas, Prim, Vect};
+use sphmood::solver::time::{Scheme, ssp_rk3_step};
+use sphmood::study::provenance::Provenance;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -262,19 +263,18 @@ fn median(v: &[f64]) -> f64 {
 
 /// Steps `p` by `steps` SSP-RK3 steps of the CFL time step.
 fn advance(
-    scheme: &mut SphAle<2>,
+    scheme: &mut SphAleMood<2>,
     p: &Particles<2>,
     steps: usize,
-    stats: &mut MoodStats,
 ) -> Result<Particles<2>, String> {
     let mut q = p.clone();
     for k in 0..steps {
-        let dt = scheme.time_step(&q);
+        let dt = scheme.time_step(&q)?;
         if !(dt.is_finite() && dt > 0.0) {
             return Err(format!("step {}: time step is {dt:e}", k + 1));
         }
-        q = ssp_rk3_step(scheme, &q, dt, stats)
-            .map_err(|(stage, f)| format!("step {}, stage {stage}: {f}", k + 1))?;
+        q = ssp_rk3_step(scheme, &q, dt)
+            .map_err(|(stage, f)| format!("step {}, {stage}: {f}", k + 1))?;
     }
     Ok(q)
 }
@@ -294,27 +294,27 @@ fn measure(
     if field == Field::Wave {
         overlay_density(&mut p, &gas);
     }
-    let mut scheme = SphAle::<2>::new(gas, sc.scheme.params(sc.motion))?;
-    let mut warm = MoodStats::default();
-    let p0 = advance(&mut scheme, &p, 1, &mut warm).map_err(|e| format!("warm-up: {e}"))?;
-    scheme.work = Work::default();
+    let mut scheme = SphAleMood::<2>::new(gas, sc.scheme.clone(), sc.motion)?;
+    let p0 = advance(&mut scheme, &p, 1).map_err(|e| format!("warm-up: {e}"))?;
+    scheme.op.work = Work::default();
+    scheme.stats = MoodStats::default();
     let mut times = Vec::with_capacity(repeats);
     let mut first: Option<(Work, MoodStats)> = None;
     for r in 0..repeats {
         let mut s = scheme.clone();
-        let mut stats = MoodStats::default();
         let start = Instant::now();
-        let end = advance(&mut s, &p0, steps, &mut stats)?;
+        let end = advance(&mut s, &p0, steps)?;
+        let stats = s.stats.clone();
         times.push(start.elapsed().as_secs_f64());
         drop(end);
         match &first {
-            None => first = Some((s.work, stats)),
+            None => first = Some((s.op.work, stats)),
             Some((w, st)) => {
-                if *w != s.work || *st != stats {
+                if *w != s.op.work || *st != stats {
                     return Err(format!(
                         "repeat {}: work counters or MOOD statistics differ from repeat 1 ({:?} vs {:?}); the step is not deterministic",
                         r + 1,
-                        s.work,
+                        s.op.work,
                         w
                     ));
                 }

@@ -3,8 +3,8 @@
 //! `reports/`.
 
 use clap::{Parser, Subcommand};
-use sphmood::run::RunOptions;
 use sphmood::study;
+use sphmood::study::run::RunOptions;
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -7,9 +7,9 @@
 
 use super::{StoredCase, named_scene, reports_dir, sci};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save, save_png};
-use crate::provenance::Provenance;
-use crate::sph_ale::DmpVar;
-use crate::store::CaseStore;
+use crate::solver::mood::detectors::DmpVar;
+use crate::study::provenance::Provenance;
+use crate::study::store::CaseStore;
 use sphmood_reference::radial::{RadialProblem, RadialSolution};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -128,8 +128,8 @@ pub struct RadialColumns {
 impl RadialColumns {
     /// The columns of 2D particles (fixed ones included) for an ideal gas.
     pub fn from_particles(
-        p: &crate::sph_ale::Particles<2>,
-        gas: &crate::physics::IdealGas,
+        p: &crate::solver::particles::Particles<2>,
+        gas: &crate::solver::physics::IdealGas,
     ) -> Self {
         let mut c = Self::default();
         for i in 0..p.len() {
@@ -303,7 +303,7 @@ fn detector(scene: &crate::scene::Scene) -> (String, Detector) {
     } else {
         format!("DMP on {}", vars.join(", "))
     };
-    let cascade = s.params(scene.motion).cascade;
+    let cascade = s.cascade();
     let text = format!(
         "MOOD with PAD, {dmp}, plateau ε_P = {:e} (absolute), cascade {}",
         s.plateau_eps,

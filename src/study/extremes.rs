@@ -9,8 +9,8 @@
 //! cap (a collapsing time step) fails too, with the step count and the last `dt`.
 
 use super::{StoredCase, cached_case, named_scene, reports_dir, sci};
-use crate::provenance::Provenance;
-use crate::store::CaseStore;
+use crate::study::provenance::Provenance;
+use crate::study::store::CaseStore;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 

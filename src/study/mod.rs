@@ -2,20 +2,27 @@
 //! gates. `run_case` is the one place that turns a scene into a finished,
 //! measured case; every study and the `study run` command use it.
 
+pub mod analysis;
+pub mod exact;
+pub mod output;
+pub mod provenance;
+pub mod run;
+pub mod store;
+
 pub mod blast;
 pub mod extremes;
 pub mod ringleb;
 pub mod sod;
 pub mod work_precision;
 
-use crate::analysis::{Norms, weighted_norms};
-use crate::exact;
-use crate::physics::IdealGas;
-use crate::provenance::Provenance;
-use crate::run::{RunOptions, RunSummary, run};
+use crate::scene::setup::build;
 use crate::scene::{Initial, Scene};
-use crate::setup::build;
-use crate::sph_ale::Particles;
+use crate::solver::particles::Particles;
+use crate::solver::physics::IdealGas;
+use crate::solver::time::RunSummary;
+use crate::study::analysis::{Norms, weighted_norms};
+use crate::study::provenance::Provenance;
+use crate::study::run::{RunOptions, run};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -171,14 +178,14 @@ pub fn write_run_dir(dir: &Path, scene: &Scene, case: &CaseOutput) -> Result<Vec
     let csv = dir.join("particles.csv");
     let mut written = vec![csv.clone()];
     match &case.particles {
-        DynParticles::One(p) => crate::output::write_particles_csv(&csv, p, &gas)?,
-        DynParticles::Two(p) => crate::output::write_particles_csv(&csv, p, &gas)?,
+        DynParticles::One(p) => crate::study::output::write_particles_csv(&csv, p, &gas)?,
+        DynParticles::Two(p) => crate::study::output::write_particles_csv(&csv, p, &gas)?,
     }
     if scene.output.vtk {
         let vtk = dir.join("particles.vtk");
         match &case.particles {
-            DynParticles::One(p) => crate::output::write_vtk(&vtk, p, &gas)?,
-            DynParticles::Two(p) => crate::output::write_vtk(&vtk, p, &gas)?,
+            DynParticles::One(p) => crate::study::output::write_vtk(&vtk, p, &gas)?,
+            DynParticles::Two(p) => crate::study::output::write_vtk(&vtk, p, &gas)?,
         }
         written.push(vtk);
     }
@@ -279,7 +286,7 @@ impl StoredCase {
 /// plotting or study code), so editing a report does not force a rerun but any
 /// change to the numerics does.
 pub fn cached_case(
-    store: &crate::store::CaseStore,
+    store: &crate::study::store::CaseStore,
     id: &str,
     scene: &Scene,
     keep_profile: bool,
@@ -293,7 +300,7 @@ pub fn cached_case(
 fn case_fingerprint(scene: &Scene, code: &str, keep_profile: bool) -> Result<String, String> {
     let scene_json = serde_json::to_string(scene).map_err(|e| e.to_string())?;
     let tag = if keep_profile { "profile" } else { "" };
-    Ok(crate::store::fingerprint(&[&scene_json, code, tag]))
+    Ok(crate::study::store::fingerprint(&[&scene_json, code, tag]))
 }
 
 fn code_hash(scene: &Scene) -> &'static str {
@@ -308,7 +315,7 @@ fn code_hash(scene: &Scene) -> &'static str {
 /// code, or by the solver hash `alt_code`: the second value is then true);
 /// never runs anything.
 pub fn stored_case(
-    store: &crate::store::CaseStore,
+    store: &crate::study::store::CaseStore,
     id: &str,
     scene: &Scene,
     keep_profile: bool,
@@ -334,7 +341,7 @@ pub fn stored_case(
 /// reusing results of an earlier code version that the caller has shown to give
 /// the same numbers; reports must say which cases were reused that way.
 pub fn cached_case_from(
-    store: &crate::store::CaseStore,
+    store: &crate::study::store::CaseStore,
     id: &str,
     scene: &Scene,
     keep_profile: bool,
@@ -386,7 +393,7 @@ pub const AV_HASH: &str = env!("SPHMOOD_AV_HASH");
 /// Formats an optional number in scientific notation, "n/a" when absent.
 pub fn sci(x: Option<f64>) -> String {
     match x {
-        Some(v) if v.is_finite() => crate::analysis::fmt_sci(v, 3),
+        Some(v) if v.is_finite() => crate::study::analysis::fmt_sci(v, 3),
         _ => "n/a".into(),
     }
 }

@@ -8,10 +8,10 @@
 //! study file.
 
 use super::{StoredCase, named_scene, reports_dir, sci};
-use crate::analysis::{LsqOrder, fmt_opt, lsq_order, observed_order};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save};
-use crate::provenance::Provenance;
-use crate::store::CaseStore;
+use crate::study::analysis::{LsqOrder, fmt_opt, lsq_order, observed_order};
+use crate::study::provenance::Provenance;
+use crate::study::store::CaseStore;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

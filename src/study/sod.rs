@@ -7,11 +7,11 @@
 //! `reports/sod/results.csv`.
 
 use super::{Profile, StoredCase, cached_case, named_scene, reports_dir, sci};
-use crate::analysis::{fmt_opt, lsq_order};
-use crate::exact::Riemann;
 use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save};
-use crate::provenance::Provenance;
-use crate::store::CaseStore;
+use crate::study::analysis::{fmt_opt, lsq_order};
+use crate::study::exact::Riemann;
+use crate::study::provenance::Provenance;
+use crate::study::store::CaseStore;
 use std::fmt::Write as _;
 use std::path::Path;
 

@@ -13,9 +13,9 @@
 
 use super::{named_scene, reports_dir, run_case, sci};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save};
-use crate::provenance::Provenance;
-use crate::run::RunOptions;
-use crate::store::{CaseStore, fingerprint};
+use crate::study::provenance::Provenance;
+use crate::study::run::RunOptions;
+use crate::study::store::{CaseStore, fingerprint};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::PathBuf;

@@ -1,10 +1,10 @@
 //! The SPH-ALE scheme of Vila in flux-difference form (paper eq. 3–5, SCHEME.md §2)
 //! with MLS Taylor reconstruction at the pair midpoints (paper eq. 10, SCHEME.md §3).
 //!
-//! One call of [`SphAle::forward_euler`] computes a forward-Euler candidate from a
+//! [`SphAle`] computes the pieces of a forward-Euler candidate from a
 //! stage's start state for a given per-particle polynomial degree (PPD) map and
 //! recomputes only what a lowered degree changes; the a posteriori MOOD pass
-//! ([`crate::mood`]) drives it. [`crate::time`] combines stages into SSP-RK3.
+//! ([`crate::solver::mood`]) drives it. [`crate::solver::time`] combines stages into SSP-RK3.
 //!
 //! Sign conventions (SCHEME.md §2): `n_ij = (r_j − r_i)/|r_j − r_i|`,
 //! `∇W_ij = |∇W_ij| n_ij`, `G_ij` is the flux from i to j through
@@ -17,282 +17,14 @@
 //! d r_i/dt      =   w_i                                    (eq. 5)
 //! ```
 
-use crate::flux::{FluxKind, NumericalFlux};
-use crate::kernel::{CubicSpline, Kernel};
-use crate::mls::{self, MlsOperator, MlsSettings};
-use crate::neighbors::PairList;
-use crate::physics::{Cons, IdealGas, Vect};
+use crate::solver::flux::NumericalFlux;
+use crate::solver::kernel::{CubicSpline, Kernel};
+use crate::solver::mls::{self, MlsOperator, MlsSettings};
+use crate::solver::neighbors::PairList;
+use crate::solver::particles::{Motion, Particles, Work};
+use crate::solver::physics::{Cons, IdealGas, Vect};
+use crate::solver::settings::{ReconVars, SchemeParams};
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
-
-/// How particles move (SCHEME.md §2).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum Motion {
-    /// Particles move with the Shepard-smoothed fluid velocity (eq. 5).
-    #[default]
-    Lagrangian,
-    /// Particles are fixed (`w = 0`); geometry and MLS operators are computed once.
-    Eulerian,
-}
-
-/// Which variables the MLS reconstruction acts on (SCHEME.md §3).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum ReconVars {
-    /// Conservative `(ρ, ρu, ρE)`, as in the paper (default).
-    #[default]
-    Conservative,
-    /// Primitive `(ρ, u, p)`.
-    Primitive,
-}
-
-/// Variables the DMP detector bounds (paper eq. 16 uses the density).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum DmpVar {
-    /// Density `ρ`.
-    Rho,
-    /// Pressure `p`.
-    P,
-}
-
-/// Which candidates the MOOD loop examines again after a neighbour's degree was
-/// lowered (SCHEME.md §4, step 2; see `docs/scenes.md`, `scheme.mood_loop`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum MoodLoop {
-    /// The paper's loop (§3.1): every candidate that changed is examined again,
-    /// so every accepted state passed the whole detector chain. It terminates
-    /// (each particle is lowered at most `d_max` times: at most `1 + d_max·N`
-    /// passes) but has no bound of `d_max + 1` passes: a neighbour whose
-    /// candidate changed can fail at a later pass.
-    #[default]
-    Recheck,
-    /// Bounded loop: pass `p` examines only the particles lowered at pass `p − 1`;
-    /// a candidate that changed only because a neighbour was lowered is kept
-    /// without a new examination (counted as `unchecked`; the end-of-stage
-    /// admissibility check still applies). With the schedule rule the loop ends
-    /// after at most `len(cascade)` passes (`d_max + 1` for the default cascade,
-    /// fewer for a shorter one).
-    Bounded,
-}
-
-impl MoodLoop {
-    /// True for the default (used to keep default scenes' serialisation unchanged).
-    pub fn is_default(&self) -> bool {
-        *self == MoodLoop::default()
-    }
-}
-
-/// Settings of the SPH-ALE / SPH-MOOD-MLS scheme. Each field's range is checked by
-/// [`SchemeParams::validate`].
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SchemeParams {
-    /// Smoothing-length factor σ in `h_i = σ V_i^(1/D)` (paper eq. 7); default 2, range (0, 10].
-    pub sigma: f64,
-    /// CFL number in `dt = CFL · min h_i/(c_i + |u_i|)`, measured against `h` (twice
-    /// the particle spacing for σ = 2); default 0.3, range (0, 10].
-    pub cfl: f64,
-    /// Numerical flux; default Rusanov.
-    pub flux: FluxKind,
-    /// Particle motion; default Lagrangian.
-    pub motion: Motion,
-    /// Maximal reconstruction degree `d_max` (0 = Vila's base scheme), 0–3.
-    pub degree: usize,
-    /// A posteriori MOOD limiting on/off (default on).
-    pub mood: bool,
-    /// Degree cascade of MOOD, strictly decreasing, ending at 0 (default `[3, 2, 1, 0]`
-    /// truncated to `degree`).
-    pub cascade: Vec<usize>,
-    /// Which changed candidates the MOOD loop examines again (default: all).
-    pub mood_loop: MoodLoop,
-    /// Variables bounded by the DMP detector (default `[rho]`).
-    pub dmp_vars: Vec<DmpVar>,
-    /// Plateau threshold ε_P, an **absolute** difference (paper: 1e−15); ≥ 0.
-    pub plateau_eps: f64,
-    /// Reconstructed variables (default conservative).
-    pub reconstruct: ReconVars,
-    /// MLS stencil radius in units of `h_i` (SCHEME.md §3: default 1), range (0, 2].
-    pub mls_radius: f64,
-    /// MLS weight shape parameter `s_x` (paper eq. 14: 1).
-    pub mls_shape: f64,
-    /// Smallest accepted reciprocal condition number of a weighted MLS design matrix;
-    /// a worse fit caps the particle's degree.
-    pub mls_rcond: f64,
-}
-
-impl Default for SchemeParams {
-    fn default() -> Self {
-        Self {
-            sigma: 2.0,
-            cfl: 0.3,
-            flux: FluxKind::Rusanov,
-            motion: Motion::Lagrangian,
-            degree: 0,
-            mood: true,
-            cascade: vec![3, 2, 1, 0],
-            mood_loop: MoodLoop::Recheck,
-            dmp_vars: vec![DmpVar::Rho],
-            plateau_eps: 1e-15,
-            reconstruct: ReconVars::Conservative,
-            mls_radius: 1.0,
-            mls_shape: 1.0,
-            mls_rcond: MlsSettings::default().rcond_min,
-        }
-    }
-}
-
-impl SchemeParams {
-    /// Checks every field against its documented range; the error names the field.
-    pub fn validate(&self) -> Result<(), String> {
-        let range = |name: &str, v: f64, lo: f64, hi: f64| {
-            if v.is_finite() && v > lo && v <= hi {
-                Ok(())
-            } else {
-                Err(format!("scheme.{name}: must be in ({lo}, {hi}], got {v}"))
-            }
-        };
-        range("sigma", self.sigma, 0.0, 10.0)?;
-        range("cfl", self.cfl, 0.0, 10.0)?;
-        range("mls_radius", self.mls_radius, 0.0, 2.0)?;
-        range("mls_shape", self.mls_shape, 0.0, 10.0)?;
-        if self.degree > 3 {
-            return Err(format!(
-                "scheme.degree: must be 0, 1, 2 or 3, got {}",
-                self.degree
-            ));
-        }
-        if !(self.plateau_eps.is_finite() && self.plateau_eps >= 0.0) {
-            return Err(format!(
-                "scheme.plateau_eps: must be finite and >= 0, got {}",
-                self.plateau_eps
-            ));
-        }
-        if !(self.mls_rcond.is_finite() && self.mls_rcond > 0.0 && self.mls_rcond < 1.0) {
-            return Err(format!(
-                "scheme.mls_rcond: must be in (0, 1), got {}",
-                self.mls_rcond
-            ));
-        }
-        let c = &self.cascade;
-        if c.is_empty() || *c.last().unwrap() != 0 || c.windows(2).any(|w| w[0] <= w[1]) || c[0] > 3
-        {
-            return Err(format!(
-                "scheme.cascade: must be strictly decreasing degrees in 0..=3 ending with 0, got {c:?}"
-            ));
-        }
-        Ok(())
-    }
-
-    /// The next lower degree of the cascade below `d` (0 if none).
-    pub fn lower(&self, d: usize) -> usize {
-        self.cascade.iter().copied().find(|&c| c < d).unwrap_or(0)
-    }
-}
-
-/// Particles in struct-of-arrays form: positions `r_i`, volumes `V_i`, the
-/// volume-integrated conservative state `V_i U_i`, and which particles are fixed
-/// (ghosts: state and position held, never updated).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Particles<const D: usize> {
-    /// Positions `r_i`.
-    pub pos: Vec<Vect<D>>,
-    /// Volumes `V_i`.
-    pub vol: Vec<f64>,
-    /// Totals `V_i U_i` (mass, momentum, total energy).
-    pub q: Vec<Cons<D>>,
-    /// Fixed (ghost) particles.
-    pub fixed: Vec<bool>,
-}
-
-impl<const D: usize> Particles<D> {
-    /// Number of particles (ghosts included).
-    pub fn len(&self) -> usize {
-        self.pos.len()
-    }
-
-    /// True when there are no particles.
-    pub fn is_empty(&self) -> bool {
-        self.pos.is_empty()
-    }
-
-    /// State per unit volume `U_i = (V_i U_i)/V_i`.
-    pub fn u(&self, i: usize) -> Cons<D> {
-        self.q[i] * (1.0 / self.vol[i])
-    }
-
-    /// Smoothing length `h_i = σ V_i^(1/D)` (paper eq. 7).
-    pub fn h(&self, i: usize, sigma: f64) -> f64 {
-        sigma * self.vol[i].powf(1.0 / D as f64)
-    }
-
-    /// Sum of `V_i U_i` over the non-fixed particles (mass, momentum, energy).
-    pub fn totals(&self) -> Cons<D> {
-        let mut t = Cons::zero();
-        for (q, f) in self.q.iter().zip(&self.fixed) {
-            if !f {
-                t += *q;
-            }
-        }
-        t
-    }
-}
-
-/// Number of monomials of total degree ≤ `degree` in `D` dimensions (table lookup
-/// for the hot path; equals [`mls::basis_len`]).
-#[inline]
-pub fn basis_len(dim: usize, degree: usize) -> usize {
-    const T: [[usize; 4]; 4] = [[1, 1, 1, 1], [1, 2, 3, 4], [1, 3, 6, 10], [1, 4, 10, 20]];
-    T[dim][degree]
-}
-
-/// Monomials `p_k(x)`, `k < m`, in the basis order of [`mls`] (by total degree,
-/// then with the first coordinate's power decreasing); `out[0] = 0` because the
-/// constant term of the reconstruction is the particle's own value.
-#[inline]
-pub fn monomials<const D: usize>(x: &Vect<D>, m: usize, out: &mut [f64; 20]) {
-    out[0] = 0.0;
-    let mut k = 1;
-    // Powers x_d^e for e ≤ 3.
-    let mut pw = [[1.0f64; 4]; 3];
-    for d in 0..D {
-        pw[d][1] = x[d];
-        pw[d][2] = x[d] * x[d];
-        pw[d][3] = pw[d][2] * x[d];
-    }
-    'outer: for deg in 1..=3usize {
-        match D {
-            1 => {
-                if k >= m {
-                    break 'outer;
-                }
-                out[k] = pw[0][deg];
-                k += 1;
-            }
-            2 => {
-                for a in (0..=deg).rev() {
-                    if k >= m {
-                        break 'outer;
-                    }
-                    out[k] = pw[0][a] * pw[1][deg - a];
-                    k += 1;
-                }
-            }
-            _ => {
-                for a in (0..=deg).rev() {
-                    for b in (0..=deg - a).rev() {
-                        if k >= m {
-                            break 'outer;
-                        }
-                        out[k] = pw[0][a] * pw[1][b] * pw[2][deg - a - b];
-                        k += 1;
-                    }
-                }
-            }
-        }
-    }
-}
 
 /// Pair geometry and stencils of one particle configuration.
 #[derive(Clone, Debug)]
@@ -334,24 +66,6 @@ impl<const D: usize> Geometry<D> {
     }
 }
 
-/// Work counters (machine-independent cost).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Work {
-    /// Pair flux evaluations (a MOOD recomputation counts again).
-    pub flux_evaluations: u64,
-    /// Stencil-point evaluations in MLS fits and coefficient sums.
-    pub stencil_evaluations: u64,
-    /// Pair-geometry evaluations (kernel gradients) when building a geometry.
-    pub geometry_evaluations: u64,
-}
-
-impl Work {
-    /// Total neighbour evaluations: the sum of the three counters.
-    pub fn neighbour_evaluations(&self) -> u64 {
-        self.flux_evaluations + self.stencil_evaluations + self.geometry_evaluations
-    }
-}
-
 /// The SPH-ALE operator: settings, the gas, and cached geometry for fixed particles.
 #[derive(Clone, Debug)]
 pub struct SphAle<const D: usize> {
@@ -359,6 +73,10 @@ pub struct SphAle<const D: usize> {
     pub gas: IdealGas,
     /// Scheme settings.
     pub params: SchemeParams,
+    /// How the particles move.
+    pub motion: Motion,
+    /// The MOOD degree cascade resolved from the settings.
+    pub cascade: Vec<usize>,
     mls: MlsSettings,
     cached: Option<Geometry<D>>,
     /// Work done so far.
@@ -386,8 +104,8 @@ pub struct StageStart<const D: usize> {
 }
 
 impl<const D: usize> SphAle<D> {
-    /// A scheme with validated settings.
-    pub fn new(gas: IdealGas, params: SchemeParams) -> Result<Self, String> {
+    /// A scheme with validated settings for particles that move as `motion`.
+    pub fn new(gas: IdealGas, params: SchemeParams, motion: Motion) -> Result<Self, String> {
         params.validate()?;
         let mls = MlsSettings {
             shape: params.mls_shape,
@@ -395,11 +113,18 @@ impl<const D: usize> SphAle<D> {
         };
         Ok(Self {
             gas,
+            cascade: params.cascade(),
             params,
+            motion,
             mls,
             cached: None,
             work: Work::default(),
         })
+    }
+
+    /// The next lower degree of the cascade below `d` (0 if none).
+    pub fn lower(&self, d: usize) -> usize {
+        self.cascade.iter().copied().find(|&c| c < d).unwrap_or(0)
     }
 
     /// Builds the pair geometry, stencils and DMP sets of a configuration.
@@ -450,7 +175,7 @@ impl<const D: usize> SphAle<D> {
         // fixed particles (ghosts have no ghost–ghost pairs) and R > 1 query the grid.
         let radius = self.params.mls_radius;
         let want = if self.params.degree > 0 {
-            basis_len(D, self.params.degree) + 1
+            mls::basis_len(D, self.params.degree) + 1
         } else {
             0
         };
@@ -559,7 +284,7 @@ impl<const D: usize> SphAle<D> {
     /// Prepares a stage: geometry (rebuilt unless particles are fixed), velocities,
     /// the degree-independent parts of the right-hand side.
     pub fn start_stage(&mut self, p: &Particles<D>) -> StageStart<D> {
-        let geom = match (self.params.motion, self.cached.take()) {
+        let geom = match (self.motion, self.cached.take()) {
             (Motion::Eulerian, Some(g)) => g,
             _ => self.build_geometry(p),
         };
@@ -580,7 +305,7 @@ impl<const D: usize> SphAle<D> {
                 })
                 .collect(),
         };
-        let w: Vec<Vect<D>> = match self.params.motion {
+        let w: Vec<Vect<D>> = match self.motion {
             Motion::Eulerian => vec![Vect::<D>::zeros(); n],
             Motion::Lagrangian => (0..n)
                 .into_par_iter()
@@ -601,7 +326,7 @@ impl<const D: usize> SphAle<D> {
                 })
                 .collect(),
         };
-        let dvol: Vec<f64> = match self.params.motion {
+        let dvol: Vec<f64> = match self.motion {
             Motion::Eulerian => vec![0.0; n],
             Motion::Lagrangian => (0..n)
                 .into_par_iter()
@@ -638,7 +363,7 @@ impl<const D: usize> SphAle<D> {
 
     /// Returns the geometry to the cache when particles are fixed.
     pub fn end_stage(&mut self, s: StageStart<D>) {
-        if self.params.motion == Motion::Eulerian {
+        if self.motion == Motion::Eulerian {
             self.cached = Some(s.geom);
         }
     }
@@ -661,7 +386,7 @@ impl<const D: usize> SphAle<D> {
         if k == 0 {
             return;
         }
-        let m = basis_len(D, k);
+        let m = mls::basis_len(D, k);
         let n = s.u.len();
         if s.coef[k].is_empty() {
             s.coef[k] = vec![Cons::zero(); n * m];
@@ -721,9 +446,9 @@ impl<const D: usize> SphAle<D> {
         if k == 0 || !s.have[k][i] {
             return v;
         }
-        let m = basis_len(D, k);
-        let mut t = [0.0; 20];
-        monomials::<D>(&(delta / s.geom.h[i]), m, &mut t);
+        let m = mls::basis_len(D, k);
+        let mut t = [0.0; mls::MAX_BASIS_LEN];
+        mls::basis_values::<D>(&(delta / s.geom.h[i]), m, &mut t);
         let c = &s.coef[k][i * m..(i + 1) * m];
         for kk in 1..m {
             v += c[kk] * t[kk];
@@ -837,7 +562,7 @@ impl<const D: usize> SphAle<D> {
 fn to_cons<const D: usize>(gas: &IdealGas, recon: ReconVars, x: &Cons<D>) -> Cons<D> {
     match recon {
         ReconVars::Conservative => *x,
-        ReconVars::Primitive => gas.to_cons(&crate::physics::Prim {
+        ReconVars::Primitive => gas.to_cons(&crate::solver::physics::Prim {
             rho: x.rho,
             vel: x.mom,
             p: x.energy,

@@ -7,7 +7,7 @@
 //! Results come in a fixed order (cell by cell, particle index within a cell), so
 //! everything built from them is independent of the number of threads.
 
-use crate::physics::Vect;
+use crate::solver::physics::Vect;
 use rayon::prelude::*;
 
 /// Particles binned into a dense grid of cells.

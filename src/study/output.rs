@@ -3,8 +3,8 @@
 //! Columns: `x,V,rho,u,p,e` in 1D and `x,y,V,rho,u,v,p,e` in 2D, where `e` is the
 //! specific internal energy `ε = p/((γ−1)ρ)`; fixed (ghost) particles are not written.
 
-use crate::physics::IdealGas;
-use crate::sph_ale::Particles;
+use crate::solver::particles::Particles;
+use crate::solver::physics::IdealGas;
 use std::io::Write;
 use std::path::Path;
 

@@ -37,7 +37,7 @@
 //! smoothing lengths come from the density the scheme uses; this smooths the
 //! initial jump of a Riemann problem over the kernel width.
 //!
-//! **Time integration.** SSP-RK3 in the Shu–Osher form of [`crate::time`] on
+//! **Time integration.** SSP-RK3 in the Shu–Osher form of [`crate::solver::time`] on
 //! `(r, u, e[, ρ])`, with
 //! `dt = CFL · min_i h_i / (c_i + |u_i| + 0.6 (α c_i + β max_j |μ_ij|))`: the
 //! core's advective bound extended by Monaghan's viscous signal term (Monaghan
@@ -76,96 +76,20 @@
 //!
 //! **Failures.** A non-finite or non-positive density or internal energy stops
 //! the run cleanly with `summary.failure` naming the step, stage, time, particle
-//! and state; the last accepted particles are returned (as in [`crate::run`]).
+//! and state; the last accepted particles are returned (as in [`crate::study::run`]).
 
-use crate::kernel::{CubicSpline, Kernel};
-use crate::neighbors::PairList;
-use crate::physics::{Cons, IdealGas, Vect};
-use crate::run::{Drift, RunOptions, RunResult, RunSummary};
-use crate::scene::{Layout, Scene};
-use crate::sph_ale::{Motion, Particles, Work};
+use crate::solver::kernel::{CubicSpline, Kernel};
+use crate::solver::neighbors::PairList;
+use crate::solver::particles::{Particles, Work};
+use crate::solver::physics::{Cons, IdealGas, Vect};
+use crate::solver::settings::{AvEdge, AvParams, DensityForm, SchemeParams};
+use crate::solver::time::Scheme;
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
-use std::time::Instant;
+use std::borrow::Cow;
 
-/// How the density is obtained (`scheme.av.density`; Monaghan 1992, §2).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum DensityForm {
-    /// `ρ_i = Σ_j m_j W_ij` including `j = i`; default.
-    #[default]
-    Summation,
-    /// `dρ_i/dt = Σ_j m_j (u_i − u_j)·∇_i W_ij`: `ρ` is integrated with the other
-    /// variables from the scene's initial density.
-    Continuity,
-}
-
-/// What lies beyond the edges of the particle cloud (`scheme.av.edge`); see the
-/// module documentation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum AvEdge {
-    /// Free-slip walls of mirror ghosts on the faces of the layout's box (needs a
-    /// `lattice`, `perturbed` or `zones` layout); default. Not added when the
-    /// scene has fixed particles of its own.
-    #[default]
-    Mirror,
-    /// Nothing: a free surface expanding into vacuum.
-    Vacuum,
-}
-
-/// Settings of the artificial-viscosity SPH scheme (Monaghan 1992, §4).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct AvParams {
-    /// Linear viscosity coefficient α (default 1), ≥ 0.
-    pub alpha: f64,
-    /// Quadratic viscosity coefficient β (default 2), ≥ 0.
-    pub beta: f64,
-    /// Singularity guard η² in units of `h_ij²` in `μ_ij` (default 0.01), ≥ 0.
-    pub eta2: f64,
-    /// Density form (default summation).
-    pub density: DensityForm,
-    /// Edge treatment (default mirror walls).
-    pub edge: AvEdge,
-    /// Include Monaghan's viscous signal term `0.6 (α c_i + β max_j |μ_ij|)` in the
-    /// time-step bound (default true). Without it the bound is the core's
-    /// `CFL · min h_i/(c_i + |u_i|)`.
-    pub viscous_dt: bool,
-}
-
-impl Default for AvParams {
-    fn default() -> Self {
-        Self {
-            alpha: 1.0,
-            beta: 2.0,
-            eta2: 0.01,
-            density: DensityForm::Summation,
-            edge: AvEdge::Mirror,
-            viscous_dt: true,
-        }
-    }
-}
-
-impl AvParams {
-    /// Range checks; the error names the field.
-    pub fn validate(&self) -> Result<(), String> {
-        for (name, v) in [
-            ("alpha", self.alpha),
-            ("beta", self.beta),
-            ("eta2", self.eta2),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("{name}: must be finite and >= 0, got {v}"));
-            }
-        }
-        Ok(())
-    }
-}
-
-/// The evolving variables of the scene's particles (fixed ones never change).
+/// The evolving variables of the particles (fixed ones never change).
 #[derive(Clone, Debug)]
-struct State<const D: usize> {
+pub struct State<const D: usize> {
     pos: Vec<Vect<D>>,
     vel: Vec<Vect<D>>,
     /// Specific internal energy `e`.
@@ -211,8 +135,9 @@ struct Bad {
     what: String,
 }
 
-/// The AV-SPH operator: settings, masses, fixed flags, walls, work done.
-struct AvSph<const D: usize> {
+/// The AV-SPH scheme: settings, masses, fixed flags, walls, work done, and what
+/// a step's first stage reuses from its time-step computation.
+pub struct AvSph<const D: usize> {
     gas: IdealGas,
     params: AvParams,
     sigma: f64,
@@ -222,6 +147,12 @@ struct AvSph<const D: usize> {
     /// The box whose faces are mirror walls (`None`: no walls).
     walls: Option<(Vect<D>, Vect<D>)>,
     work: Work,
+    /// The initial particles (fixed ones are returned as they are).
+    template: Particles<D>,
+    /// Smoothing lengths of the current step, held through its stages.
+    h: Vec<f64>,
+    /// Rates of the current step's first stage (from [`Scheme::time_step`]).
+    first: Option<Rates<D>>,
 }
 
 impl<const D: usize> AvSph<D> {
@@ -472,58 +403,6 @@ impl<const D: usize> AvSph<D> {
         }
         out
     }
-
-    /// Smallest density and pressure over the moving particles.
-    fn min_states(&self, y: &State<D>) -> (f64, f64) {
-        let gm1 = self.gas.gamma - 1.0;
-        (0..y.pos.len())
-            .filter(|&i| !self.fixed[i])
-            .fold((f64::INFINITY, f64::INFINITY), |(r, p), i| {
-                (r.min(y.rho[i]), p.min(gm1 * y.rho[i] * y.e[i]))
-            })
-    }
-}
-
-/// The box whose faces become mirror walls, from the scene layout.
-fn layout_box<const D: usize>(scene: &Scene) -> Result<(Vect<D>, Vect<D>), String> {
-    let (min, max): (Vec<f64>, Vec<f64>) = match &scene.particles {
-        Layout::Lattice { min, max, .. } | Layout::Perturbed { min, max, .. } => {
-            (min.clone(), max.clone())
-        }
-        Layout::Zones { zones } => {
-            let mut lo = vec![f64::INFINITY; D];
-            let mut hi = vec![f64::NEG_INFINITY; D];
-            for z in zones {
-                for k in 0..D.min(z.min.len()).min(z.max.len()) {
-                    lo[k] = lo[k].min(z.min[k]);
-                    hi[k] = hi[k].max(z.max[k]);
-                }
-            }
-            (lo, hi)
-        }
-        Layout::Csv { .. } | Layout::Disk { .. } => {
-            let name = if matches!(scene.particles, Layout::Csv { .. }) {
-                "csv"
-            } else {
-                "disk"
-            };
-            return Err(format!(
-                "scheme.av.edge: `mirror` needs a box for its walls (a `lattice`, `perturbed` or `zones` layout), got a `{name}` layout; use `vacuum`"
-            ));
-        }
-    };
-    if min.len() != D
-        || max.len() != D
-        || (0..D).any(|d| !(min[d].is_finite() && max[d].is_finite() && max[d] > min[d]))
-    {
-        return Err(format!(
-            "particles: the layout box needs {D} finite bounds with min < max on every axis, got {min:?} .. {max:?}"
-        ));
-    }
-    Ok((
-        Vect::<D>::from_column_slice(&min),
-        Vect::<D>::from_column_slice(&max),
-    ))
 }
 
 /// Mirror images `(image index, position, velocity factors)` of the moving
@@ -595,251 +474,202 @@ fn mirror_images<const D: usize>(
     out
 }
 
-fn validate_inputs<const D: usize>(scene: &Scene, initial: &Particles<D>) -> Result<(), String> {
-    if !(1..=3).contains(&D) {
-        return Err(format!(
-            "dimension: av-sph supports 1, 2 or 3 dimensions, got {D}"
-        ));
-    }
-    if scene.dimension != D {
-        return Err(format!(
-            "dimension: scene has {} but the particles are {D}D",
-            scene.dimension
-        ));
-    }
-    scene
-        .scheme
-        .av
-        .validate()
-        .map_err(|e| format!("scheme.av.{e}"))?;
-    for (name, v) in [("sigma", scene.scheme.sigma), ("cfl", scene.scheme.cfl)] {
-        if !(v.is_finite() && v > 0.0 && v <= 10.0) {
-            return Err(format!("scheme.{name}: must be in (0, 10], got {v}"));
-        }
-    }
-    if scene.motion != Motion::Lagrangian {
-        return Err(
-            "motion: av-sph moves particles with the fluid; only `lagrangian` is supported".into(),
-        );
-    }
-    if scene.time.steady.is_some() {
-        return Err("time.steady: av-sph runs are transient only (no steady-state rule)".into());
-    }
-    if !(scene.time.t_end.is_finite() && scene.time.t_end > 0.0) {
-        return Err(format!(
-            "time.t_end: must be finite and > 0, got {}",
-            scene.time.t_end
-        ));
-    }
-    let n = initial.len();
-    if initial.vol.len() != n || initial.q.len() != n || initial.fixed.len() != n {
-        return Err("initial particles: pos, vol, q and fixed must have the same length".into());
-    }
-    if initial.fixed.iter().all(|f| *f) {
-        return Err("initial particles: need at least one moving (non-fixed) particle".into());
-    }
-    Ok(())
-}
-
-/// The operator and the start state: masses, velocities, internal energies and
-/// densities of the scene's particles (summation densities at t = 0 when that
-/// form is used).
-fn prepare<const D: usize>(
-    scene: &Scene,
-    initial: &Particles<D>,
-) -> Result<(AvSph<D>, State<D>), String> {
-    validate_inputs(scene, initial)?;
-    let gas = IdealGas::new(scene.gamma).map_err(|e| format!("gamma: {e}"))?;
-    let params = scene.scheme.av.clone();
-    let n0 = initial.len();
-    let mut y = State {
-        pos: initial.pos.clone(),
-        vel: Vec::with_capacity(n0),
-        e: Vec::with_capacity(n0),
-        rho: Vec::with_capacity(n0),
-    };
-    let mut mass = Vec::with_capacity(n0);
-    for i in 0..n0 {
-        let (v, q) = (initial.vol[i], initial.q[i]);
-        if !(v.is_finite()
-            && v > 0.0
-            && q.is_finite()
-            && q.rho > 0.0
-            && y.pos[i].iter().all(|x| x.is_finite()))
-        {
+impl<const D: usize> AvSph<D> {
+    /// The scheme for `initial` with the settings `params` (`sigma`, `cfl`,
+    /// `av`), and its starting state. `walls` is the box whose faces are
+    /// mirror walls ([`AvEdge::Mirror`]; ignored for [`AvEdge::Vacuum`] and
+    /// when `initial` has fixed particles of its own); the caller finds it
+    /// from the layout.
+    pub fn new(
+        gas: IdealGas,
+        params: &SchemeParams,
+        walls: Option<(Vect<D>, Vect<D>)>,
+        initial: &Particles<D>,
+    ) -> Result<(Self, State<D>), String> {
+        if !(1..=3).contains(&D) {
             return Err(format!(
-                "initial particle {i}: needs finite position, volume > 0 and mass > 0, got V = {v:e}, q = {q:?}"
+                "dimension: av-sph supports 1, 2 or 3 dimensions, got {D}"
             ));
         }
-        let u = q.mom / q.rho;
-        let e = q.energy / q.rho - 0.5 * u.norm_squared();
-        if !(e.is_finite() && e > 0.0) {
-            return Err(format!(
-                "initial particle {i}: specific internal energy must be > 0, got {e:e}"
-            ));
+        params.av.validate().map_err(|e| format!("scheme.av.{e}"))?;
+        for (name, v) in [("sigma", params.sigma), ("cfl", params.cfl)] {
+            if !(v.is_finite() && v > 0.0 && v <= 10.0) {
+                return Err(format!("scheme.{name}: must be in (0, 10], got {v}"));
+            }
         }
-        mass.push(q.rho);
-        y.vel.push(u);
-        y.e.push(e);
-        y.rho.push(q.rho / v);
+        let n0 = initial.len();
+        if initial.vol.len() != n0 || initial.q.len() != n0 || initial.fixed.len() != n0 {
+            return Err(
+                "initial particles: pos, vol, q and fixed must have the same length".into(),
+            );
+        }
+        if initial.fixed.iter().all(|f| *f) {
+            return Err("initial particles: need at least one moving (non-fixed) particle".into());
+        }
+        let av = params.av.clone();
+        let mut y = State {
+            pos: initial.pos.clone(),
+            vel: Vec::with_capacity(n0),
+            e: Vec::with_capacity(n0),
+            rho: Vec::with_capacity(n0),
+        };
+        let mut mass = Vec::with_capacity(n0);
+        for i in 0..n0 {
+            let (v, q) = (initial.vol[i], initial.q[i]);
+            if !(v.is_finite()
+                && v > 0.0
+                && q.is_finite()
+                && q.rho > 0.0
+                && y.pos[i].iter().all(|x| x.is_finite()))
+            {
+                return Err(format!(
+                    "initial particle {i}: needs finite position, volume > 0 and mass > 0, got V = {v:e}, q = {q:?}"
+                ));
+            }
+            let u = q.mom / q.rho;
+            let e = q.energy / q.rho - 0.5 * u.norm_squared();
+            if !(e.is_finite() && e > 0.0) {
+                return Err(format!(
+                    "initial particle {i}: specific internal energy must be > 0, got {e:e}"
+                ));
+            }
+            mass.push(q.rho);
+            y.vel.push(u);
+            y.e.push(e);
+            y.rho.push(q.rho / v);
+        }
+        let walls = if av.edge == AvEdge::Mirror && !initial.fixed.iter().any(|f| *f) {
+            match walls {
+                Some(w) => Some(w),
+                None => {
+                    return Err(
+                        "scheme.av.edge: `mirror` needs the box of its walls; use `vacuum`".into(),
+                    );
+                }
+            }
+        } else {
+            None
+        };
+        let mut scheme = AvSph::<D> {
+            gas,
+            params: av,
+            sigma: params.sigma,
+            cfl: params.cfl,
+            mass,
+            fixed: initial.fixed.clone(),
+            walls,
+            work: Work::default(),
+            template: initial.clone(),
+            h: Vec::new(),
+            first: None,
+        };
+        let h0 = scheme.smoothing(&y.rho);
+        if scheme.params.density == DensityForm::Summation {
+            y.rho = scheme.summation(&y, &h0);
+        }
+        Ok((scheme, y))
     }
-    let walls = if params.edge == AvEdge::Mirror && !initial.fixed.iter().any(|f| *f) {
-        Some(layout_box::<D>(scene)?)
-    } else {
-        None
-    };
-    let mut scheme = AvSph::<D> {
-        gas,
-        params,
-        sigma: scene.scheme.sigma,
-        cfl: scene.scheme.cfl,
-        mass,
-        fixed: initial.fixed.clone(),
-        walls,
-        work: Work::default(),
-    };
-    let h0 = scheme.smoothing(&y.rho);
-    if scheme.params.density == DensityForm::Summation {
-        y.rho = scheme.summation(&y, &h0);
-    }
-    Ok((scheme, y))
 }
 
-/// Runs a scene with AV-SPH from `initial` (module documentation); called by
-/// [`crate::run::run`] when `scheme.name` is `av-sph`.
-///
-/// The returned particles have the layout of `initial`: positions,
-/// `vol[i] = m_i/ρ_i`, `q[i] = (m_i, m_i u_i, m_i (e_i + ½|u_i|²))`; fixed
-/// particles of the scene are returned unchanged. Work counters: kernel pair
-/// evaluations (pair list and density passes) in `geometry_evaluations`, force
-/// pair evaluations in `flux_evaluations`. `summary.ghosts` counts the scene's
-/// fixed particles plus the mirror ghosts at t = 0.
-pub fn run<const D: usize>(
-    scene: &Scene,
-    initial: Particles<D>,
-    opts: &RunOptions,
-) -> Result<RunResult<D>, String> {
-    let (mut scheme, mut y) = prepare(scene, &initial)?;
-    let n0 = initial.len();
-    let mut summary = RunSummary {
-        particles: initial.fixed.iter().filter(|f| !**f).count(),
-        ghosts: scheme
-            .extend(&y, &scheme.smoothing(&y.rho))
+fn describe(b: Bad) -> String {
+    format!("particle {} {}", b.particle, b.what)
+}
+
+impl<const D: usize> Scheme<D> for AvSph<D> {
+    type State = State<D>;
+
+    /// `dt = CFL · min_i h_i / signal_i` from the step's first-stage rates,
+    /// with `h_i` from the density at the step start (held through the step).
+    fn time_step(&mut self, y: &State<D>) -> Result<f64, String> {
+        let h = self.smoothing(&y.rho);
+        let r1 = self.rates(y, &h).map_err(describe)?;
+        let cfl = self.cfl;
+        let dt = (0..y.pos.len())
+            .filter(|&i| !self.fixed[i])
+            .map(|i| cfl * h[i] / r1.signal[i])
+            .fold(f64::INFINITY, f64::min);
+        self.h = h;
+        self.first = Some(r1);
+        Ok(dt)
+    }
+
+    fn stage(&mut self, stage: usize, y: &State<D>, dt: f64) -> Result<State<D>, String> {
+        let r = match (stage, self.first.take()) {
+            (1, Some(r1)) => r1,
+            _ => {
+                let h = std::mem::take(&mut self.h);
+                let r = self.rates(y, &h);
+                self.h = h;
+                r.map_err(describe)?
+            }
+        };
+        Ok(self.euler(y, &r, dt))
+    }
+
+    /// `X + b (Y − X)` (the Shu–Osher weights with `a = 1 − b`).
+    fn combine(&self, _a: f64, x: &State<D>, b: f64, y: State<D>) -> State<D> {
+        self.blend(x, b, y)
+    }
+
+    fn end_step(&mut self, mut next: State<D>) -> Result<State<D>, String> {
+        if self.params.density == DensityForm::Summation {
+            let h = std::mem::take(&mut self.h);
+            next.rho = self.summation(&next, &h);
+            self.h = h;
+        }
+        self.check(&next.pos, &next.vel, &next.e, &next.rho)
+            .map_err(describe)?;
+        Ok(next)
+    }
+
+    fn particles<'a>(&self, y: &'a State<D>) -> Cow<'a, Particles<D>> {
+        let mut out = self.template.clone();
+        for i in 0..out.len() {
+            if out.fixed[i] {
+                continue;
+            }
+            let m = self.mass[i];
+            let u = y.vel[i];
+            out.pos[i] = y.pos[i];
+            out.vol[i] = m / y.rho[i];
+            out.q[i] = Cons {
+                rho: m,
+                mom: u * m,
+                energy: m * (y.e[i] + 0.5 * u.norm_squared()),
+            };
+        }
+        Cow::Owned(out)
+    }
+
+    fn min_states(&self, y: &State<D>) -> (f64, f64) {
+        let gm1 = self.gas.gamma - 1.0;
+        (0..y.pos.len())
+            .filter(|&i| !self.fixed[i])
+            .fold((f64::INFINITY, f64::INFINITY), |(r, p), i| {
+                (r.min(y.rho[i]), p.min(gm1 * y.rho[i] * y.e[i]))
+            })
+    }
+
+    /// Moving particles, and fixed ones: the scene's own plus the mirror
+    /// ghosts of the state.
+    fn counts(&self, y: &State<D>) -> (usize, usize) {
+        let moving = self.fixed.iter().filter(|f| !**f).count();
+        let ghosts = self
+            .extend(y, &self.smoothing(&y.rho))
             .fixed
             .iter()
             .filter(|f| **f)
-            .count(),
-        dt_min: f64::INFINITY,
-        ..Default::default()
-    };
-    (summary.min_rho, summary.min_p) = scheme.min_states(&y);
-    let t_end = scene.time.t_end;
-    let bar = crate::run::progress_bar(opts, &scene.name);
-    let start = Instant::now();
-    let mut t = 0.0;
-    while t < t_end {
-        if summary.steps as usize >= scene.time.max_steps {
-            summary.hit_step_cap = true;
-            break;
-        }
-        let step = summary.steps + 1;
-        let fail = |stage: &str, dt: Option<f64>, b: Bad| {
-            let dts = dt.map(|d| format!(", dt = {d:.3e}")).unwrap_or_default();
-            format!(
-                "step {step}, {stage}, t = {t:.6e}{dts}: particle {} {}",
-                b.particle, b.what
-            )
-        };
-        let h = scheme.smoothing(&y.rho);
-        let r1 = match scheme.rates(&y, &h) {
-            Ok(r) => r,
-            Err(b) => {
-                summary.failure = Some(fail("stage 1", None, b));
-                break;
-            }
-        };
-        let cfl = scheme.cfl;
-        let mut dt = (0..n0)
-            .filter(|&i| !scheme.fixed[i])
-            .map(|i| cfl * h[i] / r1.signal[i])
-            .fold(f64::INFINITY, f64::min);
-        if !(dt.is_finite() && dt > 0.0) {
-            summary.failure = Some(format!(
-                "step {step}: t = {t:.6e}: time step is {dt:e} (non-finite or non-positive)"
-            ));
-            break;
-        }
-        // Land exactly on t_end; avoid a sliver step just before it.
-        if t + 1.000001 * dt >= t_end {
-            dt = t_end - t;
-        }
-        // SSP-RK3 (Shu–Osher), as in crate::time.
-        let y1 = scheme.euler(&y, &r1, dt);
-        let r2 = match scheme.rates(&y1, &h) {
-            Ok(r) => r,
-            Err(b) => {
-                summary.failure = Some(fail("stage 2", Some(dt), b));
-                break;
-            }
-        };
-        let y2 = scheme.blend(&y, 0.25, scheme.euler(&y1, &r2, dt));
-        let r3 = match scheme.rates(&y2, &h) {
-            Ok(r) => r,
-            Err(b) => {
-                summary.failure = Some(fail("stage 3", Some(dt), b));
-                break;
-            }
-        };
-        let mut next = scheme.blend(&y, 2.0 / 3.0, scheme.euler(&y2, &r3, dt));
-        if scheme.params.density == DensityForm::Summation {
-            next.rho = scheme.summation(&next, &h);
-        }
-        if let Err(b) = scheme.check(&next.pos, &next.vel, &next.e, &next.rho) {
-            summary.failure = Some(fail("end of step", Some(dt), b));
-            break;
-        }
-        y = next;
-        t = if dt == t_end - t { t_end } else { t + dt };
-        summary.steps += 1;
-        summary.dt_min = summary.dt_min.min(dt);
-        summary.dt_max = summary.dt_max.max(dt);
-        let (r, p) = scheme.min_states(&y);
-        summary.min_rho = summary.min_rho.min(r);
-        summary.min_p = summary.min_p.min(p);
-        if let Some(b) = &bar {
-            b.set_position((1000.0 * t / t_end) as u64);
-        }
+            .count();
+        (moving, ghosts)
     }
-    if let Some(b) = bar {
-        b.finish_and_clear();
+
+    fn work(&self) -> Work {
+        self.work
     }
-    summary.wall_s = start.elapsed().as_secs_f64();
-    summary.t_final = t;
-    if summary.steps == 0 {
-        summary.dt_min = 0.0;
+
+    fn supports_steady(&self) -> bool {
+        false
     }
-    let mut out = initial.clone();
-    for i in 0..n0 {
-        if out.fixed[i] {
-            continue;
-        }
-        let m = scheme.mass[i];
-        let u = y.vel[i];
-        out.pos[i] = y.pos[i];
-        out.vol[i] = m / y.rho[i];
-        out.q[i] = Cons {
-            rho: m,
-            mom: u * m,
-            energy: m * (y.e[i] + 0.5 * u.norm_squared()),
-        };
-    }
-    summary.work = scheme.work;
-    summary.neighbour_evaluations = scheme.work.neighbour_evaluations();
-    summary.drift = Drift::between(&initial.totals(), &out.totals());
-    Ok(RunResult {
-        particles: out,
-        summary,
-    })
 }
 
 #[cfg(test)]
@@ -865,6 +695,14 @@ mod tests {
             fixed: vec![false; n],
             walls,
             work: Work::default(),
+            template: Particles {
+                pos: vec![Vect::<D>::zeros(); n],
+                vol: vec![1.0; n],
+                q: vec![Cons::zero(); n],
+                fixed: vec![false; n],
+            },
+            h: Vec::new(),
+            first: None,
         }
     }
 
@@ -1106,99 +944,5 @@ mod tests {
             0.2,
         );
         assert!(imgs.is_empty());
-    }
-
-    fn scene(edit: impl FnOnce(&mut serde_json::Value)) -> Scene {
-        let mut v = json!({
-            "name": "t", "dimension": 1,
-            "particles": {"layout": "lattice", "min": [0.0], "max": [1.0], "n": 20},
-            "initial": {"type": "uniform", "state": [1.0, 0.0, 1.0]},
-            "scheme": {"name": "av-sph"},
-            "time": {"t_end": 0.1}
-        });
-        edit(&mut v);
-        Scene::from_value(v).unwrap()
-    }
-
-    #[test]
-    fn unsupported_settings_are_errors_naming_the_field() {
-        let cases: Vec<(Scene, &str)> = vec![
-            (scene(|v| v["motion"] = json!("eulerian")), "motion:"),
-            (
-                scene(|v| v["time"]["steady"] = json!({"tol": 1e-6})),
-                "time.steady:",
-            ),
-        ];
-        for (s, field) in cases {
-            let p = crate::setup::build::<1>(&s, None).unwrap();
-            let err = run(&s, p, &RunOptions::default()).unwrap_err();
-            assert!(err.starts_with(field), "{err}");
-        }
-        let s = scene(|_| {});
-        let mut p = crate::setup::build::<1>(&s, None).unwrap();
-        p.q[3].energy = 0.0;
-        let err = run(&s, p, &RunOptions::default()).unwrap_err();
-        assert!(err.starts_with("initial particle 3:"), "{err}");
-        let p = crate::setup::build::<1>(&s, None).unwrap();
-        let mut s2 = s.clone();
-        s2.scheme.cfl = 0.0;
-        assert!(
-            run(&s2, p.clone(), &RunOptions::default())
-                .unwrap_err()
-                .starts_with("scheme.cfl:")
-        );
-        s2 = s.clone();
-        s2.scheme.av.alpha = -1.0;
-        assert!(
-            run(&s2, p, &RunOptions::default())
-                .unwrap_err()
-                .starts_with("scheme.av.alpha:")
-        );
-    }
-
-    #[test]
-    fn scene_fixed_particles_are_held_and_replace_the_walls() {
-        // A 1D lattice at rest whose five end particles on each side are fixed: no
-        // walls are added, the fixed particles come back unchanged and act as the
-        // boundary (σ = 2 lattice sums are exact, so the gas stays at rest).
-        let mut s = scene(|v| v["particles"]["n"] = json!(64));
-        s.time.max_steps = 10;
-        let mut p = crate::setup::build::<1>(&s, None).unwrap();
-        for i in (0..5).chain(59..64) {
-            p.fixed[i] = true;
-        }
-        let r = run(&s, p.clone(), &RunOptions::default()).unwrap();
-        assert!(r.summary.failure.is_none(), "{:?}", r.summary.failure);
-        assert_eq!((r.summary.particles, r.summary.ghosts), (54, 10));
-        for i in 0..64 {
-            if p.fixed[i] {
-                assert_eq!(
-                    (r.particles.pos[i], r.particles.vol[i], r.particles.q[i]),
-                    (p.pos[i], p.vol[i], p.q[i])
-                );
-            } else {
-                assert!(
-                    r.particles.q[i].mom.norm() < 1e-14 * r.particles.q[i].rho,
-                    "particle {i}"
-                );
-            }
-        }
-    }
-
-    #[test]
-    fn mirror_needs_a_box_layout() {
-        let s = Scene::from_value(json!({
-            "name": "d", "dimension": 2,
-            "particles": {"layout": "disk", "radius": 1.0, "generators": 200, "set": "polar"},
-            "initial": {"type": "uniform", "state": [1.0, 0.0, 0.0, 1.0]},
-            "scheme": {"name": "av-sph"},
-            "time": {"t_end": 0.1}
-        }))
-        .unwrap();
-        let err = layout_box::<2>(&s).unwrap_err();
-        assert!(
-            err.starts_with("scheme.av.edge:") && err.contains("disk"),
-            "{err}"
-        );
     }
 }

@@ -224,7 +224,13 @@ impl<const N: usize> Linear for SVector<f64, N> {
 /// Number of monomials of total degree `≤ degree` in `dim` variables,
 /// `C(dim + degree, degree)` (the size `m` of the basis `p` of eq. 12).
 /// Saturates at `usize::MAX` for absurdly large arguments.
+#[inline]
 pub fn basis_len(dim: usize, degree: usize) -> usize {
+    // The solver's range (D ≤ 3, degree ≤ 3) is a table lookup (hot path).
+    const TABLE: [[usize; 4]; 4] = [[1, 1, 1, 1], [1, 2, 3, 4], [1, 3, 6, 10], [1, 4, 10, 20]];
+    if dim <= MAX_DIM && degree <= MAX_DEGREE {
+        return TABLE[dim][degree];
+    }
     let mut len: u128 = 1;
     for k in 1..=degree as u128 {
         // len = C(dim + k − 1, k − 1) → C(dim + k, k); the division is exact.
@@ -343,9 +349,14 @@ pub fn derivative_factor<const D: usize>(alpha: [usize; D], h: f64) -> f64 {
     })
 }
 
-/// Evaluates the first `m` basis monomials `p_k(x)` into `out[..m]`.
-/// Requires `1 ≤ D ≤ 3` and `m ≤ MAX_BASIS_LEN` (checked by every caller).
-fn eval_basis<const D: usize>(x: &SVector<f64, D>, m: usize, out: &mut [f64; MAX_BASIS_LEN]) {
+/// Evaluates the first `m` basis monomials `p_k(x)` (eq. 12, in the module's
+/// basis order) into `out[..m]`: the one definition of the basis, used by the
+/// fits ([`fit`]) and by the SPH-ALE reconstruction at pair midpoints (eq. 10).
+/// Requires `1 ≤ D ≤ 3` and `m ≤ MAX_BASIS_LEN` (debug-asserted; the hot path
+/// does not check).
+#[inline]
+pub fn basis_values<const D: usize>(x: &SVector<f64, D>, m: usize, out: &mut [f64; MAX_BASIS_LEN]) {
+    debug_assert!((1..=MAX_DIM).contains(&D) && m <= MAX_BASIS_LEN);
     let mut powers = [[1.0f64; MAX_DEGREE + 1]; MAX_DIM];
     for (a, pw) in powers.iter_mut().enumerate().take(D) {
         let xa = x[a];
@@ -392,7 +403,7 @@ pub fn taylor_weights<const D: usize>(
         ));
     }
     let mut t = [0.0; MAX_BASIS_LEN];
-    eval_basis(&(delta / h), basis_len(D, degree), &mut t);
+    basis_values(&(delta / h), basis_len(D, degree), &mut t);
     t[0] = 0.0;
     Ok(t)
 }
@@ -822,7 +833,7 @@ fn fit_validated<const D: usize>(
     // Step 2. Rows √w_j p(δ_j / h)ᵀ.
     let mut p = [0.0; MAX_BASIS_LEN];
     for (j, (d, &s)) in offsets.iter().zip(sw.iter()).enumerate() {
-        eval_basis(&(d / h), m, &mut p);
+        basis_values(&(d / h), m, &mut p);
         for k in 0..m {
             a[k * n + j] = s * p[k];
         }
@@ -1100,6 +1111,15 @@ mod tests {
         assert_eq!(basis_len(3, 3), 20);
         assert_eq!(basis_len(3, 0), 1);
         assert_eq!(basis_len(usize::MAX, 3), usize::MAX);
+        // The hot-path table agrees with C(dim + degree, degree) beyond it.
+        for dim in 0..=3usize {
+            for degree in 0..=3usize {
+                let binom = (1..=degree).fold(1usize, |acc, k| acc * (dim + k) / k);
+                assert_eq!(basis_len(dim, degree), binom, "dim {dim}, degree {degree}");
+            }
+        }
+        assert_eq!(basis_len(4, 2), 15);
+        assert_eq!(basis_len(2, 4), 15);
         assert_eq!(
             multi_indices::<2>(2).unwrap(),
             vec![[0, 0], [1, 0], [0, 1], [2, 0], [1, 1], [0, 2]]

@@ -7,8 +7,12 @@
 //! range. `--set key=value` overrides apply to the JSON before it is read, so they
 //! are checked the same way.
 
-use crate::flux::FluxKind;
-use crate::sph_ale::{DmpVar, MoodLoop, Motion, ReconVars, SchemeParams};
+pub mod disk;
+pub mod setup;
+
+pub use crate::solver::particles::Motion;
+pub use crate::solver::settings::{SchemeName, SchemeParams};
+pub use crate::solver::time::{ResidualVar, Steady, TimeSpec};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -174,170 +178,6 @@ pub enum Boundary {
     },
 }
 
-/// Which scheme a scene runs (`scheme.name`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum SchemeName {
-    /// SPH-ALE (degree 0: Vila's base scheme; degree ≥ 1: SPH-MOOD-MLS).
-    #[default]
-    SphAle,
-    /// Classical SPH with Monaghan's artificial viscosity.
-    AvSph,
-}
-
-/// Scheme settings as written in a scene; every field has a default.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SchemeSpec {
-    /// Scheme family.
-    pub name: SchemeName,
-    /// σ in `h = σ V^(1/D)`.
-    pub sigma: f64,
-    /// CFL number against `h`.
-    pub cfl: f64,
-    /// Numerical flux.
-    pub flux: FluxKind,
-    /// Maximal reconstruction degree 0–3.
-    pub degree: usize,
-    /// MOOD on/off.
-    pub mood: bool,
-    /// MOOD cascade (default: `[3,2,1,0]` truncated to `degree`).
-    pub cascade: Option<Vec<usize>>,
-    /// Which changed candidates MOOD examines again (`recheck`, default, or
-    /// `bounded`); omitted from the serialised scene when default, so stored
-    /// cases of default scenes keep their fingerprint.
-    #[serde(skip_serializing_if = "MoodLoop::is_default")]
-    pub mood_loop: MoodLoop,
-    /// DMP variables.
-    pub dmp_vars: Vec<DmpVar>,
-    /// Absolute plateau threshold.
-    pub plateau_eps: f64,
-    /// Reconstructed variables.
-    pub reconstruct: ReconVars,
-    /// MLS stencil radius in units of `h_i`.
-    pub mls_radius: f64,
-    /// MLS weight shape `s_x`.
-    pub mls_shape: f64,
-    /// Reciprocal condition threshold of MLS fits.
-    pub mls_rcond: f64,
-    /// AV-SPH settings (used when `name` is `av-sph`).
-    pub av: crate::av_sph::AvParams,
-}
-
-impl Default for SchemeSpec {
-    fn default() -> Self {
-        let p = SchemeParams::default();
-        Self {
-            name: SchemeName::SphAle,
-            sigma: p.sigma,
-            cfl: p.cfl,
-            flux: p.flux,
-            degree: p.degree,
-            mood: p.mood,
-            cascade: None,
-            mood_loop: p.mood_loop,
-            dmp_vars: p.dmp_vars,
-            plateau_eps: p.plateau_eps,
-            reconstruct: p.reconstruct,
-            mls_radius: p.mls_radius,
-            mls_shape: p.mls_shape,
-            mls_rcond: p.mls_rcond,
-            av: Default::default(),
-        }
-    }
-}
-
-impl SchemeSpec {
-    /// The solver settings for a motion.
-    pub fn params(&self, motion: Motion) -> SchemeParams {
-        let cascade = self
-            .cascade
-            .clone()
-            .unwrap_or_else(|| (0..=self.degree).rev().collect());
-        SchemeParams {
-            sigma: self.sigma,
-            cfl: self.cfl,
-            flux: self.flux,
-            motion,
-            degree: self.degree,
-            mood: self.mood,
-            cascade,
-            mood_loop: self.mood_loop,
-            dmp_vars: self.dmp_vars.clone(),
-            plateau_eps: self.plateau_eps,
-            reconstruct: self.reconstruct,
-            mls_radius: self.mls_radius,
-            mls_shape: self.mls_shape,
-            mls_rcond: self.mls_rcond,
-        }
-    }
-}
-
-/// When a run stops (`time`): at `t_end`, or at a steady state.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TimeSpec {
-    /// Final time (> 0); for a steady run, the time cap.
-    pub t_end: f64,
-    /// Steady-state stopping rule; absent for a transient run.
-    #[serde(default)]
-    pub steady: Option<Steady>,
-    /// Cap on the number of steps (reported if hit).
-    #[serde(default = "default_max_steps")]
-    pub max_steps: usize,
-}
-
-fn default_max_steps() -> usize {
-    10_000_000
-}
-
-/// The variable whose relative change measures the steady-state residual.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum ResidualVar {
-    /// Density `ρ` (default).
-    #[default]
-    Density,
-    /// Entropy function `s = p/ρ^γ`: insensitive to the isentropic acoustic
-    /// transients that dominate the density residual, and the variable of the
-    /// Ringleb error measure (eq. 17).
-    Entropy,
-}
-
-/// Steady-state rule: stop when the residual `r = max_i |φ_i^{n+1} − φ_i^n| / (dt |φ_i|)`
-/// of the chosen variable φ falls below `tol` (or below `tol · r_1` with `relative`,
-/// `r_1` the first step's residual), checked every step after `min_steps`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Steady {
-    /// Residual threshold (> 0).
-    pub tol: f64,
-    /// Residual variable (default density).
-    #[serde(default)]
-    pub variable: ResidualVar,
-    /// Measure `tol` relative to the first step's residual ("the residual dropped
-    /// by a factor 1/tol"), which makes one threshold fit every resolution and
-    /// degree; default false (absolute).
-    #[serde(default)]
-    pub relative: bool,
-    /// Steps before the rule is checked.
-    #[serde(default)]
-    pub min_steps: usize,
-    /// Round-off floor in units of ε (f64 machine epsilon) per step: the run also
-    /// counts as converged when `r · dt < floor_ulps · ε`, i.e. no particle's
-    /// variable changes by more than `floor_ulps` ulps in a step (relative). A
-    /// relative rule can ask for a threshold below what round-off in the flux
-    /// sums lets the residual reach (fine lattices, cubic Ringleb); this ends
-    /// such runs at the floor instead of at the step cap. Default 0 (no floor);
-    /// omitted from the stored scene when 0.
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub floor_ulps: f64,
-}
-
-fn is_zero(x: &f64) -> bool {
-    *x == 0.0
-}
-
 /// Output options.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
@@ -370,9 +210,10 @@ pub struct Scene {
     /// Motion (default Lagrangian).
     #[serde(default)]
     pub motion: Motion,
-    /// Scheme settings.
+    /// Scheme settings: the solver's own settings type, read straight from the
+    /// scene's `scheme` table.
     #[serde(default)]
-    pub scheme: SchemeSpec,
+    pub scheme: SchemeParams,
     /// Stopping rule.
     pub time: TimeSpec,
     /// Outputs.
@@ -731,13 +572,8 @@ impl Scene {
             }
         }
         self.scheme
-            .params(self.motion)
             .validate()
             .map_err(|e| format!("field `{}", e.replacen(": ", "`: ", 1)))?;
-        self.scheme
-            .av
-            .validate()
-            .map_err(|e| format!("field `scheme.av.{}", e.replacen(": ", "`: ", 1)))?;
         Ok(())
     }
 }

@@ -5,9 +5,9 @@
 //! A ghost boundary extends the lattice by `layers` spacings on every side; ghost
 //! particles are fixed and filled from the exact solution.
 
-use crate::physics::{Cons, IdealGas, Prim, Vect};
 use crate::scene::{Boundary, DiskSet, Initial, Layout, Scene};
-use crate::sph_ale::Particles;
+use crate::solver::particles::Particles;
+use crate::solver::physics::{Cons, IdealGas, Prim, Vect};
 use rand::{RngExt, SeedableRng};
 
 /// A pointwise exact solution `x ↦ [ρ, u, (v,) p]` used for initial and ghost states.
@@ -187,10 +187,10 @@ pub fn layout<const D: usize>(
                 return Err("particles.layout `disk` needs dimension 2".into());
             }
             let gs = match set {
-                DiskSet::Polar => crate::disk::GeneratorSet::Polar,
-                DiskSet::Random => crate::disk::GeneratorSet::Random { seed: *seed },
+                DiskSet::Polar => crate::scene::disk::GeneratorSet::Polar,
+                DiskSet::Random => crate::scene::disk::GeneratorSet::Random { seed: *seed },
             };
-            let tp = crate::disk::blast_disk_particles(&gs, *generators, *radius)?;
+            let tp = crate::scene::disk::blast_disk_particles(&gs, *generators, *radius)?;
             let pos = tp
                 .positions
                 .iter()
@@ -284,4 +284,47 @@ pub fn build<const D: usize>(
     let p = Particles { pos, vol, q, fixed };
     let _ = Cons::<D>::zero();
     Ok(p)
+}
+/// The box of a lattice-like layout (`lattice`, `perturbed`, `zones`): the faces
+/// that AV-SPH's mirror walls close ([`crate::solver::av_sph`]). Other layouts
+/// have no box, and the error says to use `scheme.av.edge = vacuum`.
+pub fn layout_box<const D: usize>(scene: &Scene) -> Result<(Vect<D>, Vect<D>), String> {
+    let (min, max): (Vec<f64>, Vec<f64>) = match &scene.particles {
+        Layout::Lattice { min, max, .. } | Layout::Perturbed { min, max, .. } => {
+            (min.clone(), max.clone())
+        }
+        Layout::Zones { zones } => {
+            let mut lo = vec![f64::INFINITY; D];
+            let mut hi = vec![f64::NEG_INFINITY; D];
+            for z in zones {
+                for k in 0..D.min(z.min.len()).min(z.max.len()) {
+                    lo[k] = lo[k].min(z.min[k]);
+                    hi[k] = hi[k].max(z.max[k]);
+                }
+            }
+            (lo, hi)
+        }
+        Layout::Csv { .. } | Layout::Disk { .. } => {
+            let name = if matches!(scene.particles, Layout::Csv { .. }) {
+                "csv"
+            } else {
+                "disk"
+            };
+            return Err(format!(
+                "scheme.av.edge: `mirror` needs a box for its walls (a `lattice`, `perturbed` or `zones` layout), got a `{name}` layout; use `vacuum`"
+            ));
+        }
+    };
+    if min.len() != D
+        || max.len() != D
+        || (0..D).any(|d| !(min[d].is_finite() && max[d].is_finite() && max[d] > min[d]))
+    {
+        return Err(format!(
+            "particles: the layout box needs {D} finite bounds with min < max on every axis, got {min:?} .. {max:?}"
+        ));
+    }
+    Ok((
+        Vect::<D>::from_column_slice(&min),
+        Vect::<D>::from_column_slice(&max),
+    ))
 }

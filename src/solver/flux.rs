@@ -6,7 +6,7 @@
 //! neighbours or time stepping, so other approximate or exact Riemann fluxes can
 //! be added as further implementations.
 
-use crate::physics::{Cons, IdealGas, Vect};
+use crate::solver::physics::{Cons, IdealGas, Vect};
 use serde::{Deserialize, Serialize};
 
 /// A numerical flux `G(U_L, U_R; w, n)` consistent with `H(U, w)·n`.
@@ -79,7 +79,7 @@ impl NumericalFlux for FluxKind {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::physics::Prim;
+    use crate::solver::physics::Prim;
 
     fn state(rho: f64, u: f64, v: f64, p: f64) -> Cons<2> {
         IdealGas::default().to_cons(&Prim {

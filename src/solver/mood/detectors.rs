@@ -1,0 +1,390 @@
+//! The MOOD detector chain (paper §3.2 and Fig. 3, SCHEME.md §4): the criteria
+//! that decide whether a particle's high-order candidate is accepted, each a
+//! named [`Detector`] with its own settings, applied in the order of the
+//! scheme's `detectors` setting, and their named [`Outcome`]s.
+//!
+//! The chain looks only at plain data ([`Candidate`]): the stage-start states
+//! and positions, the candidate particles and each particle's DMP neighbour set
+//! 𝒱_i, so it does not depend on the operator that produced the candidate.
+//!
+//! Adding a detector: a variant of [`Detector`] (its doc comment states the
+//! criterion, the paper's equation and the settings it reads), its arm in
+//! [`DetectorChain::examine`], an [`Outcome`] and its counter in
+//! [`MoodStats`] — all in this file — and its entry in `docs/scenes.md`.
+
+use crate::solver::particles::Particles;
+use crate::solver::physics::{Cons, IdealGas, Vect};
+use serde::{Deserialize, Serialize};
+
+/// Variables the DMP detector bounds (paper eq. 16 uses the density).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DmpVar {
+    /// Density `ρ`.
+    Rho,
+    /// Pressure `p`.
+    P,
+}
+
+impl DmpVar {
+    /// The variable's value in a state per unit volume.
+    #[inline]
+    pub fn of<const D: usize>(self, gas: &IdealGas, u: &Cons<D>) -> f64 {
+        match self {
+            DmpVar::Rho => u.rho,
+            DmpVar::P => gas.pressure(u),
+        }
+    }
+}
+
+/// Which candidates the MOOD loop examines again after a neighbour's degree was
+/// lowered (SCHEME.md §4, step 2; see `docs/scenes.md`, `scheme.mood_loop`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum MoodLoop {
+    /// The paper's loop (§3.1): every candidate that changed is examined again,
+    /// so every accepted state passed the whole detector chain. It terminates
+    /// (each particle is lowered at most `d_max` times: at most `1 + d_max·N`
+    /// passes) but has no bound of `d_max + 1` passes: a neighbour whose
+    /// candidate changed can fail at a later pass.
+    #[default]
+    Recheck,
+    /// Bounded loop: pass `p` examines only the particles lowered at pass `p − 1`;
+    /// a candidate that changed only because a neighbour was lowered is kept
+    /// without a new examination (counted as `unchecked`; the end-of-stage
+    /// admissibility check still applies). With the schedule rule the loop ends
+    /// after at most `len(cascade)` passes (`d_max + 1` for the default cascade,
+    /// fewer for a shorter one).
+    Bounded,
+}
+
+impl MoodLoop {
+    /// True for the default (used to keep default scenes' serialisation unchanged).
+    pub fn is_default(&self) -> bool {
+        *self == MoodLoop::default()
+    }
+}
+
+/// One detector of the chain (`scheme.detectors`, by its kebab-case name).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Detector {
+    /// Physical admissibility (PAD, paper §3.2.1): the candidate is finite with
+    /// `ρ > 0`, `p > 0` and `V > 0`; otherwise the particle's degree is lowered
+    /// ([`Outcome::Pad`]). No settings.
+    Pad,
+    /// Region (Lagrangian motion only; SCHEME.md §4): the candidate position must
+    /// lie in the convex hull of the stage-start positions of the particle and
+    /// its DMP neighbours 𝒱_i; otherwise the particle drops straight to the
+    /// parachute ([`Outcome::Region`]). No settings; inactive for fixed particles.
+    Region,
+    /// Discrete maximum principle (paper §3.2.2, eq. 16): each variable of
+    /// `scheme.dmp_vars` of the candidate lies in `[min, max]` of the stage-start
+    /// values over the particle and 𝒱_i; otherwise the degree is lowered
+    /// ([`Outcome::Dmp`]), unless a [`Detector::Plateau`] in the chain releases it.
+    Dmp,
+    /// Plateau (paper §3.2.3): releases a DMP failure when the candidate is flat
+    /// around the particle, `|φ_i − φ_j| ≤ ε_P` for every `j ∈ 𝒱_i` with the
+    /// absolute threshold `scheme.plateau_eps` ([`Outcome::Plateau`]). It acts
+    /// on the DMP's failures, so it needs a `dmp` before it in the chain.
+    Plateau,
+}
+
+/// The ordered detector chain (`scheme.detectors`). Default: the paper's chain
+/// PAD → region → DMP → plateau (Fig. 3).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct DetectorChain(pub Vec<Detector>);
+
+impl Default for DetectorChain {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+/// The outcome of the chain for one candidate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// Every detector accepted it.
+    Accepted,
+    /// The DMP failed and the plateau detector released it (accepted).
+    Plateau,
+    /// PAD rejected it: lower the degree along the cascade.
+    Pad,
+    /// The region detector rejected it: drop to the parachute (degree 0).
+    Region,
+    /// The DMP rejected it: lower the degree along the cascade.
+    Dmp,
+}
+
+impl Outcome {
+    /// True when the candidate stands.
+    pub fn accepted(self) -> bool {
+        matches!(self, Outcome::Accepted | Outcome::Plateau)
+    }
+}
+
+/// What a detector sees: the gas, the stage-start states and positions, the
+/// candidate particles and the DMP neighbour sets 𝒱_i.
+pub struct Candidate<'a, const D: usize> {
+    /// Gas law.
+    pub gas: &'a IdealGas,
+    /// Stage-start states per unit volume `U_i`.
+    pub start_u: &'a [Cons<D>],
+    /// Stage-start positions.
+    pub start_pos: &'a [Vect<D>],
+    /// The candidate particles.
+    pub cand: &'a Particles<D>,
+    /// DMP neighbour set 𝒱_i of each particle.
+    pub dmp: &'a [Vec<usize>],
+    /// Particles move (the region detector applies).
+    pub lagrangian: bool,
+    /// Variables of the DMP.
+    pub dmp_vars: &'a [DmpVar],
+    /// Plateau threshold ε_P.
+    pub plateau_eps: f64,
+}
+
+impl DetectorChain {
+    /// The paper's chain: `[pad, region, dmp, plateau]`.
+    pub fn paper() -> Self {
+        Self(vec![
+            Detector::Pad,
+            Detector::Region,
+            Detector::Dmp,
+            Detector::Plateau,
+        ])
+    }
+
+    /// True for the default chain (kept out of serialised scenes).
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// Each detector at most once, and `plateau` only after `dmp`.
+    pub fn validate(&self) -> Result<(), String> {
+        for (k, d) in self.0.iter().enumerate() {
+            if self.0[..k].contains(d) {
+                return Err(format!("{d:?} appears twice in {:?}", self.0));
+            }
+            if *d == Detector::Plateau && !self.0[..k].contains(&Detector::Dmp) {
+                return Err(format!(
+                    "`plateau` releases DMP failures and needs `dmp` before it, got {:?}",
+                    self.0
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Runs the chain on particle `i`'s candidate (paper Fig. 3): the first
+    /// detector that rejects it decides.
+    pub fn examine<const D: usize>(&self, c: &Candidate<'_, D>, i: usize) -> Outcome {
+        let release = self.0.contains(&Detector::Plateau);
+        let mut released = false;
+        for det in &self.0 {
+            match det {
+                Detector::Pad => {
+                    if !admissible(c.gas, &c.cand.q[i], c.cand.vol[i]) {
+                        return Outcome::Pad;
+                    }
+                }
+                Detector::Region => {
+                    if c.lagrangian {
+                        let mut pts: Vec<Vect<D>> =
+                            c.dmp[i].iter().map(|&j| c.start_pos[j]).collect();
+                        pts.push(c.start_pos[i]);
+                        if !inside_hull(&c.cand.pos[i], &pts) {
+                            return Outcome::Region;
+                        }
+                    }
+                }
+                Detector::Dmp => {
+                    let set = &c.dmp[i];
+                    let ui = c.cand.q[i] * (1.0 / c.cand.vol[i]);
+                    for &var in c.dmp_vars {
+                        let vi = var.of(c.gas, &ui);
+                        let v0 = var.of(c.gas, &c.start_u[i]);
+                        let (mut lo, mut hi) = (v0, v0);
+                        for &j in set {
+                            let vj = var.of(c.gas, &c.start_u[j]);
+                            lo = lo.min(vj);
+                            hi = hi.max(vj);
+                        }
+                        if vi < lo || vi > hi {
+                            let flat = release
+                                && set.iter().all(|&j| {
+                                    let uj = c.cand.q[j] * (1.0 / c.cand.vol[j]);
+                                    (vi - var.of(c.gas, &uj)).abs() <= c.plateau_eps
+                                });
+                            if !flat {
+                                return Outcome::Dmp;
+                            }
+                            released = true;
+                        }
+                    }
+                }
+                // Acts through the DMP arm above.
+                Detector::Plateau => {}
+            }
+        }
+        if released {
+            Outcome::Plateau
+        } else {
+            Outcome::Accepted
+        }
+    }
+}
+
+/// MOOD and reconstruction statistics accumulated over a run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MoodStats {
+    /// Number of forward-Euler stages.
+    pub stages: u64,
+    /// Sum over stages of MOOD passes (candidate evaluations; 1 = accepted at once).
+    pub passes_total: u64,
+    /// Largest number of passes in one stage.
+    pub passes_max: u64,
+    /// Particle-stages that finished at degree 0, 1, 2, 3.
+    pub degree_counts: [u64; 4],
+    /// Particles whose MLS fit was capped below `d_max` (largest over stages).
+    pub capped_max: u64,
+    /// Particles whose MLS stencil was widened (largest over stages).
+    pub extended_max: u64,
+    /// Times the physical-admissibility detector fired (PAD).
+    pub pad: u64,
+    /// Times the discrete-maximum-principle detector fired and was not released.
+    pub dmp: u64,
+    /// Times the plateau detector released a DMP failure.
+    pub plateau: u64,
+    /// Times a candidate position left the region of its DMP neighbours (→ degree 0).
+    pub region: u64,
+    /// Bounded loop only: candidates of particles at degree > 0 that changed
+    /// after their examination because a neighbour was lowered, and were kept
+    /// without a new one (counted once per pass in which that happened).
+    #[serde(default)]
+    pub unchecked: u64,
+}
+
+impl MoodStats {
+    /// Counts one detector outcome (accepted candidates count nothing).
+    pub fn count(&mut self, o: Outcome) {
+        match o {
+            Outcome::Accepted => {}
+            Outcome::Plateau => self.plateau += 1,
+            Outcome::Pad => self.pad += 1,
+            Outcome::Region => self.region += 1,
+            Outcome::Dmp => self.dmp += 1,
+        }
+    }
+
+    /// Mean passes per stage.
+    pub fn passes_mean(&self) -> f64 {
+        if self.stages == 0 {
+            0.0
+        } else {
+            self.passes_total as f64 / self.stages as f64
+        }
+    }
+
+    /// Share of particle-stages finished at each degree.
+    pub fn degree_share(&self) -> [f64; 4] {
+        let t: u64 = self.degree_counts.iter().sum();
+        let mut s = [0.0; 4];
+        if t > 0 {
+            for (k, c) in self.degree_counts.iter().enumerate() {
+                s[k] = *c as f64 / t as f64;
+            }
+        }
+        s
+    }
+}
+
+/// Physical admissibility (PAD, paper §3.2.1): finite, `ρ > 0`, `p > 0`, `V > 0`.
+pub fn admissible<const D: usize>(gas: &IdealGas, q: &Cons<D>, vol: f64) -> bool {
+    if !(vol.is_finite() && vol > 0.0 && q.is_finite()) {
+        return false;
+    }
+    let u = *q * (1.0 / vol);
+    u.rho > 0.0 && gas.pressure(&u) > 0.0 && gas.pressure(&u).is_finite()
+}
+
+/// Is `x` inside the convex hull of `pts` (1D: the interval; 2D: the polygon;
+/// 3D: the bounding box, a documented simplification)?
+fn inside_hull<const D: usize>(x: &Vect<D>, pts: &[Vect<D>]) -> bool {
+    let tol = 1e-12;
+    if D != 2 {
+        return (0..D).all(|d| {
+            let lo = pts.iter().map(|p| p[d]).fold(f64::INFINITY, f64::min);
+            let hi = pts.iter().map(|p| p[d]).fold(f64::NEG_INFINITY, f64::max);
+            x[d] >= lo - tol * (hi - lo).abs().max(1e-300)
+                && x[d] <= hi + tol * (hi - lo).abs().max(1e-300)
+        });
+    }
+    // Gift wrapping on at most 2^D + 1 points.
+    let p: Vec<(f64, f64)> = pts.iter().map(|v| (v[0], v[1])).collect();
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut sorted = p.clone();
+    sorted.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    sorted.dedup();
+    if sorted.len() < 3 {
+        return sorted.len() == 1
+            && (sorted[0].0 - x[0]).abs() < 1e-300
+            && (sorted[0].1 - x[1]).abs() < 1e-300;
+    }
+    // Monotone chain hull.
+    let mut hull: Vec<(f64, f64)> = Vec::new();
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Vec<(f64, f64)> = if pass == 0 {
+            sorted.clone()
+        } else {
+            sorted.iter().rev().cloned().collect()
+        };
+        for q in iter {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(q);
+        }
+        hull.pop();
+    }
+    if hull.len() < 3 {
+        return false;
+    }
+    let scale = hull
+        .iter()
+        .map(|h| (h.0 - hull[0].0).abs() + (h.1 - hull[0].1).abs())
+        .fold(0.0, f64::max);
+    let xp = (x[0], x[1]);
+    (0..hull.len()).all(|k| cross(hull[k], hull[(k + 1) % hull.len()], xp) >= -tol * scale * scale)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hull_membership() {
+        let pts = [
+            Vect::<2>::new(1.0, 0.0),
+            Vect::<2>::new(0.0, 1.0),
+            Vect::<2>::new(-1.0, 0.0),
+            Vect::<2>::new(0.0, -1.0),
+            Vect::<2>::new(0.0, 0.0),
+        ];
+        assert!(inside_hull(&Vect::<2>::new(0.2, 0.2), &pts));
+        assert!(!inside_hull(&Vect::<2>::new(0.6, 0.6), &pts));
+        let line = [
+            Vect::<1>::new(-1.0),
+            Vect::<1>::new(2.0),
+            Vect::<1>::new(0.0),
+        ];
+        assert!(inside_hull(&Vect::<1>::new(1.5), &line));
+        assert!(!inside_hull(&Vect::<1>::new(2.5), &line));
+    }
+}

@@ -1,0 +1,305 @@
+//! A posteriori Multidimensional Optimal Order Detection (paper §3, SCHEME.md §4).
+//!
+//! MOOD is a pass over a stage's forward-Euler candidate: every particle starts at
+//! its highest usable degree (the PPD map), the detector chain
+//! PAD → (region) → DMP → plateau marks the particles whose candidate is not
+//! acceptable, their degree is lowered along the cascade, only the fluxes touching
+//! them and the candidates those fluxes change are recomputed, and the chain runs
+//! again on the changed candidates. Degree 0 (Vila's first-order scheme, the
+//! parachute) is always accepted by the detectors, so the loop ends; a parachute
+//! candidate that is still not physically admissible is a run failure, reported,
+//! never hidden.
+
+use crate::solver::mood::detectors::{Candidate, MoodLoop, MoodStats, Outcome, admissible};
+use crate::solver::particles::{Motion, Particles, Work};
+use crate::solver::physics::{Cons, IdealGas};
+use crate::solver::settings::SchemeParams;
+use crate::solver::sph_ale::{SphAle, StageStart};
+use crate::solver::time::Scheme;
+use rayon::prelude::*;
+use std::borrow::Cow;
+
+pub mod detectors;
+
+/// A parachute candidate that is not physically admissible.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StageFailure {
+    /// Particle index.
+    pub particle: usize,
+    /// Degree of the particle's update when it failed (0: the parachute itself).
+    pub degree: usize,
+    /// Its position at the stage start.
+    pub position: Vec<f64>,
+    /// Candidate density, pressure and volume.
+    pub rho: f64,
+    /// Candidate pressure.
+    pub p: f64,
+    /// Candidate volume.
+    pub vol: f64,
+    /// MOOD was on (a failure at degree > 0 is then a candidate the bounded loop
+    /// kept unexamined).
+    pub mood: bool,
+}
+
+impl std::fmt::Display for StageFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "particle {} at {:?}: inadmissible state {} (rho = {:e}, p = {:e}, V = {:e})",
+            self.particle,
+            self.position,
+            if self.degree == 0 {
+                "with the first-order (parachute) scheme".to_string()
+            } else {
+                format!(
+                    "at degree {} ({})",
+                    self.degree,
+                    if self.mood {
+                        "a candidate the bounded MOOD loop kept unexamined"
+                    } else {
+                        "MOOD off"
+                    }
+                )
+            },
+            self.rho,
+            self.p,
+            self.vol
+        )
+    }
+}
+
+/// One forward-Euler stage `Y* = Y + dt L(Y)` with the MOOD loop (SCHEME.md §4):
+/// returns the accepted candidate, or the failure of a parachute candidate.
+pub fn forward_euler<const D: usize>(
+    scheme: &mut SphAle<D>,
+    p: &Particles<D>,
+    dt: f64,
+    stats: &mut MoodStats,
+) -> Result<Particles<D>, StageFailure> {
+    let mut s = scheme.start_stage(p);
+    let result = mood_loop(scheme, &mut s, p, dt, stats);
+    scheme.end_stage(s);
+    result
+}
+
+fn mood_loop<const D: usize>(
+    scheme: &mut SphAle<D>,
+    s: &mut StageStart<D>,
+    p: &Particles<D>,
+    dt: f64,
+    stats: &mut MoodStats,
+) -> Result<Particles<D>, StageFailure> {
+    let n = p.len();
+    let npairs = s.geom.pairs.pairs.len();
+    let gas = scheme.gas;
+    let dmax = scheme.params.degree;
+    let use_mood = scheme.params.mood && dmax > 0;
+    let mut ppd = scheme.initial_ppd(s);
+    let mut flux = vec![Cons::<D>::zero(); npairs];
+    scheme.compute_fluxes(s, p, &ppd, None, &mut flux);
+    let fluid: Vec<usize> = (0..n).filter(|&i| !p.fixed[i]).collect();
+    let mut cand = p.clone();
+    for &i in &fluid {
+        cand.pos[i] = p.pos[i] + s.w[i] * dt;
+        cand.vol[i] = p.vol[i] + s.dvol[i] * dt;
+    }
+    let rates = scheme.rates(s, &fluid, &flux);
+    for (&i, r) in fluid.iter().zip(&rates) {
+        cand.q[i] = p.q[i] + *r * dt;
+    }
+    let mut passes: u64 = 1;
+    let mut check: Vec<usize> = fluid.clone();
+    let lagrangian = scheme.motion == Motion::Lagrangian;
+    while use_mood {
+        let chain = &scheme.params.detectors;
+        let view = Candidate {
+            gas: &gas,
+            start_u: &s.u,
+            start_pos: &p.pos,
+            cand: &cand,
+            dmp: &s.geom.dmp,
+            lagrangian,
+            dmp_vars: &scheme.params.dmp_vars,
+            plateau_eps: scheme.params.plateau_eps,
+        };
+        let outcomes: Vec<(usize, Outcome)> = check
+            .par_iter()
+            .filter(|&&i| ppd[i] > 0)
+            .map(|&i| (i, chain.examine(&view, i)))
+            .filter(|x| x.1 != Outcome::Accepted)
+            .collect();
+        let mut failed = Vec::new();
+        for (i, o) in outcomes {
+            stats.count(o);
+            match o {
+                Outcome::Accepted | Outcome::Plateau => {}
+                Outcome::Pad | Outcome::Dmp => {
+                    // Schedule rule: a particle failing at detection round p
+                    // (1-based) drops at least to the cascade's p-th lower
+                    // degree, so after `cascade.len() − 1` rounds every failing
+                    // particle is at the parachute.
+                    let cascade = &scheme.cascade;
+                    let floor = cascade[(passes as usize).min(cascade.len() - 1)];
+                    ppd[i] = scheme.lower(ppd[i]).min(floor);
+                    failed.push(i);
+                }
+                Outcome::Region => {
+                    ppd[i] = 0;
+                    failed.push(i);
+                }
+            }
+        }
+        if failed.is_empty() {
+            break;
+        }
+        passes += 1;
+        debug_assert!(
+            passes as usize <= 1 + n * dmax,
+            "MOOD loop exceeded its bound: {passes} passes"
+        );
+        let mut dirty: Vec<usize> = failed
+            .iter()
+            .flat_map(|&i| s.geom.pairs.of(i).iter().copied())
+            .collect();
+        dirty.sort_unstable();
+        dirty.dedup();
+        scheme.compute_fluxes(s, p, &ppd, Some(&dirty), &mut flux);
+        let mut changed: Vec<usize> = dirty
+            .iter()
+            .flat_map(|&k| {
+                let pr = s.geom.pairs.pairs[k];
+                [pr.i, pr.j]
+            })
+            .filter(|&i| !p.fixed[i])
+            .collect();
+        changed.sort_unstable();
+        changed.dedup();
+        let rates = scheme.rates(s, &changed, &flux);
+        for (&i, r) in changed.iter().zip(&rates) {
+            cand.q[i] = p.q[i] + *r * dt;
+        }
+        check = match scheme.params.mood_loop {
+            MoodLoop::Recheck => changed,
+            MoodLoop::Bounded => {
+                // Only the particles lowered at this pass are examined again;
+                // with the schedule rule they are at cascade[passes − 1] or
+                // lower, so pass len(cascade) examines only degree-0 particles.
+                failed.sort_unstable();
+                stats.unchecked += changed
+                    .iter()
+                    .filter(|&&i| ppd[i] > 0 && failed.binary_search(&i).is_err())
+                    .count() as u64;
+                debug_assert!(
+                    passes as usize <= scheme.cascade.len(),
+                    "bounded MOOD loop exceeded len(cascade) = {} passes: {passes}",
+                    scheme.cascade.len()
+                );
+                failed
+            }
+        };
+    }
+    stats.stages += 1;
+    stats.passes_total += passes;
+    stats.passes_max = stats.passes_max.max(passes);
+    stats.capped_max = stats.capped_max.max(s.geom.capped as u64);
+    stats.extended_max = stats.extended_max.max(s.geom.extended as u64);
+    for &i in &fluid {
+        stats.degree_counts[ppd[i].min(3)] += 1;
+    }
+    for &i in &fluid {
+        if !admissible(&gas, &cand.q[i], cand.vol[i]) {
+            let u = cand.q[i] * (1.0 / cand.vol[i]);
+            return Err(StageFailure {
+                particle: i,
+                degree: ppd[i],
+                position: p.pos[i].iter().copied().collect(),
+                rho: u.rho,
+                p: gas.pressure(&u),
+                vol: cand.vol[i],
+                mood: use_mood,
+            });
+        }
+    }
+    Ok(cand)
+}
+
+/// SPH-ALE with its a posteriori MOOD pass on every stage: the scheme the time
+/// loop ([`crate::solver::time::integrate`]) drives for `scheme.name = sph-ale`
+/// (degree 0: Vila's base scheme, on which the pass is idle).
+#[derive(Clone, Debug)]
+pub struct SphAleMood<const D: usize> {
+    /// The SPH-ALE operator.
+    pub op: SphAle<D>,
+    /// MOOD statistics of the stages so far.
+    pub stats: MoodStats,
+}
+
+impl<const D: usize> SphAleMood<D> {
+    /// The scheme with validated settings for particles that move as `motion`.
+    pub fn new(gas: IdealGas, params: SchemeParams, motion: Motion) -> Result<Self, String> {
+        Ok(Self {
+            op: SphAle::new(gas, params, motion)?,
+            stats: MoodStats::default(),
+        })
+    }
+}
+
+impl<const D: usize> Scheme<D> for SphAleMood<D> {
+    type State = Particles<D>;
+
+    fn time_step(&mut self, y: &Particles<D>) -> Result<f64, String> {
+        Ok(self.op.time_step(y))
+    }
+
+    fn stage(&mut self, _stage: usize, y: &Particles<D>, dt: f64) -> Result<Particles<D>, String> {
+        forward_euler(&mut self.op, y, dt, &mut self.stats).map_err(|e| e.to_string())
+    }
+
+    /// `a·X + b·Y` on `(V_i U_i, V_i, r_i)` of the non-fixed particles.
+    fn combine(&self, a: f64, x: &Particles<D>, b: f64, y: Particles<D>) -> Particles<D> {
+        let mut out = y;
+        for i in 0..out.len() {
+            if out.fixed[i] {
+                out.pos[i] = x.pos[i];
+                out.vol[i] = x.vol[i];
+                out.q[i] = x.q[i];
+            } else {
+                out.pos[i] = x.pos[i] * a + out.pos[i] * b;
+                out.vol[i] = a * x.vol[i] + b * out.vol[i];
+                out.q[i] = x.q[i] * a + out.q[i] * b;
+            }
+        }
+        out
+    }
+
+    fn particles<'a>(&self, y: &'a Particles<D>) -> Cow<'a, Particles<D>> {
+        Cow::Borrowed(y)
+    }
+
+    fn min_states(&self, y: &Particles<D>) -> (f64, f64) {
+        let gas = self.op.gas;
+        let mut r = f64::INFINITY;
+        let mut pr = f64::INFINITY;
+        for i in 0..y.len() {
+            if !y.fixed[i] {
+                let u = y.u(i);
+                r = r.min(u.rho);
+                pr = pr.min(gas.pressure(&u));
+            }
+        }
+        (r, pr)
+    }
+
+    fn counts(&self, y: &Particles<D>) -> (usize, usize) {
+        let fixed = y.fixed.iter().filter(|f| **f).count();
+        (y.len() - fixed, fixed)
+    }
+
+    fn work(&self) -> Work {
+        self.op.work
+    }
+
+    fn mood_stats(&self) -> MoodStats {
+        self.stats.clone()
+    }
+}

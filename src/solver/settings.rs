@@ -1,0 +1,306 @@
+//! The scheme's settings, written once: the `scheme` table of a scene
+//! deserialises straight into [`SchemeParams`], which both schemes read
+//! (SPH-ALE / SPH-MOOD-MLS and the AV-SPH comparison), with each default and
+//! range stated here and checked by [`SchemeParams::validate`]. The MOOD
+//! detector chain and its options are defined in their own room,
+//! [`crate::solver::mood::detectors`]; `docs/scenes.md` documents every field.
+//!
+//! Adding a setting: a field here (with its doc comment, default and range
+//! check) and its line in `docs/scenes.md`; the scene format, `--set`
+//! overrides and the solver all read this one type.
+
+use crate::solver::flux::FluxKind;
+use crate::solver::mls::MlsSettings;
+use crate::solver::mood::detectors::{DetectorChain, DmpVar, MoodLoop};
+use serde::{Deserialize, Serialize};
+
+/// Which scheme a scene runs (`scheme.name`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SchemeName {
+    /// SPH-ALE (degree 0: Vila's base scheme; degree ≥ 1: SPH-MOOD-MLS).
+    #[default]
+    SphAle,
+    /// Classical SPH with Monaghan's artificial viscosity.
+    AvSph,
+}
+
+/// Which variables the MLS reconstruction acts on (SCHEME.md §3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReconVars {
+    /// Conservative `(ρ, ρu, ρE)`, as in the paper (default).
+    #[default]
+    Conservative,
+    /// Primitive `(ρ, u, p)`.
+    Primitive,
+}
+
+/// How the AV-SPH density is obtained (`scheme.av.density`; Monaghan 1992, §2).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum DensityForm {
+    /// `ρ_i = Σ_j m_j W_ij` including `j = i`; default.
+    #[default]
+    Summation,
+    /// `dρ_i/dt = Σ_j m_j (u_i − u_j)·∇_i W_ij`: `ρ` is integrated with the other
+    /// variables from the scene's initial density.
+    Continuity,
+}
+
+/// What lies beyond the edges of the AV-SPH particle cloud (`scheme.av.edge`);
+/// see [`crate::solver::av_sph`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum AvEdge {
+    /// Free-slip walls of mirror ghosts on the faces of the layout's box (needs a
+    /// `lattice`, `perturbed` or `zones` layout); default. Not added when the
+    /// scene has fixed particles of its own.
+    #[default]
+    Mirror,
+    /// Nothing: a free surface expanding into vacuum.
+    Vacuum,
+}
+
+/// Settings of the artificial-viscosity SPH scheme (Monaghan 1992, §4).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AvParams {
+    /// Linear viscosity coefficient α (default 1), ≥ 0.
+    pub alpha: f64,
+    /// Quadratic viscosity coefficient β (default 2), ≥ 0.
+    pub beta: f64,
+    /// Singularity guard η² in units of `h_ij²` in `μ_ij` (default 0.01), ≥ 0.
+    pub eta2: f64,
+    /// Density form (default summation).
+    pub density: DensityForm,
+    /// Edge treatment (default mirror walls).
+    pub edge: AvEdge,
+    /// Include Monaghan's viscous signal term `0.6 (α c_i + β max_j |μ_ij|)` in the
+    /// time-step bound (default true). Without it the bound is the core's
+    /// `CFL · min h_i/(c_i + |u_i|)`.
+    pub viscous_dt: bool,
+}
+
+impl Default for AvParams {
+    fn default() -> Self {
+        Self {
+            alpha: 1.0,
+            beta: 2.0,
+            eta2: 0.01,
+            density: DensityForm::Summation,
+            edge: AvEdge::Mirror,
+            viscous_dt: true,
+        }
+    }
+}
+
+impl AvParams {
+    /// Range checks; the error names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, v) in [
+            ("alpha", self.alpha),
+            ("beta", self.beta),
+            ("eta2", self.eta2),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("{name}: must be finite and >= 0, got {v}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The scheme's settings (a scene's `scheme` table). Every field has a default;
+/// each field's range is checked by [`SchemeParams::validate`]. Fields that are
+/// at their default and were added after the first stored cases
+/// (`mood_loop`, `detectors`) are left out of the serialised scene, so stored
+/// cases of default scenes keep their fingerprint.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SchemeParams {
+    /// Scheme family (default `sph-ale`).
+    pub name: SchemeName,
+    /// Smoothing-length factor σ in `h_i = σ V_i^(1/D)` (paper eq. 7); default 2, range (0, 10].
+    pub sigma: f64,
+    /// CFL number in `dt = CFL · min h_i/(c_i + |u_i|)`, measured against `h` (twice
+    /// the particle spacing for σ = 2); default 0.3, range (0, 10].
+    pub cfl: f64,
+    /// Numerical flux; default Rusanov.
+    pub flux: FluxKind,
+    /// Maximal reconstruction degree `d_max` (0 = Vila's base scheme), 0–3.
+    pub degree: usize,
+    /// A posteriori MOOD limiting on/off (default on).
+    pub mood: bool,
+    /// Degree cascade of MOOD, strictly decreasing, ending at 0; absent (default):
+    /// `[degree, degree − 1, …, 0]` ([`SchemeParams::cascade`]).
+    pub cascade: Option<Vec<usize>>,
+    /// Which changed candidates the MOOD loop examines again (default: all).
+    #[serde(skip_serializing_if = "MoodLoop::is_default")]
+    pub mood_loop: MoodLoop,
+    /// Variables bounded by the DMP detector (default `[rho]`, paper eq. 16).
+    pub dmp_vars: Vec<DmpVar>,
+    /// Plateau threshold ε_P of the plateau detector, an **absolute** difference
+    /// (paper: 1e−15); ≥ 0.
+    pub plateau_eps: f64,
+    /// The MOOD detector chain, in order (default: the paper's
+    /// `["pad", "region", "dmp", "plateau"]`).
+    #[serde(skip_serializing_if = "DetectorChain::is_default")]
+    pub detectors: DetectorChain,
+    /// Reconstructed variables (default conservative).
+    pub reconstruct: ReconVars,
+    /// MLS stencil radius in units of `h_i` (SCHEME.md §3: default 1), range (0, 2].
+    pub mls_radius: f64,
+    /// MLS weight shape parameter `s_x` (paper eq. 14: 1), range (0, 10].
+    pub mls_shape: f64,
+    /// Smallest accepted reciprocal condition number of a weighted MLS design matrix,
+    /// in (0, 1); a worse fit caps the particle's degree.
+    pub mls_rcond: f64,
+    /// AV-SPH settings (used when `name` is `av-sph`).
+    pub av: AvParams,
+}
+
+impl Default for SchemeParams {
+    fn default() -> Self {
+        Self {
+            name: SchemeName::SphAle,
+            sigma: 2.0,
+            cfl: 0.3,
+            flux: FluxKind::Rusanov,
+            degree: 0,
+            mood: true,
+            cascade: None,
+            mood_loop: MoodLoop::Recheck,
+            dmp_vars: vec![DmpVar::Rho],
+            plateau_eps: 1e-15,
+            detectors: DetectorChain::default(),
+            reconstruct: ReconVars::Conservative,
+            mls_radius: 1.0,
+            mls_shape: 1.0,
+            mls_rcond: MlsSettings::default().rcond_min,
+            av: AvParams::default(),
+        }
+    }
+}
+
+impl SchemeParams {
+    /// Checks every field against its documented range; the error starts with the
+    /// field's dotted path (`scheme.degree: …`).
+    pub fn validate(&self) -> Result<(), String> {
+        let range = |name: &str, v: f64, lo: f64, hi: f64| {
+            if v.is_finite() && v > lo && v <= hi {
+                Ok(())
+            } else {
+                Err(format!("scheme.{name}: must be in ({lo}, {hi}], got {v}"))
+            }
+        };
+        range("sigma", self.sigma, 0.0, 10.0)?;
+        range("cfl", self.cfl, 0.0, 10.0)?;
+        range("mls_radius", self.mls_radius, 0.0, 2.0)?;
+        range("mls_shape", self.mls_shape, 0.0, 10.0)?;
+        if self.degree > 3 {
+            return Err(format!(
+                "scheme.degree: must be 0, 1, 2 or 3, got {}",
+                self.degree
+            ));
+        }
+        if !(self.plateau_eps.is_finite() && self.plateau_eps >= 0.0) {
+            return Err(format!(
+                "scheme.plateau_eps: must be finite and >= 0, got {}",
+                self.plateau_eps
+            ));
+        }
+        if !(self.mls_rcond.is_finite() && self.mls_rcond > 0.0 && self.mls_rcond < 1.0) {
+            return Err(format!(
+                "scheme.mls_rcond: must be in (0, 1), got {}",
+                self.mls_rcond
+            ));
+        }
+        let c = self.cascade();
+        if c.is_empty() || *c.last().unwrap() != 0 || c.windows(2).any(|w| w[0] <= w[1]) || c[0] > 3
+        {
+            return Err(format!(
+                "scheme.cascade: must be strictly decreasing degrees in 0..=3 ending with 0, got {c:?}"
+            ));
+        }
+        self.detectors
+            .validate()
+            .map_err(|e| format!("scheme.detectors: {e}"))?;
+        self.av.validate().map_err(|e| format!("scheme.av.{e}"))?;
+        Ok(())
+    }
+
+    /// The MOOD degree cascade: the setting, or `[degree, …, 1, 0]` when absent.
+    pub fn cascade(&self) -> Vec<usize> {
+        self.cascade
+            .clone()
+            .unwrap_or_else(|| (0..=self.degree).rev().collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    #[test]
+    fn a_scheme_table_reads_straight_into_the_settings() {
+        let p: SchemeParams = serde_json::from_value(json!({})).unwrap();
+        assert_eq!(p, SchemeParams::default());
+        let p: SchemeParams =
+            serde_json::from_value(json!({"degree": 2, "av": {"alpha": 0.5}})).unwrap();
+        assert_eq!(p.degree, 2);
+        assert_eq!(p.cascade(), vec![2, 1, 0]);
+        assert_eq!(p.av.alpha, 0.5);
+        assert!(serde_json::from_value::<SchemeParams>(json!({"degre": 2})).is_err());
+        // Defaults added later stay out of the serialised table.
+        let text = serde_json::to_string(&SchemeParams::default()).unwrap();
+        assert!(!text.contains("mood_loop") && !text.contains("detectors"));
+    }
+
+    #[test]
+    fn every_range_is_checked_and_named() {
+        let bad = |p: SchemeParams, field: &str| {
+            let e = p.validate().unwrap_err();
+            assert!(e.starts_with(field), "{e}");
+        };
+        bad(
+            SchemeParams {
+                sigma: 0.0,
+                ..Default::default()
+            },
+            "scheme.sigma",
+        );
+        bad(
+            SchemeParams {
+                degree: 4,
+                ..Default::default()
+            },
+            "scheme.degree",
+        );
+        bad(
+            SchemeParams {
+                cascade: Some(vec![2, 2, 0]),
+                ..Default::default()
+            },
+            "scheme.cascade",
+        );
+        bad(
+            SchemeParams {
+                av: AvParams {
+                    beta: -1.0,
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
+            "scheme.av.beta",
+        );
+        bad(
+            SchemeParams {
+                mls_rcond: 1.0,
+                ..Default::default()
+            },
+            "scheme.mls_rcond",
+        );
+    }
+}
