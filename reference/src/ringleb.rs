@@ -30,6 +30,19 @@
 //! point with no root there. In the paper's domain `[−1.15, −0.75] × [0.15, 0.55]`
 //! the root is unique; the flow is subsonic except a corner near
 //! `(−0.75, 0.15)` where the Mach number reaches ≈ 1.02.
+//!
+//! **Which root, exactly.** Only the window `[c(MAX_MACH), 1)` is searched:
+//! roots with Mach > [`MAX_MACH`] are neither looked for nor counted. So at a
+//! point whose equation has exactly one root in the window and others at
+//! higher Mach, [`state_at`] returns the root in the window: at `(5, 5)` the
+//! roots are at Mach 8.08, 4.10 and 0.264, and `state_at(5.0, 5.0)` returns the
+//! last (`ρ = 0.966`) although the solution is multivalued there. On the
+//! half-plane `x ≤ 0.45` (any `y`) the equation has exactly one root on the
+//! whole range `0 < c < 1`, at Mach < 3 (the leftmost point of the limit line
+//! is at `x ≈ 0.4557`, and no circle of Mach ≥ 3 reaches left of
+//! `x ≈ 0.544`), so there the answer is the only one; the `reference ringleb`
+//! command accepts only that region (with `|x|, |y| ≤ 1000`), and
+//! `reference/tests/test_ringleb_domain.rs` checks these numbers.
 
 use crate::{ReferenceError, Result};
 

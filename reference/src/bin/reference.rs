@@ -5,7 +5,10 @@
 //!   star state as one JSON object (Toro ch. 4).
 //! - `reference riemann ... --x0 X --t T (--x x1,x2,… | --n N --domain a,b)`:
 //!   CSV `x,rho,u,p` of the exact profile.
-//! - `reference ringleb`: CSV `x,y` on stdin → CSV `x,y,rho,u,v,p`.
+//! - `reference ringleb`: CSV `x,y` on stdin → CSV `x,y,rho,u,v,p`, for points
+//!   with `−1000 ≤ x ≤ 0.45`, `|y| ≤ 1000`, where the hodograph solution is
+//!   single-valued (`RINGLEB_X_MAX`); all input is read and checked before
+//!   anything is written.
 //! - `reference radial --geometry G --inner ρ,u,p --outer ρ,u,p --r0 R0
 //!   --rmax R --t T --cells N [--gamma G] [--cfl C] [--limiter L] [--threads K]`:
 //!   CSV `r,rho,u,p` at cell centres.
@@ -34,6 +37,10 @@ enum Command {
     /// Exact Riemann solver for an ideal gas (Toro ch. 4): star state or profile.
     Riemann(RiemannArgs),
     /// Exact Ringleb flow (γ = 1.4): reads CSV `x,y` on stdin, writes `x,y,rho,u,v,p`.
+    ///
+    /// Accepts points with -1000 <= x <= 0.45 and -1000 <= y <= 1000, where the
+    /// hodograph solution is single-valued; any other point, or a malformed
+    /// line, is an error naming the line, and nothing is written.
     Ringleb,
     /// Radially symmetric finite-volume Euler solver (MUSCL-HLLC-RK2); writes `r,rho,u,p`.
     Radial(RadialArgs),
@@ -251,13 +258,61 @@ fn run_riemann(a: &RiemannArgs) -> Result<(), CliError> {
     out.flush().map_err(io_error)
 }
 
+/// Largest `x` accepted by `reference ringleb`. Left of the limit line's
+/// leftmost points, `(0.45568, ±0.81)` (cusps of the limit line, at `c² = 2/3`,
+/// Mach `√(5/2)`), every
+/// point lies on exactly one circle of constant sound speed, so the hodograph
+/// solution is single-valued there; and no circle of Mach ≥ 3 reaches left of
+/// `x = 0.544`. So for `x ≤ 0.45` the equation has exactly one root on the
+/// whole range `0 < c < 1` and that root has Mach < 3. Further right the
+/// solution is multivalued in places (three roots at `(1.1, 0)`, `(0.6, 0.8)`,
+/// `(5, 5)`), and the command rejects every such point rather than pick a root.
+/// Both numbers are checked in `reference/tests/test_ringleb_domain.rs`.
+const RINGLEB_X_MAX: f64 = 0.45;
+
+/// Largest `|x|` and `|y|` accepted by `reference ringleb`: far from the
+/// origin the flow approaches stagnation (`1 − c ≈ 1/(20 r)`) and `c` loses
+/// digits.
+const RINGLEB_COORD_MAX: f64 = 1000.0;
+
+/// The allowed range of `reference ringleb`, as printed in its errors.
+fn ringleb_range() -> String {
+    format!(
+        "x in [-{RINGLEB_COORD_MAX}, {RINGLEB_X_MAX}], y in [-{RINGLEB_COORD_MAX}, {RINGLEB_COORD_MAX}] (where Ringleb's hodograph solution is single-valued)"
+    )
+}
+
+/// One data line of `reference ringleb`'s input: `x,y` in the allowed range.
+fn ringleb_point(line_no: usize, line: &str) -> Result<(f64, f64), CliError> {
+    let fields: Vec<f64> = line
+        .split(',')
+        .map(|s| s.trim().parse::<f64>().ok().filter(|v| v.is_finite()))
+        .collect::<Option<_>>()
+        .filter(|v: &Vec<f64>| v.len() == 2)
+        .ok_or_else(|| {
+            CliError(format!(
+                "stdin line {line_no}: expected two finite numbers x,y, got '{line}'"
+            ))
+        })?;
+    let (x, y) = (fields[0], fields[1]);
+    let inside = (-RINGLEB_COORD_MAX..=RINGLEB_X_MAX).contains(&x)
+        && (-RINGLEB_COORD_MAX..=RINGLEB_COORD_MAX).contains(&y);
+    if !inside {
+        return Err(CliError(format!(
+            "stdin line {line_no}: point ({x}, {y}) is outside the allowed range: {}",
+            ringleb_range()
+        )));
+    }
+    Ok((x, y))
+}
+
+/// `reference ringleb`: reads and checks every line of stdin, computes every
+/// state, and only then writes the CSV, so an input error writes nothing to
+/// stdout.
 fn run_ringleb() -> Result<(), CliError> {
-    let stdin = io::stdin();
-    let stdout = io::stdout();
-    let mut out = BufWriter::new(stdout.lock());
+    let mut rows = Vec::new();
     let mut header_seen = false;
-    writeln!(out, "x,y,rho,u,v,p").map_err(io_error)?;
-    for (i, line) in stdin.lock().lines().enumerate() {
+    for (i, line) in io::stdin().lock().lines().enumerate() {
         let line = line.map_err(|e| CliError(format!("stdin: cannot read line {}: {e}", i + 1)))?;
         let line = line.trim();
         if line.is_empty() {
@@ -273,26 +328,26 @@ fn run_ringleb() -> Result<(), CliError> {
             header_seen = true;
             continue;
         }
-        let fields: Vec<f64> = line
-            .split(',')
-            .map(|s| s.trim().parse::<f64>().ok().filter(|v| v.is_finite()))
-            .collect::<Option<_>>()
-            .filter(|v: &Vec<f64>| v.len() == 2)
-            .ok_or_else(|| {
-                CliError(format!(
-                    "stdin line {}: expected two finite numbers x,y, got '{line}'",
-                    i + 1
-                ))
-            })?;
-        let (x, y) = (fields[0], fields[1]);
-        let s =
-            ringleb::state_at(x, y).map_err(|e| CliError(format!("stdin line {}: {e}", i + 1)))?;
-        write_row(&mut out, &[x, y, s.rho, s.u, s.v, s.p]).map_err(io_error)?;
+        let (x, y) = ringleb_point(i + 1, line)?;
+        let s = ringleb::state_at(x, y).map_err(|e| {
+            CliError(format!(
+                "stdin line {}: {e}; allowed: {}",
+                i + 1,
+                ringleb_range()
+            ))
+        })?;
+        rows.push([x, y, s.rho, s.u, s.v, s.p]);
     }
     if !header_seen {
         return Err(CliError(
             "stdin: expected CSV with header 'x,y', got no input".into(),
         ));
+    }
+    let stdout = io::stdout();
+    let mut out = BufWriter::new(stdout.lock());
+    writeln!(out, "x,y,rho,u,v,p").map_err(io_error)?;
+    for row in &rows {
+        write_row(&mut out, row).map_err(io_error)?;
     }
     out.flush().map_err(io_error)
 }
