@@ -61,13 +61,9 @@ fn riemann_star_prints_one_json_object() {
     assert_eq!(out.lines().count(), 1);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let star = *RiemannSolution::new(SOD_L, SOD_R, 1.4).unwrap().star();
-    // serde_json's default number parser is not correctly rounded; read the
-    // printed text with Rust's parser to check the exact round trip.
-    let number = |key: &str| -> f64 {
-        let start = out.find(&format!("\"{key}\":")).unwrap() + key.len() + 3;
-        let end = out[start..].find([',', '}']).unwrap() + start;
-        out[start..end].parse().unwrap()
-    };
+    // Exact round trip: serde_json is built with `float_roundtrip` (its
+    // default number parser is not correctly rounded).
+    let number = |key: &str| -> f64 { v[key].as_f64().unwrap() };
     assert_eq!(number("p_star"), star.p_star);
     assert_eq!(number("u_star"), star.u_star);
     assert_eq!(number("rho_star_left"), star.rho_star_left);
