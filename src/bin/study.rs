@@ -1,6 +1,15 @@
 //! The study runner: `study run SCENE --out DIR [--set KEY=VALUE ...]` runs one
 //! scene; `study sod`, `study ringleb`, … run a study and write its report under
 //! `reports/`.
+//!
+//! Exit codes (docs/scenes.md, docs/studies.md):
+//!
+//! | code | meaning |
+//! |---|---|
+//! | 0 | finished: `run` reached `t_end` (or its steady state); a study completed (and `ringleb --gate` passed) |
+//! | 1 | failed: `run` stopped on an inadmissible state; `ringleb --gate` found a failed gate |
+//! | 2 | error: a bad command line (clap's usage errors use 2 too), scene, override or study file, or an I/O error; nothing was computed, or the outputs could not be written |
+//! | 3 | `run` stopped at a cap before finishing: `time.max_steps` before `t_end`, or a steady run's step or time cap before its steady state |
 
 use clap::{Parser, Subcommand};
 use sphmood::run::RunOptions;
@@ -59,14 +68,14 @@ fn main() -> ExitCode {
     if let Some(t) = cli.threads {
         if t == 0 {
             eprintln!("error: --threads: must be >= 1, got 0");
-            return ExitCode::from(2);
+            return ExitCode::from(EXIT_ERROR);
         }
         if let Err(e) = rayon::ThreadPoolBuilder::new()
             .num_threads(t)
             .build_global()
         {
             eprintln!("error: --threads: {e}");
-            return ExitCode::from(2);
+            return ExitCode::from(EXIT_ERROR);
         }
     }
     let result = match cli.cmd {
@@ -76,28 +85,59 @@ fn main() -> ExitCode {
             sets,
             residual_log,
         } => run_one(&scene, &out, &sets, residual_log),
-        Cmd::Sod { fresh } => study::sod::run(fresh).map(|()| true),
-        Cmd::Ringleb(args) => study::ringleb::run(&args),
-        Cmd::Blast(args) => study::blast::run(&args).map(|()| true),
-        Cmd::Extremes(args) => study::extremes::run(&args).map(|()| true),
-        Cmd::WorkPrecision(args) => study::work_precision::run(&args).map(|()| true),
+        Cmd::Sod { fresh } => study::sod::run(fresh).map(|()| true).map_err(Stop::from),
+        Cmd::Ringleb(args) => study::ringleb::run(&args).map_err(Stop::from),
+        Cmd::Blast(args) => study::blast::run(&args).map(|()| true).map_err(Stop::from),
+        Cmd::Extremes(args) => study::extremes::run(&args)
+            .map(|()| true)
+            .map_err(Stop::from),
+        Cmd::WorkPrecision(args) => study::work_precision::run(&args)
+            .map(|()| true)
+            .map_err(Stop::from),
     };
     match result {
-        Ok(true) => ExitCode::SUCCESS,
-        Ok(false) => ExitCode::from(1),
-        Err(e) => {
+        Ok(true) => ExitCode::from(EXIT_FINISHED),
+        Ok(false) => ExitCode::from(EXIT_FAILED),
+        Err(Stop::Capped) => ExitCode::from(EXIT_CAPPED),
+        Err(Stop::Error(e)) => {
             eprintln!("error: {e}");
-            ExitCode::from(2)
+            ExitCode::from(EXIT_ERROR)
         }
     }
 }
 
+/// Exit code of a finished run or study.
+const EXIT_FINISHED: u8 = 0;
+/// Exit code of a run stopped on an inadmissible state, or a failed gate.
+const EXIT_FAILED: u8 = 1;
+/// Exit code of a bad command line, scene, override or study file, or an I/O
+/// error; the same as clap's for a usage error.
+const EXIT_ERROR: u8 = 2;
+/// Exit code of a run stopped at its step (or steady time) cap before finishing.
+const EXIT_CAPPED: u8 = 3;
+
+/// Why a command did not end with a verdict (finished or failed).
+enum Stop {
+    /// The run stopped at a cap before finishing (its outputs are written).
+    Capped,
+    /// An error: nothing computed, or the outputs not written.
+    Error(String),
+}
+
+impl From<String> for Stop {
+    fn from(e: String) -> Self {
+        Stop::Error(e)
+    }
+}
+
+/// `study run`: `Ok(true)` finished, `Ok(false)` stopped on an inadmissible
+/// state, `Err(Stop::Capped)` stopped at a cap (outputs written in all three).
 fn run_one(
     scene: &str,
     out: &std::path::Path,
     sets: &[String],
     residual_log: Option<PathBuf>,
-) -> Result<bool, String> {
+) -> Result<bool, Stop> {
     let scene = study::named_scene(scene, sets)?;
     let opts = RunOptions {
         progress: true,
@@ -128,11 +168,11 @@ fn run_one(
             "run stopped at the step cap (time.max_steps = {}) before t_end = {}",
             scene.time.max_steps, scene.time.t_end
         );
-        return Ok(false);
+        return Err(Stop::Capped);
     }
     if s.steady.is_some_and(|st| !st.converged) {
         eprintln!("steady state not reached: the step or time cap stopped the run first");
-        return Ok(false);
+        return Err(Stop::Capped);
     }
     Ok(true)
 }
