@@ -11,7 +11,7 @@
 //! | 2 | error: a bad command line (clap's usage errors use 2 too), scene, override or study file, or an I/O error; nothing was computed, or the outputs could not be written |
 //! | 3 | `run` stopped at a cap before finishing: `time.max_steps` before `t_end`, or a steady run's step or time cap before its steady state |
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use sphmood::run::RunOptions;
 use sphmood::study;
 use std::path::PathBuf;
@@ -34,7 +34,8 @@ struct Cli {
 enum Cmd {
     /// Run one scene and write particles.csv and summary.json to --out.
     Run {
-        /// A scene file, or the name of one in studies/scenes/ (sod-t1, sod-t2, ringleb, bwp1, bwp2).
+        /// A scene file, or the name of one in studies/scenes/ (the names are
+        /// listed by --help, from that directory).
         scene: String,
         /// Output directory.
         #[arg(long)]
@@ -63,8 +64,30 @@ enum Cmd {
     WorkPrecision(study::work_precision::Args),
 }
 
+/// The named scenes: the `.json` files of `studies/scenes/`, sorted.
+fn scene_names() -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(sphmood::scene::scenes_dir())
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "json"))
+                .filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    names
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // `study run --help` lists the scenes found in studies/scenes/ now, not a
+    // list written into the source.
+    let help = format!(
+        "A scene file, or the name of one in studies/scenes/: {}",
+        scene_names().join(", ")
+    );
+    let command = Cli::command().mut_subcommand("run", |c| c.mut_arg("scene", |a| a.help(help)));
+    let cli = Cli::from_arg_matches(&command.get_matches()).unwrap_or_else(|e| e.exit());
     if let Some(t) = cli.threads {
         if t == 0 {
             eprintln!("error: --threads: must be >= 1, got 0");
