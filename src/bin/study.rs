@@ -1,8 +1,17 @@
 //! The study runner: `study run SCENE --out DIR [--set KEY=VALUE ...]` runs one
 //! scene; `study sod`, `study ringleb`, … run a study and write its report under
 //! `reports/`.
+//!
+//! Exit codes (docs/scenes.md, docs/studies.md):
+//!
+//! | code | meaning |
+//! |---|---|
+//! | 0 | finished: `run` reached `t_end` (or its steady state); a study completed (and `ringleb --gate` passed) |
+//! | 1 | failed: `run` stopped on an inadmissible state; `ringleb --gate` found a failed gate |
+//! | 2 | error: a bad command line (clap's usage errors use 2 too), scene, override or study file, or an I/O error; nothing was computed, or the outputs could not be written |
+//! | 3 | `run` stopped at a cap before finishing: `time.max_steps` before `t_end`, or a steady run's step or time cap before its steady state |
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use sphmood::study;
 use sphmood::study::run::RunOptions;
 use std::path::PathBuf;
@@ -25,7 +34,8 @@ struct Cli {
 enum Cmd {
     /// Run one scene and write particles.csv and summary.json to --out.
     Run {
-        /// A scene file, or the name of one in studies/scenes/ (sod-t1, sod-t2, ringleb, bwp1, bwp2).
+        /// A scene file, or the name of one in studies/scenes/ (the names are
+        /// listed by --help, from that directory).
         scene: String,
         /// Output directory.
         #[arg(long)]
@@ -54,19 +64,41 @@ enum Cmd {
     WorkPrecision(study::work_precision::Args),
 }
 
+/// The named scenes: the `.json` files of `studies/scenes/`, sorted.
+fn scene_names() -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(sphmood::scene::scenes_dir())
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "json"))
+                .filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    names
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // `study run --help` lists the scenes found in studies/scenes/ now, not a
+    // list written into the source.
+    let help = format!(
+        "A scene file, or the name of one in studies/scenes/: {}",
+        scene_names().join(", ")
+    );
+    let command = Cli::command().mut_subcommand("run", |c| c.mut_arg("scene", |a| a.help(help)));
+    let cli = Cli::from_arg_matches(&command.get_matches()).unwrap_or_else(|e| e.exit());
     if let Some(t) = cli.threads {
         if t == 0 {
             eprintln!("error: --threads: must be >= 1, got 0");
-            return ExitCode::from(2);
+            return ExitCode::from(EXIT_ERROR);
         }
         if let Err(e) = rayon::ThreadPoolBuilder::new()
             .num_threads(t)
             .build_global()
         {
             eprintln!("error: --threads: {e}");
-            return ExitCode::from(2);
+            return ExitCode::from(EXIT_ERROR);
         }
     }
     let result = match cli.cmd {
@@ -76,28 +108,59 @@ fn main() -> ExitCode {
             sets,
             residual_log,
         } => run_one(&scene, &out, &sets, residual_log),
-        Cmd::Sod { fresh } => study::sod::run(fresh).map(|()| true),
-        Cmd::Ringleb(args) => study::ringleb::run(&args),
-        Cmd::Blast(args) => study::blast::run(&args).map(|()| true),
-        Cmd::Extremes(args) => study::extremes::run(&args).map(|()| true),
-        Cmd::WorkPrecision(args) => study::work_precision::run(&args).map(|()| true),
+        Cmd::Sod { fresh } => study::sod::run(fresh).map(|()| true).map_err(Stop::from),
+        Cmd::Ringleb(args) => study::ringleb::run(&args).map_err(Stop::from),
+        Cmd::Blast(args) => study::blast::run(&args).map(|()| true).map_err(Stop::from),
+        Cmd::Extremes(args) => study::extremes::run(&args)
+            .map(|()| true)
+            .map_err(Stop::from),
+        Cmd::WorkPrecision(args) => study::work_precision::run(&args)
+            .map(|()| true)
+            .map_err(Stop::from),
     };
     match result {
-        Ok(true) => ExitCode::SUCCESS,
-        Ok(false) => ExitCode::from(1),
-        Err(e) => {
+        Ok(true) => ExitCode::from(EXIT_FINISHED),
+        Ok(false) => ExitCode::from(EXIT_FAILED),
+        Err(Stop::Capped) => ExitCode::from(EXIT_CAPPED),
+        Err(Stop::Error(e)) => {
             eprintln!("error: {e}");
-            ExitCode::from(2)
+            ExitCode::from(EXIT_ERROR)
         }
     }
 }
 
+/// Exit code of a finished run or study.
+const EXIT_FINISHED: u8 = 0;
+/// Exit code of a run stopped on an inadmissible state, or a failed gate.
+const EXIT_FAILED: u8 = 1;
+/// Exit code of a bad command line, scene, override or study file, or an I/O
+/// error; the same as clap's for a usage error.
+const EXIT_ERROR: u8 = 2;
+/// Exit code of a run stopped at its step (or steady time) cap before finishing.
+const EXIT_CAPPED: u8 = 3;
+
+/// Why a command did not end with a verdict (finished or failed).
+enum Stop {
+    /// The run stopped at a cap before finishing (its outputs are written).
+    Capped,
+    /// An error: nothing computed, or the outputs not written.
+    Error(String),
+}
+
+impl From<String> for Stop {
+    fn from(e: String) -> Self {
+        Stop::Error(e)
+    }
+}
+
+/// `study run`: `Ok(true)` finished, `Ok(false)` stopped on an inadmissible
+/// state, `Err(Stop::Capped)` stopped at a cap (outputs written in all three).
 fn run_one(
     scene: &str,
     out: &std::path::Path,
     sets: &[String],
     residual_log: Option<PathBuf>,
-) -> Result<bool, String> {
+) -> Result<bool, Stop> {
     let scene = study::named_scene(scene, sets)?;
     let opts = RunOptions {
         progress: true,
@@ -128,11 +191,11 @@ fn run_one(
             "run stopped at the step cap (time.max_steps = {}) before t_end = {}",
             scene.time.max_steps, scene.time.t_end
         );
-        return Ok(false);
+        return Err(Stop::Capped);
     }
     if s.steady.is_some_and(|st| !st.converged) {
         eprintln!("steady state not reached: the step or time cap stopped the run first");
-        return Ok(false);
+        return Err(Stop::Capped);
     }
     Ok(true)
 }
