@@ -16,7 +16,14 @@ use std::process::{Command, Output};
 /// `study` subcommands whose README commands take minutes to hours: checked
 /// with `--help` appended, not run (the quick gate, `ringleb --quick`, runs in
 /// [`readme_quick_gate_runs`]).
-const LONG_STUDIES: [&str; 5] = ["sod", "ringleb", "blast", "extremes", "work-precision"];
+const LONG_STUDIES: [&str; 6] = [
+    "sod",
+    "ringleb",
+    "blast",
+    "extremes",
+    "work-precision",
+    "bench",
+];
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))

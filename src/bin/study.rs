@@ -62,6 +62,8 @@ enum Cmd {
     /// Error against wall time and cost, per degree and cascade: reports/work-precision/.
     #[command(name = "work-precision")]
     WorkPrecision(study::work_precision::Args),
+    /// Step throughput on 2D lattices, 1 vs 2 threads, with machine-independent work: reports/bench/.
+    Bench(study::bench::Args),
 }
 
 /// The named scenes: the `.json` files of `studies/scenes/`, sorted.
@@ -117,6 +119,7 @@ fn main() -> ExitCode {
         Cmd::WorkPrecision(args) => study::work_precision::run(&args)
             .map(|()| true)
             .map_err(Stop::from),
+        Cmd::Bench(args) => study::bench::run(&args).map(|()| true).map_err(Stop::from),
     };
     match result {
         Ok(true) => ExitCode::from(EXIT_FINISHED),

@@ -9,6 +9,7 @@ pub mod provenance;
 pub mod run;
 pub mod store;
 
+pub mod bench;
 pub mod blast;
 pub mod extremes;
 pub mod ringleb;

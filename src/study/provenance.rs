@@ -284,6 +284,18 @@ fn civil_from_days(z: i64) -> (i64, u32, u32) {
     (y, m, d)
 }
 
+/// The 1-, 5- and 15-minute load averages (`/proc/loadavg`), if readable:
+/// recorded beside wall-clock figures, which depend on it.
+pub fn load_average() -> Option<[f64; 3]> {
+    let t = std::fs::read_to_string("/proc/loadavg").ok()?;
+    let v: Vec<f64> = t
+        .split_whitespace()
+        .take(3)
+        .filter_map(|x| x.parse().ok())
+        .collect();
+    (v.len() == 3).then(|| [v[0], v[1], v[2]])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -121,7 +121,7 @@ pub fn measure(
             .join("-"),
         n: if case == "ringleb" { n * n } else { n },
         error,
-        wall_s: walls[walls.len() / 2],
+        wall_s: crate::study::analysis::median(&walls),
         wall_min: walls[0],
         wall_max: walls[walls.len() - 1],
         warmup_s: warm.summary.wall_s,
