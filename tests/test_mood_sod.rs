@@ -386,7 +386,7 @@ fn failure_without_mood_does_not_blame_the_first_order_scheme() {
 /// The MOOD loop ends: every pass lowers at least one particle's degree, and a
 /// particle can be lowered at most `d_max` times, so a stage has at most
 /// `1 + d_max · N` passes. The issue hoped for `d_max + 1`; the schedule rule
-/// of `src/mood.rs` (a particle failing at round k drops at least to the cascade's
+/// of `src/solver/mood/mod.rs` (a particle failing at round k drops at least to the cascade's
 /// k-th degree) puts every particle that failed in round 1 at degree 0 after
 /// `d_max` rounds, but a neighbour whose candidate changed can fail for the first
 /// time in a later round, so more passes happen.

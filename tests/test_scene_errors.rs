@@ -1,5 +1,5 @@
 //! Bad scene files are rejected with an error that names the field (and the file),
-//! never a panic (`src/scene.rs`); the `study run` command turns such an error
+//! never a panic (`src/scene/mod.rs`); the `study run` command turns such an error
 //! into one clear line on stderr and a non-zero exit status, and a good run writes
 //! `particles.csv` and `summary.json` in the documented formats.
 
