@@ -616,3 +616,84 @@ fn dmp_set<const D: usize>(pos: &[Vect<D>], i: usize, stencil: &[usize]) -> Vec<
         .map(|b| b.1)
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The fit's coefficients and the reconstruction's monomials share one basis
+    /// order ([`mls::basis_values`]): a cubic density on a disordered 2D cloud is
+    /// reconstructed exactly (to round-off) at every pair midpoint by degree 3,
+    /// and a wrong order would miss it by O(1).
+    #[test]
+    fn reconstruction_reproduces_a_cubic_through_the_fits_coefficients() {
+        let n = 14;
+        let dx = 1.0 / n as f64;
+        let cubic = |x: &Vect<2>| {
+            1.0 + 0.3 * x[0] - 0.2 * x[1] + 0.5 * x[0] * x[0] - 0.4 * x[0] * x[1]
+                + 0.1 * x[1] * x[1]
+                + 0.7 * x[0] * x[0] * x[0]
+                - 0.3 * x[0] * x[0] * x[1]
+                + 0.2 * x[0] * x[1] * x[1]
+                - 0.6 * x[1] * x[1] * x[1]
+        };
+        let mut seed = 12345u64;
+        let mut rnd = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut p = Particles::<2> {
+            pos: Vec::new(),
+            vol: Vec::new(),
+            q: Vec::new(),
+            fixed: Vec::new(),
+        };
+        for i in 0..n {
+            for j in 0..n {
+                let x = Vect::<2>::new(
+                    (i as f64 + 0.5 + 0.3 * rnd()) * dx,
+                    (j as f64 + 0.5 + 0.3 * rnd()) * dx,
+                );
+                let v = dx * dx;
+                let rho = cubic(&x);
+                p.pos.push(x);
+                p.vol.push(v);
+                p.q.push(Cons {
+                    rho: rho * v,
+                    mom: Vect::<2>::zeros(),
+                    energy: 2.5 * v,
+                });
+                p.fixed.push(false);
+            }
+        }
+        let params = SchemeParams {
+            degree: 3,
+            ..Default::default()
+        };
+        let mut op = SphAle::<2>::new(IdealGas::default(), params, Motion::Lagrangian).unwrap();
+        let mut s = op.start_stage(&p);
+        let need = vec![true; p.len()];
+        op.ensure_coefficients(&mut s, 3, &need, &p.pos);
+        let mut checked = 0;
+        let mut worst: f64 = 0.0;
+        for pr in &s.geom.pairs.pairs {
+            for (a, b) in [(pr.i, pr.j), (pr.j, pr.i)] {
+                if s.geom.cap[a] < 3 || !s.have[3][a] {
+                    continue;
+                }
+                let half = (p.pos[b] - p.pos[a]) * 0.5;
+                let got = SphAle::reconstruct(&s, a, 3, &half).rho;
+                worst = worst.max((got - cubic(&(p.pos[a] + half))).abs());
+                checked += 1;
+            }
+        }
+        assert!(checked > 1000, "{checked} faces checked");
+        assert!(worst < 1e-10, "largest error {worst:e}");
+        // Degree 1 misses the cubic: the check can fail.
+        op.ensure_coefficients(&mut s, 1, &need, &p.pos);
+        let pr = s.geom.pairs.pairs[s.geom.pairs.pairs.len() / 2];
+        let half = (p.pos[pr.j] - p.pos[pr.i]) * 0.5;
+        let lin = SphAle::reconstruct(&s, pr.i, 1, &half).rho;
+        assert!((lin - cubic(&(p.pos[pr.i] + half))).abs() > 1e-6);
+    }
+}
