@@ -322,11 +322,20 @@ pub fn stored_case(
     keep_profile: bool,
     alt_code: Option<&str>,
 ) -> Result<Option<(StoredCase, bool)>, String> {
+    use crate::study::store::Lookup;
     let fp = case_fingerprint(scene, code_hash(scene), keep_profile)?;
-    if let Some(c) = store.get::<StoredCase>(id, &fp) {
-        eprintln!("  {id}: reused (finished earlier with the same scene and code)");
-        return Ok(Some((c, false)));
-    }
+    let why = match store.lookup::<StoredCase>(id, &fp) {
+        Lookup::Hit(c) => {
+            eprintln!("  {id}: reused (finished earlier with the same scene and code)");
+            return Ok(Some((c, false)));
+        }
+        Lookup::Missing => "not in the store".to_string(),
+        Lookup::Corrupt(e) => format!("the stored entry is unusable ({e})"),
+        Lookup::Stale { stored_about, .. } => {
+            let now = case_about(scene, code_hash(scene), keep_profile)?;
+            explain_stale(stored_about.as_ref(), &now)
+        }
+    };
     if let Some(alt) = alt_code {
         let fp_alt = case_fingerprint(scene, alt, keep_profile)?;
         if let Some(c) = store.get::<StoredCase>(id, &fp_alt) {
@@ -334,7 +343,94 @@ pub fn stored_case(
             return Ok(Some((c, true)));
         }
     }
+    eprintln!("  {id}: not reused: {why}");
     Ok(None)
+}
+
+/// What a case's fingerprint is made of, recorded with the stored case so a
+/// later run can say why it does not reuse it.
+fn case_about(scene: &Scene, code: &str, keep_profile: bool) -> Result<serde_json::Value, String> {
+    Ok(serde_json::json!({
+        "scene": serde_json::to_value(scene).map_err(|e| e.to_string())?,
+        "code": code,
+        "profile": keep_profile,
+    }))
+}
+
+/// Why a stored case with another fingerprint is not reused: a different solver
+/// hash, the scene fields that differ (dotted paths), or whether particles are
+/// kept; entries written before the parts were recorded can only say that the
+/// fingerprint differs.
+pub fn explain_stale(stored: Option<&serde_json::Value>, now: &serde_json::Value) -> String {
+    let Some(old) = stored else {
+        return "stored under another fingerprint (the entry predates recorded fingerprint parts: scene or solver changed)".into();
+    };
+    let mut why = Vec::new();
+    if old.get("code") != now.get("code") {
+        why.push(format!(
+            "different solver hash ({} stored, {} now)",
+            old.get("code").and_then(|v| v.as_str()).unwrap_or("?"),
+            now.get("code").and_then(|v| v.as_str()).unwrap_or("?")
+        ));
+    }
+    let mut fields = Vec::new();
+    json_differences(
+        old.get("scene").unwrap_or(&serde_json::Value::Null),
+        now.get("scene").unwrap_or(&serde_json::Value::Null),
+        "",
+        &mut fields,
+    );
+    if !fields.is_empty() {
+        let more = fields.len().saturating_sub(5);
+        fields.truncate(5);
+        let mut t = format!("different scene ({})", fields.join(", "));
+        if more > 0 {
+            t = format!("{t} and {more} more");
+        }
+        why.push(t);
+    }
+    if old.get("profile") != now.get("profile") {
+        why.push("the stored case keeps particles differently".into());
+    }
+    if why.is_empty() {
+        why.push(
+            "stored under another fingerprint (same recorded parts: fingerprint rule changed)"
+                .into(),
+        );
+    }
+    why.join("; ")
+}
+
+/// Dotted paths at which two JSON values differ (missing fields included).
+fn json_differences(
+    a: &serde_json::Value,
+    b: &serde_json::Value,
+    path: &str,
+    out: &mut Vec<String>,
+) {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+            for k in keys {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                match (x.get(k), y.get(k)) {
+                    (Some(u), Some(v)) => json_differences(u, v, &p, out),
+                    _ => out.push(p),
+                }
+            }
+        }
+        _ if a != b => out.push(if path.is_empty() {
+            "(whole)".into()
+        } else {
+            path.to_string()
+        }),
+        _ => {}
+    }
 }
 
 /// As [`cached_case`]; with `alt_code`, a case stored by the solver whose hash is
@@ -381,7 +477,12 @@ pub fn cached_case_from(
             c.summary.wall_s, c.summary.steps
         );
     }
-    store.put(id, &fp, &c)?;
+    store.put_described(
+        id,
+        &fp,
+        &case_about(scene, code_hash(scene), keep_profile)?,
+        &c,
+    )?;
     Ok((c, false))
 }
 
@@ -396,5 +497,34 @@ pub fn sci(x: Option<f64>) -> String {
     match x {
         Some(v) if v.is_finite() => crate::study::analysis::fmt_sci(v, 3),
         _ => "n/a".into(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    #[test]
+    fn a_case_that_is_not_reused_says_why() {
+        let now = json!({"scene": {"particles": {"n": 64}, "scheme": {"degree": 3}}, "code": "b", "profile": true});
+        let same_code = json!({"scene": {"particles": {"n": 32}, "scheme": {"degree": 3}}, "code": "b", "profile": true});
+        assert_eq!(
+            explain_stale(Some(&same_code), &now),
+            "different scene (particles.n)"
+        );
+        let other_code = json!({"scene": {"particles": {"n": 64}, "scheme": {"degree": 3}}, "code": "a", "profile": true});
+        assert_eq!(
+            explain_stale(Some(&other_code), &now),
+            "different solver hash (a stored, b now)"
+        );
+        let missing =
+            json!({"scene": {"particles": {"n": 64}, "scheme": {}}, "code": "b", "profile": false});
+        let why = explain_stale(Some(&missing), &now);
+        assert!(
+            why.contains("scheme.degree") && why.contains("particles"),
+            "{why}"
+        );
+        assert!(explain_stale(None, &now).contains("predates"));
     }
 }

@@ -63,6 +63,9 @@ pub enum Lookup<T> {
     Stale {
         /// The fingerprint found in the file.
         stored_fingerprint: String,
+        /// What that fingerprint was made of, if the entry recorded it
+        /// ([`CaseStore::put_described`]).
+        stored_about: Option<serde_json::Value>,
     },
     /// The file exists but cannot be used; the message says why.
     Corrupt(String),
@@ -79,6 +82,8 @@ struct EntryOut<'a, T> {
     format: &'a str,
     case_id: &'a str,
     fingerprint: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    about: Option<&'a serde_json::Value>,
     value: &'a T,
 }
 
@@ -87,6 +92,8 @@ struct EntryIn {
     format: String,
     case_id: String,
     fingerprint: String,
+    #[serde(default)]
+    about: Option<serde_json::Value>,
     value: serde_json::Value,
 }
 
@@ -161,6 +168,7 @@ impl CaseStore {
         if entry.fingerprint != fingerprint {
             return Lookup::Stale {
                 stored_fingerprint: entry.fingerprint,
+                stored_about: entry.about,
             };
         }
         match serde_json::from_value(entry.value) {
@@ -202,6 +210,32 @@ impl CaseStore {
         fingerprint: &str,
         value: &T,
     ) -> Result<(), String> {
+        self.write_entry(case_id, fingerprint, None, value)
+    }
+
+    /// As [`CaseStore::put`], also recording `about`, what the fingerprint was
+    /// made of (e.g. the scene and the code hash), so that a later lookup under
+    /// another fingerprint can say what changed ([`Lookup::Stale`]).
+    ///
+    /// # Errors
+    /// As [`CaseStore::put`].
+    pub fn put_described<T: Serialize>(
+        &self,
+        case_id: &str,
+        fingerprint: &str,
+        about: &serde_json::Value,
+        value: &T,
+    ) -> Result<(), String> {
+        self.write_entry(case_id, fingerprint, Some(about), value)
+    }
+
+    fn write_entry<T: Serialize>(
+        &self,
+        case_id: &str,
+        fingerprint: &str,
+        about: Option<&serde_json::Value>,
+        value: &T,
+    ) -> Result<(), String> {
         let name = file_name_for(case_id);
         let target = self.dir.join(&name);
         let temp = self.dir.join(format!(
@@ -213,6 +247,7 @@ impl CaseStore {
             format: FORMAT,
             case_id,
             fingerprint,
+            about,
             value,
         };
         let write = || -> Result<(), String> {
@@ -421,9 +456,23 @@ mod tests {
         assert_eq!(
             store.lookup::<Result1>("sod", "new"),
             Lookup::Stale {
-                stored_fingerprint: "old".into()
+                stored_fingerprint: "old".into(),
+                stored_about: None,
             }
         );
+        // A described entry says what its fingerprint was made of.
+        let about = serde_json::json!({"code": "abc"});
+        store
+            .put_described("sod", "old", &about, &sample())
+            .unwrap();
+        assert_eq!(
+            store.lookup::<Result1>("sod", "new"),
+            Lookup::Stale {
+                stored_fingerprint: "old".into(),
+                stored_about: Some(about),
+            }
+        );
+        assert_eq!(store.get::<Result1>("sod", "old"), Some(sample()));
     }
 
     #[test]
