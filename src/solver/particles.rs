@@ -1,7 +1,8 @@
 //! The particle state shared by every scheme: positions, volumes and
 //! volume-integrated conservative states in struct-of-arrays form
 //! ([`Particles`], paper §2: `V_i`, `V_i U_i`, `r_i`), how particles move
-//! ([`Motion`], eq. 5) and the machine-independent work counters ([`Work`]).
+//! ([`Motion`], eq. 5), the machine-independent work counters ([`Work`]) and
+//! the per-phase wall times ([`Phases`]).
 
 use crate::solver::physics::{Cons, Vect};
 use serde::{Deserialize, Serialize};
@@ -80,5 +81,63 @@ impl Work {
     /// Total neighbour evaluations: the sum of the three counters.
     pub fn neighbour_evaluations(&self) -> u64 {
         self.flux_evaluations + self.stencil_evaluations + self.geometry_evaluations
+    }
+}
+
+/// Wall time per phase of the operator, in seconds, accumulated over a run
+/// (measured with [`std::time::Instant`] around each phase, a handful of clock
+/// reads per stage, so it stays on). Time the thread pool spends on a phase is
+/// counted once, as wall time of the calling thread.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Phases {
+    /// Neighbour search: the cell grid and the pair list.
+    pub neighbours: f64,
+    /// Pair geometry (kernel values and gradients, normals, `g_i`), MLS stencils
+    /// and DMP sets.
+    pub geometry: f64,
+    /// MLS operator fits.
+    pub mls_fits: f64,
+    /// MLS coefficients, reconstruction at the pair midpoints and the pair fluxes.
+    pub flux: f64,
+    /// The MOOD detector chain and the bookkeeping of lowered particles.
+    pub mood: f64,
+    /// The degree-independent stage parts (states, velocities, `dV_i/dt`,
+    /// `H_i·g_i`), the flux-difference sums and the candidate states.
+    pub rates: f64,
+    /// The stable time step.
+    pub time_step: f64,
+}
+
+impl Phases {
+    /// Sum of the phases.
+    pub fn total(&self) -> f64 {
+        self.neighbours
+            + self.geometry
+            + self.mls_fits
+            + self.flux
+            + self.mood
+            + self.rates
+            + self.time_step
+    }
+}
+
+/// A lap clock for [`Phases`]: each [`Lap::lap`] returns the seconds since the
+/// previous one (or since [`Lap::start`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Lap(std::time::Instant);
+
+impl Lap {
+    /// Starts the clock.
+    pub fn start() -> Self {
+        Self(std::time::Instant::now())
+    }
+
+    /// Seconds since the previous lap; restarts the clock.
+    pub fn lap(&mut self) -> f64 {
+        let now = std::time::Instant::now();
+        let dt = now.duration_since(self.0).as_secs_f64();
+        self.0 = now;
+        dt
     }
 }

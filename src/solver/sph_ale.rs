@@ -21,7 +21,7 @@ use crate::solver::flux::NumericalFlux;
 use crate::solver::kernel::{CubicSpline, Kernel};
 use crate::solver::mls::{self, MlsOperator, MlsSettings};
 use crate::solver::neighbors::PairList;
-use crate::solver::particles::{Motion, Particles, Work};
+use crate::solver::particles::{Lap, Motion, Particles, Phases, Work};
 use crate::solver::physics::{Cons, IdealGas, Vect};
 use crate::solver::settings::{ReconVars, SchemeParams};
 use rayon::prelude::*;
@@ -81,6 +81,8 @@ pub struct SphAle<const D: usize> {
     cached: Option<Geometry<D>>,
     /// Work done so far.
     pub work: Work,
+    /// Wall time per phase so far.
+    pub phases: Phases,
 }
 
 /// Per-stage data at the stage start: primitive/reconstruction variables and velocities.
@@ -119,6 +121,7 @@ impl<const D: usize> SphAle<D> {
             mls,
             cached: None,
             work: Work::default(),
+            phases: Phases::default(),
         })
     }
 
@@ -129,12 +132,14 @@ impl<const D: usize> SphAle<D> {
 
     /// Builds the pair geometry, stencils and DMP sets of a configuration.
     pub fn build_geometry(&mut self, p: &Particles<D>) -> Geometry<D> {
+        let mut clock = Lap::start();
         let k = CubicSpline;
         let n = p.len();
         let sigma = self.params.sigma;
         let h: Vec<f64> = (0..n).map(|i| p.h(i, sigma)).collect();
         let active: Vec<bool> = p.fixed.iter().map(|f| !f).collect();
         let (pairs, grid) = PairList::build(&p.pos, &h, k.support(), &active);
+        self.phases.neighbours += clock.lap();
         let geo: Vec<(f64, Vect<D>, f64)> = pairs
             .pairs
             .par_iter()
@@ -227,6 +232,7 @@ impl<const D: usize> SphAle<D> {
             .into_par_iter()
             .map(|i| dmp_set(&p.pos, i, &stencils[i]))
             .collect();
+        self.phases.geometry += clock.lap();
         let dmax = self.params.degree;
         let settings = self.mls;
         let fits: Vec<(Vec<Option<MlsOperator<D>>>, usize, u64)> = (0..n)
@@ -264,6 +270,7 @@ impl<const D: usize> SphAle<D> {
                 capped += 1;
             }
         }
+        self.phases.mls_fits += clock.lap();
         Geometry {
             pairs,
             a,
@@ -288,6 +295,7 @@ impl<const D: usize> SphAle<D> {
             (Motion::Eulerian, Some(g)) => g,
             _ => self.build_geometry(p),
         };
+        let mut clock = Lap::start();
         let n = p.len();
         let gas = self.gas;
         let u: Vec<Cons<D>> = (0..n).map(|i| p.u(i)).collect();
@@ -349,6 +357,7 @@ impl<const D: usize> SphAle<D> {
             .map(|i| gas.flux_moving(&u[i], &w[i], &geom.g[i]))
             .collect();
         let dmax = self.params.degree;
+        self.phases.rates += clock.lap();
         StageStart {
             geom,
             u,
@@ -393,6 +402,7 @@ impl<const D: usize> SphAle<D> {
         }
         // Fit missing lower-degree operators (a degree-k face of a particle whose
         // neighbour has degree k uses this particle's own degree-k fit).
+        let mut clock = Lap::start();
         let settings = self.mls;
         let geom = &s.geom;
         let have = &s.have[k];
@@ -408,6 +418,7 @@ impl<const D: usize> SphAle<D> {
             self.work.stencil_evaluations += s.geom.stencil(i).len() as u64;
             s.geom.ops[i][k] = op;
         }
+        self.phases.mls_fits += clock.lap();
         let geom = &s.geom;
         let x = &s.x;
         let have = &s.have[k];
@@ -437,6 +448,7 @@ impl<const D: usize> SphAle<D> {
             s.have[k][i] = h;
             self.work.stencil_evaluations += cost;
         }
+        self.phases.flux += clock.lap();
     }
 
     /// Reconstructed variables of particle `i` at offset `δ` with degree `k`
@@ -468,6 +480,7 @@ impl<const D: usize> SphAle<D> {
     ) {
         let n = p.len();
         let npairs = s.geom.pairs.pairs.len();
+        let mut clock = Lap::start();
         // Coefficients needed, per degree.
         for k in 1..=self.params.degree {
             let mut need = vec![false; n];
@@ -485,7 +498,9 @@ impl<const D: usize> SphAle<D> {
                 None => (0..npairs).for_each(&mut mark),
             }
             if any {
+                self.phases.flux += clock.lap();
                 self.ensure_coefficients(s, k, &need, &p.pos);
+                clock = Lap::start();
             }
         }
         let fk = self.params.flux;
@@ -522,6 +537,7 @@ impl<const D: usize> SphAle<D> {
                 self.work.flux_evaluations += list.len() as u64;
             }
         }
+        self.phases.flux += clock.lap();
     }
 
     /// `d(V_i U_i)/dt` of the listed particles from the current pair fluxes (eq. 3).

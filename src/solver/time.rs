@@ -18,7 +18,7 @@
 //! and the summary records it (no NaN is ever written as a result).
 
 use crate::solver::mood::detectors::MoodStats;
-use crate::solver::particles::{Particles, Work};
+use crate::solver::particles::{Particles, Phases, Work};
 use crate::solver::physics::{Cons, IdealGas};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
@@ -58,6 +58,12 @@ pub trait Scheme<const D: usize> {
 
     /// Machine-independent work so far.
     fn work(&self) -> Work;
+
+    /// Wall time per operator phase so far (zero for a scheme that does not
+    /// time its phases).
+    fn phases(&self) -> Phases {
+        Phases::default()
+    }
 
     /// MOOD statistics so far (empty for schemes without MOOD).
     fn mood_stats(&self) -> MoodStats {
@@ -216,6 +222,9 @@ pub struct RunSummary {
     pub work: Work,
     /// Sum of the work counters.
     pub neighbour_evaluations: u64,
+    /// Wall time per operator phase (absent in summaries written before it existed).
+    #[serde(default)]
+    pub phases: Phases,
     /// Conservation drift.
     pub drift: Drift,
     /// MOOD statistics.
@@ -393,6 +402,7 @@ pub fn integrate<const D: usize, S: Scheme<D>>(
     let particles = scheme.particles(&y).into_owned();
     summary.work = scheme.work();
     summary.neighbour_evaluations = summary.work.neighbour_evaluations();
+    summary.phases = scheme.phases();
     summary.drift = Drift::between(&totals0, &particles.totals());
     summary.mood = scheme.mood_stats();
     summary.steady = steady;

@@ -11,7 +11,7 @@
 //! never hidden.
 
 use crate::solver::mood::detectors::{Candidate, MoodLoop, MoodStats, Outcome, admissible};
-use crate::solver::particles::{Motion, Particles, Work};
+use crate::solver::particles::{Lap, Motion, Particles, Phases, Work};
 use crate::solver::physics::{Cons, IdealGas};
 use crate::solver::settings::SchemeParams;
 use crate::solver::sph_ale::{SphAle, StageStart};
@@ -97,6 +97,7 @@ fn mood_loop<const D: usize>(
     let mut ppd = scheme.initial_ppd(s);
     let mut flux = vec![Cons::<D>::zero(); npairs];
     scheme.compute_fluxes(s, p, &ppd, None, &mut flux);
+    let mut clock = Lap::start();
     let fluid: Vec<usize> = (0..n).filter(|&i| !p.fixed[i]).collect();
     let mut cand = p.clone();
     for &i in &fluid {
@@ -107,10 +108,12 @@ fn mood_loop<const D: usize>(
     for (&i, r) in fluid.iter().zip(&rates) {
         cand.q[i] = p.q[i] + *r * dt;
     }
+    scheme.phases.rates += clock.lap();
     let mut passes: u64 = 1;
     let mut check: Vec<usize> = fluid.clone();
     let lagrangian = scheme.motion == Motion::Lagrangian;
     while use_mood {
+        let mut clock = Lap::start();
         let chain = &scheme.params.detectors;
         let view = Candidate {
             gas: &gas,
@@ -150,6 +153,7 @@ fn mood_loop<const D: usize>(
             }
         }
         if failed.is_empty() {
+            scheme.phases.mood += clock.lap();
             break;
         }
         passes += 1;
@@ -163,7 +167,9 @@ fn mood_loop<const D: usize>(
             .collect();
         dirty.sort_unstable();
         dirty.dedup();
+        scheme.phases.mood += clock.lap();
         scheme.compute_fluxes(s, p, &ppd, Some(&dirty), &mut flux);
+        clock = Lap::start();
         let mut changed: Vec<usize> = dirty
             .iter()
             .flat_map(|&k| {
@@ -174,10 +180,12 @@ fn mood_loop<const D: usize>(
             .collect();
         changed.sort_unstable();
         changed.dedup();
+        scheme.phases.mood += clock.lap();
         let rates = scheme.rates(s, &changed, &flux);
         for (&i, r) in changed.iter().zip(&rates) {
             cand.q[i] = p.q[i] + *r * dt;
         }
+        scheme.phases.rates += clock.lap();
         check = match scheme.params.mood_loop {
             MoodLoop::Recheck => changed,
             MoodLoop::Bounded => {
@@ -248,7 +256,10 @@ impl<const D: usize> Scheme<D> for SphAleMood<D> {
     type State = Particles<D>;
 
     fn time_step(&mut self, y: &Particles<D>) -> Result<f64, String> {
-        Ok(self.op.time_step(y))
+        let mut clock = Lap::start();
+        let dt = self.op.time_step(y);
+        self.op.phases.time_step += clock.lap();
+        Ok(dt)
     }
 
     fn stage(&mut self, _stage: usize, y: &Particles<D>, dt: f64) -> Result<Particles<D>, String> {
@@ -297,6 +308,10 @@ impl<const D: usize> Scheme<D> for SphAleMood<D> {
 
     fn work(&self) -> Work {
         self.op.work
+    }
+
+    fn phases(&self) -> Phases {
+        self.op.phases
     }
 
     fn mood_stats(&self) -> MoodStats {
