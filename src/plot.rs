@@ -25,20 +25,26 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 /// The fixed colour palette, as 8-bit sRGB triples; [`Series::color`] indexes it.
 ///
-/// Index 0–7: blue, red, black, green, orange, purple, brown, cyan: black plus seven of
-/// matplotlib's "tab10" colours, distinct on screen and in print. Pair colours with
-/// distinct markers (as the paper's filled circles vs empty squares) so figures also
-/// read in greyscale and for colour-blind readers.
+/// Okabe & Ito's colour-blind-safe set: 0 blue, 1 vermillion, 2 black, 3 bluish green,
+/// 4 orange, 5 reddish purple, 6 sky blue, 7 yellow (light on white: use it last).
+/// The eight stay distinguishable under protanopia, deuteranopia and tritanopia; pair
+/// them with distinct markers (as the paper's filled circles vs empty squares) so
+/// figures also read in greyscale.
 pub const PALETTE: [(u8, u8, u8); 8] = [
-    (0x1f, 0x77, 0xb4),
-    (0xd6, 0x27, 0x28),
+    (0x00, 0x72, 0xb2),
+    (0xd5, 0x5e, 0x00),
     (0x00, 0x00, 0x00),
-    (0x2c, 0xa0, 0x2c),
-    (0xff, 0x7f, 0x0e),
-    (0x94, 0x67, 0xbd),
-    (0x8c, 0x56, 0x4b),
-    (0x17, 0xbe, 0xcf),
+    (0x00, 0x9e, 0x73),
+    (0xe6, 0x9f, 0x00),
+    (0xcc, 0x79, 0xa7),
+    (0x56, 0xb4, 0xe9),
+    (0xf0, 0xe4, 0x42),
 ];
+
+/// Smallest width in pixels of every PNG that [`save`] and [`save_png`] write: the
+/// figure is drawn at a larger scale (fonts, lines and markers alike) until it is at
+/// least this wide, which prints at 8 inches and 300 dpi.
+pub const MIN_PNG_WIDTH: u32 = 2400;
 
 /// Smallest allowed [`Figure::panel_width`] and [`Figure::panel_height`], in pixels.
 pub const MIN_PANEL_SIZE: u32 = 160;
@@ -99,6 +105,46 @@ pub struct Series {
     /// Whether circle, square and triangle markers are filled (`true`) or drawn as empty
     /// outlines (`false`). Ignored for lines, crosses and dots.
     pub filled: bool,
+    /// Marker size relative to the default (1.0), in `0.25..=4`: an empty square drawn
+    /// larger under smaller filled circles keeps both visible where they coincide.
+    pub size: f64,
+}
+
+/// An order-slope triangle on an x–y panel (for convergence plots): a right triangle
+/// whose hypotenuse has slope `slope` in plotting coordinates (decades per decade on a
+/// log–log panel), labelled with `label` beside its horizontal leg. It is placed inside
+/// the axes where it covers the fewest data, next to the series `near`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlopeGuide {
+    /// Slope of the hypotenuse, Δlog₁₀y / Δlog₁₀x on a log–log panel (e.g. −2 for an
+    /// error falling as N⁻²); finite and non-zero.
+    pub slope: f64,
+    /// Text beside the triangle, e.g. `"order 2"`.
+    pub label: String,
+    /// Index of the series (in the panel) to draw the triangle beside, or `None` for
+    /// anywhere in the plot.
+    pub near: Option<usize>,
+    /// Colour: index into [`PALETTE`]; `None` for a dark grey.
+    pub color: Option<usize>,
+}
+
+impl SlopeGuide {
+    /// A grey triangle of `slope` labelled `label`, anywhere in the plot.
+    pub fn new(slope: f64, label: impl Into<String>) -> Self {
+        SlopeGuide {
+            slope,
+            label: label.into(),
+            near: None,
+            color: None,
+        }
+    }
+
+    /// The same triangle drawn beside series `index`, in that series' colour `color`.
+    pub fn near(mut self, index: usize, color: Option<usize>) -> Self {
+        self.near = Some(index);
+        self.color = color;
+        self
+    }
 }
 
 /// Titles, labels and scales of one panel.
@@ -130,9 +176,12 @@ pub enum Panel {
         axes: Axes,
         /// Series drawn in order, so later series are on top.
         series: Vec<Series>,
-        /// Draw a legend of the labelled series. It goes into whichever corner of the
-        /// plot covers the fewest data points, on a white background.
+        /// Draw a legend of the labelled series: in a corner of the plot that covers
+        /// no data (the first free of upper right, upper left, lower right, lower left),
+        /// else outside the plot on its right.
         legend: bool,
+        /// Order-slope triangles drawn over the data.
+        guides: Vec<SlopeGuide>,
     },
     /// A scatter of particles at `(x[i], y[i])` coloured by `value[i]` through a
     /// viridis colour scale, with a colour bar labelled `value_label` on the right.
@@ -148,6 +197,11 @@ pub enum Panel {
         /// Value that sets each particle's colour; same length as `x`. The colour scale
         /// spans `min(value)..=max(value)`.
         value: Vec<f64>,
+        /// Side of each particle's cell in data units (e.g. √V for a particle of
+        /// volume V), same length as `x`, each > 0; every particle is drawn as a filled
+        /// disc covering its cell (radius side/√2, at least `point_size`), so the field
+        /// has no holes where particles spread. Empty: discs of radius `point_size`.
+        cell: Vec<f64>,
         /// Label of the colour bar.
         value_label: String,
         /// Marker radius in pixels, `0..=MAX_POINT_SIZE`; 0 draws single pixels.
@@ -243,6 +297,7 @@ impl Series {
             style,
             color: None,
             filled: true,
+            size: 1.0,
         }
     }
 
@@ -255,6 +310,13 @@ impl Series {
     /// The same series with filled (`true`) or empty (`false`) markers.
     pub fn with_filled(mut self, filled: bool) -> Self {
         self.filled = filled;
+        self
+    }
+
+    /// The same series with markers `size` times the default size (checked by
+    /// [`save`]: `0.25..=4`).
+    pub fn with_size(mut self, size: f64) -> Self {
+        self.size = size;
         self
     }
 
@@ -280,6 +342,7 @@ impl Series {
                 style: self.style,
                 color: self.color,
                 filled: self.filled,
+                size: self.size,
             },
             dropped,
         )
@@ -322,9 +385,14 @@ impl Figure {
     }
 }
 
-/// Writes `fig` as `<stem>.png` and `<stem>.svg` (the suffix is appended, so a stem
-/// `out/fig6.density` gives `out/fig6.density.png`) and returns the two paths, PNG first.
-/// Missing parent directories are created.
+/// Writes `fig` as `<stem>.png`, `<stem>.svg` and `<stem>.pdf` (the suffix is
+/// appended, so a stem `out/fig6.density` gives `out/fig6.density.png`) and returns the
+/// three paths, PNG first. Missing parent directories are created.
+///
+/// The SVG and PDF are vector figures of `panel_width × panel_height` cells (the PDF
+/// at 72 dpi, so one pixel is one point; DejaVu Sans embedded as a subset, so it reads
+/// the same on a machine without it). The PNG is the same figure drawn at a larger
+/// scale, at least [`MIN_PNG_WIDTH`] pixels wide.
 ///
 /// Every setting and data value is checked before anything is drawn: a non-finite
 /// coordinate, a non-positive one on a log axis, mismatched lengths or an out-of-range
@@ -334,42 +402,93 @@ pub fn save(fig: &Figure, stem: &Path) -> Result<Vec<PathBuf>, PlotError> {
     save_impl(fig, stem, true)
 }
 
-fn save_impl(fig: &Figure, stem: &Path, with_svg: bool) -> Result<Vec<PathBuf>, PlotError> {
+fn save_impl(fig: &Figure, stem: &Path, vector: bool) -> Result<Vec<PathBuf>, PlotError> {
     validate(fig)?;
     register_embedded_font()?;
     let png = with_suffix(stem, "png");
     let svg = with_suffix(stem, "svg");
+    let pdf = with_suffix(stem, "pdf");
     if let Some(dir) = png.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| PlotError::Output {
             path: png.clone(),
             message: format!("cannot create directory {}: {e}", dir.display()),
         })?;
     }
-    let size = figure_size(fig);
     let output = |path: &Path| {
         let path = path.to_path_buf();
         move |message: String| PlotError::Output { path, message }
     };
     {
-        let root = BitMapBackend::new(&png, size).into_drawing_area();
-        render(&root, fig).map_err(output(&png))?;
+        let k = png_scale(fig);
+        let big = scaled(fig, k);
+        let root = BitMapBackend::new(&png, figure_size(&big, k)).into_drawing_area();
+        render(&root, &big, k).map_err(output(&png))?;
         root.present().msg().map_err(output(&png))?;
     }
-    if !with_svg {
+    if !vector {
         return Ok(vec![png]);
     }
+    let mut text = String::new();
     {
-        let root = SVGBackend::new(&svg, size).into_drawing_area();
-        render(&root, fig).map_err(output(&svg))?;
+        let root = SVGBackend::with_string(&mut text, figure_size(fig, 1.0)).into_drawing_area();
+        render(&root, fig, 1.0).map_err(output(&svg))?;
         root.present().msg().map_err(output(&svg))?;
     }
-    Ok(vec![png, svg])
+    std::fs::write(&svg, &text).msg().map_err(output(&svg))?;
+    std::fs::write(&pdf, svg_to_pdf(&text).map_err(output(&pdf))?)
+        .msg()
+        .map_err(output(&pdf))?;
+    Ok(vec![png, svg, pdf])
+}
+
+/// Converts an SVG written by this module into a one-page vector PDF, resolving its
+/// `sans-serif` text to the embedded DejaVu Sans (no system font is consulted).
+fn svg_to_pdf(svg: &str) -> Result<Vec<u8>, String> {
+    use svg2pdf::usvg;
+    let mut db = usvg::fontdb::Database::new();
+    db.load_font_data(dejavu::sans::regular().to_vec());
+    db.load_font_data(dejavu::sans::bold().to_vec());
+    db.set_sans_serif_family("DejaVu Sans");
+    let options = usvg::Options {
+        font_family: "DejaVu Sans".into(),
+        fontdb: std::sync::Arc::new(db),
+        ..usvg::Options::default()
+    };
+    let tree = usvg::Tree::from_str(svg, &options).msg()?;
+    svg2pdf::to_pdf(
+        &tree,
+        svg2pdf::ConversionOptions::default(),
+        svg2pdf::PageOptions::default(),
+    )
+    .map_err(|e| format!("SVG to PDF: {e}"))
 }
 
 /// As [`save`], PNG only: for particle maps of 10⁵ points, whose SVG (one element
 /// per particle) would run to megabytes.
 pub fn save_png(fig: &Figure, stem: &Path) -> Result<Vec<PathBuf>, PlotError> {
     save_impl(fig, stem, false)
+}
+
+/// The factor (≥ 1) by which the PNG is drawn larger than the figure's cells so that
+/// it is at least [`MIN_PNG_WIDTH`] pixels wide.
+fn png_scale(fig: &Figure) -> f64 {
+    let (w, _) = figure_size(fig, 1.0);
+    (f64::from(MIN_PNG_WIDTH) / f64::from(w.max(1))).max(1.0)
+}
+
+/// `fig` with cells (and colour-map point sizes) `k` times larger; fonts follow
+/// through [`base_font`] called with the same `k`.
+fn scaled(fig: &Figure, k: f64) -> Figure {
+    let up = |v: u32| (f64::from(v) * k).ceil() as u32;
+    let mut big = fig.clone();
+    big.panel_width = up(fig.panel_width);
+    big.panel_height = up(fig.panel_height);
+    for p in &mut big.panels {
+        if let Panel::ColorMap { point_size, .. } = p {
+            *point_size = (f64::from(*point_size) * k).round() as u32;
+        }
+    }
+    big
 }
 
 fn with_suffix(stem: &Path, ext: &str) -> PathBuf {
@@ -430,7 +549,7 @@ fn validate(fig: &Figure) -> Result<(), PlotError> {
             ));
         }
     }
-    let (w, h) = figure_size(fig);
+    let (w, h) = figure_size(fig, 1.0);
     if w > MAX_FIGURE_SIZE || h > MAX_FIGURE_SIZE {
         return bad(format!(
             "the figure would be {w} x {h} pixels; at most {MAX_FIGURE_SIZE} per side is \
@@ -501,8 +620,35 @@ fn validate_panel(p: usize, panel: &Panel) -> Result<(), PlotError> {
     validate_range(p, "x_range", axes.x_range, axes.log_x)?;
     validate_range(p, "y_range", axes.y_range, axes.log_y)?;
     match panel {
-        Panel::Xy { series, .. } => {
+        Panel::Xy { series, guides, .. } => {
+            for (g, guide) in guides.iter().enumerate() {
+                let ok = guide.slope.is_finite()
+                    && guide.slope != 0.0
+                    && guide.near.is_none_or(|i| i < series.len())
+                    && guide.color.is_none_or(|c| c < PALETTE.len());
+                if !ok {
+                    return Err(PlotError::InvalidArgument(format!(
+                        "panel {p} ({:?}), slope guide {g} ({:?}): slope = {} must be finite \
+                         and non-zero, near = {:?} a series index below {}, color = {:?} \
+                         in 0..={}",
+                        axes.title,
+                        guide.label,
+                        guide.slope,
+                        guide.near,
+                        series.len(),
+                        guide.color,
+                        PALETTE.len() - 1
+                    )));
+                }
+            }
             for (s, ser) in series.iter().enumerate() {
+                if !(0.25..=4.0).contains(&ser.size) {
+                    return Err(PlotError::InvalidArgument(format!(
+                        "panel {p} ({:?}), series {s} ({:?}): Series.size = {} must be in \
+                         0.25..=4",
+                        axes.title, ser.label, ser.size
+                    )));
+                }
                 if ser.x.len() != ser.y.len() {
                     return Err(PlotError::InvalidArgument(format!(
                         "panel {p} ({:?}), series {s} ({:?}): x has {} values but y has {}; \
@@ -530,9 +676,25 @@ fn validate_panel(p: usize, panel: &Panel) -> Result<(), PlotError> {
             x,
             y,
             value,
+            cell,
             point_size,
             ..
         } => {
+            if !cell.is_empty() && cell.len() != x.len() {
+                return Err(PlotError::InvalidArgument(format!(
+                    "panel {p} ({:?}): colour map has {} cell sizes for {} particles; give \
+                     one per particle or none",
+                    axes.title,
+                    cell.len(),
+                    x.len()
+                )));
+            }
+            if let Some(i) = cell.iter().position(|c| !(c.is_finite() && *c > 0.0)) {
+                return Err(PlotError::InvalidArgument(format!(
+                    "panel {p} ({:?}): cell[{i}] = {} must be finite and > 0",
+                    axes.title, cell[i]
+                )));
+            }
             if x.len() != y.len() || x.len() != value.len() {
                 return Err(PlotError::InvalidArgument(format!(
                     "panel {p} ({:?}): colour map x, y and value have {}, {} and {} entries; \
@@ -562,24 +724,25 @@ fn validate_panel(p: usize, panel: &Panel) -> Result<(), PlotError> {
 // Layout
 // ---------------------------------------------------------------------------------------
 
-/// Base font size in pixels for a panel cell: about 1/30 of its shorter side.
-fn base_font(fig: &Figure) -> f64 {
-    (f64::from(fig.panel_width.min(fig.panel_height)) / 30.0).clamp(11.0, 32.0)
+/// Base font size in pixels for a panel cell: about 1/30 of its shorter side, within
+/// 11–32 pixels times the drawing scale `k` (1 for the SVG, [`png_scale`] for the PNG).
+fn base_font(fig: &Figure, k: f64) -> f64 {
+    (f64::from(fig.panel_width.min(fig.panel_height)) / 30.0).clamp(11.0 * k, 32.0 * k)
 }
 
-fn title_height(fig: &Figure) -> u32 {
+fn title_height(fig: &Figure, k: f64) -> u32 {
     if fig.title.is_some() {
-        (base_font(fig) * 1.25 * 2.0).round() as u32
+        (base_font(fig, k) * 1.25 * 2.0).round() as u32
     } else {
         0
     }
 }
 
-fn figure_size(fig: &Figure) -> (u32, u32) {
+fn figure_size(fig: &Figure, k: f64) -> (u32, u32) {
     let cols = fig.columns.max(1);
     let rows = fig.panels.len().div_ceil(cols);
     let w = (cols as u64 * u64::from(fig.panel_width)).min(u64::from(u32::MAX)) as u32;
-    let h = (rows as u64 * u64::from(fig.panel_height) + u64::from(title_height(fig)))
+    let h = (rows as u64 * u64::from(fig.panel_height) + u64::from(title_height(fig, k)))
         .min(u64::from(u32::MAX)) as u32;
     (w, h)
 }
@@ -593,6 +756,8 @@ struct Metrics {
     tick: f64,
     /// Major tick mark length.
     tick_len: i32,
+    /// Width of frame, axis, grid and tick lines; data lines are twice as wide.
+    lw: u32,
 }
 
 impl Metrics {
@@ -601,6 +766,7 @@ impl Metrics {
             label: fs,
             tick: 0.85 * fs,
             tick_len: (0.35 * fs).round().max(3.0) as i32,
+            lw: (fs / 16.0).round().max(1.0) as u32,
         }
     }
 }
@@ -650,12 +816,17 @@ fn text_width<DB: DrawingBackend>(
     Ok(root.estimate_text_size(text, style).msg()?.0 as i32)
 }
 
-fn render<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Figure) -> Result<(), String> {
+/// Draws `fig` (cells already scaled by `k`, see [`scaled`]) onto `root`.
+fn render<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    fig: &Figure,
+    k: f64,
+) -> Result<(), String> {
     root.fill(&WHITE).msg()?;
-    let fs = base_font(fig);
+    let fs = base_font(fig, k);
     let grid_area = match &fig.title {
         Some(title) => {
-            let th = title_height(fig);
+            let th = title_height(fig, k);
             let (top, rest) = root.split_vertically(th);
             let (w, _) = top.dim_in_pixel();
             draw_text(
@@ -758,8 +929,8 @@ fn nice_step(raw: f64) -> f64 {
 }
 
 /// Linear ticks on `[lo, hi]` at multiples of a 1-2-5 step giving at most `max_n`
-/// ticks; labels in fixed notation with the step's decimals, or in scientific notation
-/// when the magnitudes are ≥ 1e5 or < 1e-3.
+/// ticks; labels in fixed notation with the step's decimals, or as `m×10ᵏ` when the
+/// magnitudes are ≥ 10⁵ or < 10⁻³.
 fn linear_ticks(lo: f64, hi: f64, max_n: usize) -> Vec<(f64, String)> {
     let max_n = max_n.max(2);
     let span = hi - lo;
@@ -790,7 +961,7 @@ fn linear_ticks(lo: f64, hi: f64, max_n: usize) -> Vec<(f64, String)> {
                 "0".to_string()
             } else if scientific {
                 let prec = (max_abs.log10().floor() as i32 - step_exp).clamp(0, 8) as usize;
-                format!("{v:.prec$e}")
+                scientific_label(v, prec)
             } else {
                 let dec = (-step_exp).max(0) as usize;
                 format!("{v:.dec$}")
@@ -800,14 +971,46 @@ fn linear_ticks(lo: f64, hi: f64, max_n: usize) -> Vec<(f64, String)> {
         .collect()
 }
 
-/// Label of `m × 10^d` on a log axis: plain decimals when `plain`, else "me d" (`1e-8`).
+/// `d` in Unicode superscript digits, with a superscript minus: `-3` → `⁻³`.
+fn superscript(d: i32) -> String {
+    const DIGITS: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
+    let mut out = String::new();
+    if d < 0 {
+        out.push('⁻');
+    }
+    for c in d.unsigned_abs().to_string().chars() {
+        out.push(DIGITS[c.to_digit(10).unwrap_or(0) as usize]);
+    }
+    out
+}
+
+/// `10ᵈ` written with superscripts, e.g. `10⁻³`.
+fn power_of_ten(d: i32) -> String {
+    format!("10{}", superscript(d))
+}
+
+/// Label of `m × 10^d` on a log axis: plain decimals when `plain`, else `10⁻⁸` for
+/// `m = 1` and `2×10⁻⁸` otherwise.
 fn log_label(m: u32, d: i32, plain: bool) -> String {
     if plain {
         let v = f64::from(m) * 10f64.powi(d);
         let dec = (-d).max(0) as usize;
         format!("{v:.dec$}")
+    } else if m == 1 {
+        power_of_ten(d)
     } else {
-        format!("{m}e{d}")
+        format!("{m}×{}", power_of_ten(d))
+    }
+}
+
+/// `v` as `mantissa×10ᵉ` with `prec` decimals in the mantissa, e.g. `1.5×10⁻⁵`.
+fn scientific_label(v: f64, prec: usize) -> String {
+    let s = format!("{v:.prec$e}");
+    match s.split_once('e') {
+        Some((mantissa, e)) => {
+            format!("{mantissa}×{}", power_of_ten(e.parse().unwrap_or(0)))
+        }
+        None => s,
     }
 }
 
@@ -816,8 +1019,8 @@ fn log_label(m: u32, d: i32, plain: bool) -> String {
 /// Labels sit on whole decades (every k-th decade if more than `max_n` fit), with minor
 /// ticks at 2..9 × 10^d; a range shorter than two decades gets labels at 1, 2, 5 (or
 /// 1..9) × 10^d instead, and a range too short even for that falls back to linear ticks
-/// in data units. Labels use scientific notation (`1e-8`) unless every labelled decade
-/// lies in 10^-2..10^3.
+/// in data units. Labels read `10⁻⁸` (superscript exponent) unless every labelled
+/// decade lies in 10^-2..10^3, where plain decimals are shorter.
 fn log_ticks(lo: f64, hi: f64, max_n: usize) -> Ticks {
     let max_n = max_n.max(2);
     let eps = 1e-9;
@@ -1095,10 +1298,11 @@ fn draw_marker<DB: DrawingBackend>(
     filled: bool,
     color: RGBColor,
     r: i32,
+    lw: u32,
     c: (i32, i32),
 ) -> Result<(), String> {
     let (x, y) = c;
-    let stroke = if r >= 4 { 2 } else { 1 };
+    let stroke = if r >= 4 { 2 * lw } else { lw };
     let shape = if filled {
         color.filled()
     } else {
@@ -1167,7 +1371,7 @@ fn draw_polyline<DB: DrawingBackend>(
     dashed: bool,
     m: &Metrics,
 ) -> Result<(), String> {
-    let style = color.stroke_width(2);
+    let style = color.stroke_width(2 * m.lw);
     if dashed {
         let dash = (0.55 * m.label).round().max(4.0) as i32;
         let gap = (0.35 * m.label).round().max(3.0) as i32;
@@ -1364,18 +1568,14 @@ impl Ranged for TickedAxis {
     }
 }
 
-/// Draws frame, grid, ticks, tick labels and axis labels; returns the chart for data
-/// placement.
-fn draw_axes<'a, DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
+/// The chart of a laid-out panel, for mapping data to pixels; draws nothing.
+fn build_chart<'a, DB: DrawingBackend>(
     area: &'a DrawingArea<DB, Shift>,
-    axes: &Axes,
     lay: &Layout,
-    m: &Metrics,
 ) -> Result<ChartContext<'a, DB, Cartesian2d<TickedAxis, TickedAxis>>, String> {
     let f = &lay.frame;
     let w = &lay.window;
-    let mut chart = ChartBuilder::on(area)
+    ChartBuilder::on(area)
         .margin_top(f.top)
         .margin_right(f.right)
         .margin_bottom(f.bottom)
@@ -1392,7 +1592,20 @@ fn draw_axes<'a, DB: DrawingBackend>(
                 keys: lay.yt.positions(),
             },
         )
-        .msg()?;
+        .msg()
+}
+
+/// Draws frame, grid, ticks, tick labels and axis labels; returns the chart for data
+/// placement.
+fn draw_axes<'a, DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    area: &'a DrawingArea<DB, Shift>,
+    axes: &Axes,
+    lay: &Layout,
+    m: &Metrics,
+) -> Result<ChartContext<'a, DB, Cartesian2d<TickedAxis, TickedAxis>>, String> {
+    let mut chart = build_chart(area, lay)?;
+    let w = &lay.window;
     let fx = |v: &f64| lay.xt.label(*v);
     let fy = |v: &f64| lay.yt.label(*v);
     chart
@@ -1404,9 +1617,9 @@ fn draw_axes<'a, DB: DrawingBackend>(
         .x_label_formatter(&fx)
         .y_label_formatter(&fy)
         .y_label_offset(center_fix(m.tick))
-        .bold_line_style(RGBColor(225, 225, 225).stroke_width(1))
+        .bold_line_style(RGBColor(225, 225, 225).stroke_width(m.lw))
         .light_line_style(TRANSPARENT)
-        .axis_style(BLACK.stroke_width(1))
+        .axis_style(BLACK.stroke_width(m.lw))
         .set_all_tick_mark_size(m.tick_len)
         .draw()
         .msg()?;
@@ -1415,7 +1628,7 @@ fn draw_axes<'a, DB: DrawingBackend>(
         let (px, py) = chart.backend_coord(&(u, w.y.0));
         root.draw(&PathElement::new(
             vec![(px, py), (px, py + minor_len)],
-            BLACK,
+            BLACK.stroke_width(m.lw),
         ))
         .msg()?;
     }
@@ -1423,24 +1636,31 @@ fn draw_axes<'a, DB: DrawingBackend>(
         let (px, py) = chart.backend_coord(&(w.x.0, v));
         root.draw(&PathElement::new(
             vec![(px - minor_len, py), (px, py)],
-            BLACK,
+            BLACK.stroke_width(m.lw),
         ))
         .msg()?;
     }
     Ok(chart)
 }
 
-/// Draws a 1-pixel frame just outside `r`, where plotters draws the left and bottom
-/// axis lines, so all four sides match and no data pixel is covered.
+/// Draws a frame `lw` pixels wide just outside `r`, where plotters draws the left and
+/// bottom axis lines, so all four sides match and no data pixel is covered.
 fn draw_frame<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     r: PixelRect,
+    lw: u32,
 ) -> Result<(), String> {
-    root.draw(&Rectangle::new(
-        [(r.x0 - 1, r.y0 - 1), (r.x1, r.y1)],
-        BLACK.stroke_width(1),
-    ))
-    .msg()
+    let t = lw as i32;
+    for [a, b] in [
+        [(r.x0 - t, r.y0 - t), (r.x1 + t, r.y0)],
+        [(r.x0 - t, r.y1), (r.x1 + t, r.y1 + t)],
+        [(r.x0 - t, r.y0), (r.x0, r.y1)],
+        [(r.x1, r.y0), (r.x1 + t, r.y1)],
+    ] {
+        root.draw(&Rectangle::new([a, (b.0 - 1, b.1 - 1)], BLACK.filled()))
+            .msg()?;
+    }
+    Ok(())
 }
 
 fn pixel_rect<DB: DrawingBackend, CT: plotters::coord::CoordTranslate>(
@@ -1467,19 +1687,21 @@ fn draw_panel<DB: DrawingBackend>(
             axes,
             series,
             legend,
-        } => draw_xy(root, cell, axes, series, *legend, &m),
+            guides,
+        } => draw_xy(root, cell, axes, series, *legend, guides, &m),
         Panel::ColorMap {
             axes,
             x,
             y,
             value,
+            cell: sides,
             value_label,
             point_size,
         } => draw_color_map(
             root,
             cell,
             axes,
-            (x, y, value),
+            (x, y, value, sides),
             value_label,
             *point_size,
             &m,
@@ -1494,12 +1716,154 @@ struct Prepared<'s> {
     points: Vec<(f64, f64)>,
 }
 
+impl Prepared<'_> {
+    /// (line: Some(dashed), marker)
+    fn parts(&self) -> (Option<bool>, Option<Marker>) {
+        match self.series.style {
+            Style::Line => (Some(false), None),
+            Style::Dashed => (Some(true), None),
+            Style::Markers(mk) => (None, Some(mk)),
+            Style::LineMarkers(mk) => (Some(false), Some(mk)),
+        }
+    }
+
+    /// Marker radius of this series in pixels.
+    fn radius(&self, m: &Metrics) -> i32 {
+        ((f64::from(marker_radius(m)) * self.series.size).round() as i32).max(1)
+    }
+}
+
+/// A series mapped to pixels: its clipped polyline pieces and its markers' centres.
+struct Mapped {
+    pieces: Vec<Vec<(i32, i32)>>,
+    markers: Vec<(i32, i32)>,
+}
+
+/// Maps every series onto `chart`'s pixels (no drawing).
+fn map_series<DB: DrawingBackend>(
+    chart: &ChartContext<DB, Cartesian2d<TickedAxis, TickedAxis>>,
+    prepared: &[Prepared],
+    w: &Window,
+    rect: PixelRect,
+) -> Vec<Mapped> {
+    prepared
+        .iter()
+        .map(|p| {
+            let (line, marker) = p.parts();
+            let mut pieces = Vec::new();
+            if line.is_some() {
+                for piece in clip_polyline(&p.points, w) {
+                    let mut px: Vec<(i32, i32)> =
+                        piece.iter().map(|q| chart.backend_coord(q)).collect();
+                    px.dedup();
+                    pieces.push(px);
+                }
+            }
+            let mut markers = Vec::new();
+            if marker.is_some() {
+                let px: Vec<(i32, i32)> = p
+                    .points
+                    .iter()
+                    .filter(|q| w.contains(**q))
+                    .map(|q| chart.backend_coord(q))
+                    .collect();
+                markers = last_per_pixel(&px, rect)
+                    .into_iter()
+                    .map(|i| px[i])
+                    .collect();
+            }
+            Mapped { pieces, markers }
+        })
+        .collect()
+}
+
+/// Pixels covered by the mapped data: line pixels every 3 pixels along each segment,
+/// and each marker as its centre plus four points at its radius.
+fn occupied_pixels(mapped: &[Mapped], radii: &[i32]) -> Vec<(i32, i32)> {
+    let mut out = Vec::new();
+    for (mp, &r) in mapped.iter().zip(radii) {
+        for px in &mp.pieces {
+            for s in px.windows(2) {
+                let n = ((s[1].0 - s[0].0).abs().max((s[1].1 - s[0].1).abs()) / 3).max(1);
+                for k in 0..n {
+                    out.push((
+                        s[0].0 + (s[1].0 - s[0].0) * k / n,
+                        s[0].1 + (s[1].1 - s[0].1) * k / n,
+                    ));
+                }
+            }
+            out.extend(px.last());
+        }
+        for &(x, y) in &mp.markers {
+            out.extend([(x, y), (x - r, y), (x + r, y), (x, y - r), (x, y + r)]);
+        }
+    }
+    out
+}
+
+/// Size in pixels of the legend box of `entries`.
+fn legend_size<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    entries: &[&Prepared],
+    m: &Metrics,
+) -> Result<(i32, i32), String> {
+    let style = font(m.tick);
+    let row = (1.45 * m.tick).round() as i32;
+    let pad = (0.4 * m.label).round() as i32;
+    let glyph = (2.2 * m.label).round() as i32;
+    let mut text_w = 0;
+    for e in entries {
+        text_w = text_w.max(text_width(root, &e.series.label, &style)?);
+    }
+    Ok((
+        pad + glyph + pad + text_w + pad,
+        pad + row * entries.len() as i32 + pad / 2,
+    ))
+}
+
+/// The legend's top-left corner inside `rect` (box `size`): the first of upper right,
+/// upper left, lower right, lower left whose box, widened by `margin` on every side,
+/// holds none of the `occupied` pixels; `None` if every corner would cover data.
+fn free_corner(
+    rect: PixelRect,
+    size: (i32, i32),
+    inset: i32,
+    margin: i32,
+    occupied: &[(i32, i32)],
+) -> Option<(i32, i32)> {
+    let (bw, bh) = size;
+    if bw + 2 * inset > rect.x1 - rect.x0 || bh + 2 * inset > rect.y1 - rect.y0 {
+        return None;
+    }
+    let corners = [
+        (rect.x1 - inset - bw, rect.y0 + inset),
+        (rect.x0 + inset, rect.y0 + inset),
+        (rect.x1 - inset - bw, rect.y1 - inset - bh),
+        (rect.x0 + inset, rect.y1 - inset - bh),
+    ];
+    let widened: Vec<(i32, i32)> = corners
+        .iter()
+        .map(|&(x, y)| (x - margin, y - margin))
+        .collect();
+    let i = emptiest(&widened, (bw + 2 * margin, bh + 2 * margin), occupied);
+    let (x, y) = widened[i];
+    let hits = occupied
+        .iter()
+        .filter(|&&(px, py)| {
+            px >= x && px <= x + bw + 2 * margin && py >= y && py <= y + bh + 2 * margin
+        })
+        .count();
+    (hits == 0).then_some(corners[i])
+}
+
+#[allow(clippy::too_many_arguments)]
 fn draw_xy<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     cell: &DrawingArea<DB, Shift>,
     axes: &Axes,
     series: &[Series],
     legend: bool,
+    guides: &[SlopeGuide],
     m: &Metrics,
 ) -> Result<(), String> {
     let area = titled_cell(root, cell, &axes.title, m)?;
@@ -1517,99 +1881,268 @@ fn draw_xy<DB: DrawingBackend>(
                 .collect(),
         })
         .collect();
+    let radii: Vec<i32> = prepared.iter().map(|p| p.radius(m)).collect();
     let all = || prepared.iter().flat_map(|p| p.points.iter());
     let window = Window {
         x: axis_range(all().map(|p| p.0), axes.x_range, axes.log_x)?,
         y: axis_range(all().map(|p| p.1), axes.y_range, axes.log_y)?,
     };
-    let lay = layout(root, &area, axes, window, m, false, 0)?;
+    let entries: Vec<&Prepared> = prepared
+        .iter()
+        .filter(|p| legend && !p.series.label.is_empty())
+        .collect();
+    let inset = (0.5 * m.label).round() as i32;
+    let margin = radii.iter().copied().max().unwrap_or(0) + 2 * m.lw as i32;
+    // Legend inside a free corner if there is one, else outside on the right.
+    let mut lay = layout(root, &area, axes, window, m, false, 0)?;
+    let mut legend_at = None;
+    if !entries.is_empty() {
+        let size = legend_size(root, &entries, m)?;
+        let chart = build_chart(&area, &lay)?;
+        let rect = pixel_rect(chart.plotting_area());
+        let mapped = map_series(&chart, &prepared, &lay.window, rect);
+        legend_at = free_corner(rect, size, inset, margin, &occupied_pixels(&mapped, &radii))
+            .map(|c| (c, size));
+        if legend_at.is_none() {
+            let gap = (0.6 * m.label).round() as i32;
+            lay = layout(root, &area, axes, window, m, false, size.0 + gap)?;
+            let rect = pixel_rect(build_chart(&area, &lay)?.plotting_area());
+            legend_at = Some(((rect.x1 + gap + m.lw as i32, rect.y0), size));
+        }
+    }
     let chart = draw_axes(root, &area, axes, &lay, m)?;
     let rect = pixel_rect(chart.plotting_area());
     let w = lay.window;
-    let r = marker_radius(m);
-    // Pixels covered by data, for choosing the legend corner.
-    let mut occupied: Vec<(i32, i32)> = Vec::new();
-    for p in &prepared {
-        let (line, marker) = match p.series.style {
-            Style::Line => (Some(false), None),
-            Style::Dashed => (Some(true), None),
-            Style::Markers(mk) => (None, Some(mk)),
-            Style::LineMarkers(mk) => (Some(false), Some(mk)),
-        };
+    let mapped = map_series(&chart, &prepared, &w, rect);
+    for (p, mp) in prepared.iter().zip(&mapped) {
+        let (line, marker) = p.parts();
         if let Some(dashed) = line {
-            for piece in clip_polyline(&p.points, &w) {
-                let mut px: Vec<(i32, i32)> =
-                    piece.iter().map(|q| chart.backend_coord(q)).collect();
-                px.dedup();
-                for s in px.windows(2) {
-                    let n = ((s[1].0 - s[0].0).abs().max((s[1].1 - s[0].1).abs()) / 3).max(1);
-                    for k in 0..n {
-                        occupied.push((
-                            s[0].0 + (s[1].0 - s[0].0) * k / n,
-                            s[0].1 + (s[1].1 - s[0].1) * k / n,
-                        ));
-                    }
-                }
-                occupied.extend(px.last());
+            for px in &mp.pieces {
                 if px.len() >= 2 {
-                    draw_polyline(root, px, p.color, dashed, m)?;
+                    draw_polyline(root, px.clone(), p.color, dashed, m)?;
                 }
             }
         }
         if let Some(mk) = marker {
-            let px: Vec<(i32, i32)> = p
-                .points
-                .iter()
-                .filter(|q| w.contains(**q))
-                .map(|q| chart.backend_coord(q))
-                .collect();
-            for i in last_per_pixel(&px, rect) {
-                draw_marker(root, mk, p.series.filled, p.color, r, px[i])?;
-                occupied.push(px[i]);
+            for &c in &mp.markers {
+                draw_marker(root, mk, p.series.filled, p.color, p.radius(m), m.lw, c)?;
             }
         }
     }
-    draw_frame(root, rect)?;
-    if legend {
-        draw_legend(root, rect, &prepared, &occupied, m)?;
+    let mut occupied = occupied_pixels(&mapped, &radii);
+    if let Some(((bx, by), (bw, bh))) = legend_at {
+        // The legend box counts as occupied for the slope triangles.
+        for yy in (by..=by + bh).step_by(4) {
+            for xx in (bx..=bx + bw).step_by(4) {
+                occupied.push((xx, yy));
+            }
+        }
+    }
+    draw_guides(root, &w, rect, guides, &mapped, &mut occupied, m)?;
+    draw_frame(root, rect, m.lw)?;
+    if let Some((corner, size)) = legend_at {
+        draw_legend(root, corner, size, &entries, m)?;
     }
     Ok(())
 }
 
-/// Draws the legend of the labelled series in the corner of `rect` that covers the
-/// fewest `occupied` pixels (ties: upper right, upper left, lower right, lower left).
-fn draw_legend<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
+/// An order-slope triangle in pixels: hypotenuse `a`–`b`, right angle at `corner`, and
+/// the centre of its label.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Triangle {
+    a: (i32, i32),
+    b: (i32, i32),
+    corner: (i32, i32),
+    label: (i32, i32),
+}
+
+impl Triangle {
+    /// Whether pixel `p` lies inside the triangle (edges included).
+    fn contains(&self, p: (i32, i32)) -> bool {
+        let cross = |o: (i32, i32), u: (i32, i32), v: (i32, i32)| {
+            i64::from(u.0 - o.0) * i64::from(v.1 - o.1)
+                - i64::from(u.1 - o.1) * i64::from(v.0 - o.0)
+        };
+        let d1 = cross(self.a, self.b, p);
+        let d2 = cross(self.b, self.corner, p);
+        let d3 = cross(self.corner, self.a, p);
+        let neg = d1 < 0 || d2 < 0 || d3 < 0;
+        let pos = d1 > 0 || d2 > 0 || d3 > 0;
+        !(neg && pos)
+    }
+}
+
+/// Chooses where to draw one slope triangle.
+///
+/// `anchors` are pixels the hypotenuse's midpoint may follow (a series' points and
+/// segment midpoints; later anchors win ties); the hypotenuse sits `gap` pixels below
+/// or above its anchor, with pixel slope `s` (screen y per screen x, so a falling curve
+/// has `s > 0`) and horizontal leg `leg` pixels long (shortened so the vertical leg
+/// stays within 35 % of the plot height). The right angle lies away from the anchor and
+/// the label, of pixel size `label`, centres beyond the horizontal leg. Of the
+/// placements whose triangle and label lie inside `rect` (with a 2-pixel margin), the
+/// one whose triangle and label box cover the fewest `occupied` pixels is returned;
+/// `None` if none fits.
+fn place_triangle(
+    anchors: &[(i32, i32)],
+    s: f64,
+    leg: i32,
+    gap: i32,
+    label: (i32, i32),
     rect: PixelRect,
-    prepared: &[Prepared],
     occupied: &[(i32, i32)],
+) -> Option<Triangle> {
+    if !s.is_finite() || s == 0.0 {
+        return None;
+    }
+    let max_h = 0.35 * f64::from(rect.y1 - rect.y0);
+    let l = f64::from(leg).min(max_h / s.abs()).max(4.0);
+    let h = s * l;
+    let inside = |p: (i32, i32)| {
+        p.0 >= rect.x0 + 2 && p.0 <= rect.x1 - 3 && p.1 >= rect.y0 + 2 && p.1 <= rect.y1 - 3
+    };
+    let mut best: Option<(usize, Triangle)> = None;
+    for &(cx, cy) in anchors {
+        for below in [true, false] {
+            let off = if below { gap } else { -gap };
+            // Shift the hypotenuse so its nearer end clears the anchor by `gap`.
+            let shift = f64::from(off) + if below { h.abs() / 2.0 } else { -h.abs() / 2.0 };
+            let (mx, my) = (f64::from(cx), f64::from(cy) + shift);
+            let a = ((mx - l / 2.0).round() as i32, (my - h / 2.0).round() as i32);
+            let b = ((mx + l / 2.0).round() as i32, (my + h / 2.0).round() as i32);
+            let (upper, lower) = if a.1 <= b.1 { (a, b) } else { (b, a) };
+            let corner = if below {
+                (upper.0, lower.1)
+            } else {
+                (lower.0, upper.1)
+            };
+            let lx = (a.0 + b.0) / 2;
+            let ly = if below {
+                corner.1 + gap / 2 + label.1 / 2
+            } else {
+                corner.1 - gap / 2 - label.1 / 2
+            };
+            let tri = Triangle {
+                a,
+                b,
+                corner,
+                label: (lx, ly),
+            };
+            let (hw, hh) = (label.0 / 2, label.1 / 2);
+            let boxed = [(lx - hw, ly - hh), (lx + hw, ly + hh)];
+            if ![a, b, corner, boxed[0], boxed[1]].into_iter().all(inside) {
+                continue;
+            }
+            let hits = occupied
+                .iter()
+                .filter(|&&p| {
+                    tri.contains(p)
+                        || (p.0 >= boxed[0].0
+                            && p.0 <= boxed[1].0
+                            && p.1 >= boxed[0].1
+                            && p.1 <= boxed[1].1)
+                })
+                .count();
+            if best.as_ref().is_none_or(|(bh, _)| hits <= *bh) {
+                best = Some((hits, tri));
+            }
+        }
+    }
+    best.map(|b| b.1)
+}
+
+/// Draws the slope triangles of a panel, each where it covers the fewest data.
+#[allow(clippy::too_many_arguments)]
+fn draw_guides<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    w: &Window,
+    rect: PixelRect,
+    guides: &[SlopeGuide],
+    mapped: &[Mapped],
+    occupied: &mut Vec<(i32, i32)>,
     m: &Metrics,
 ) -> Result<(), String> {
-    let entries: Vec<&Prepared> = prepared
-        .iter()
-        .filter(|p| !p.series.label.is_empty())
-        .collect();
-    if entries.is_empty() {
+    if guides.is_empty() {
         return Ok(());
     }
+    let sx = f64::from(rect.x1 - rect.x0) / (w.x.1 - w.x.0);
+    let sy = f64::from(rect.y1 - rect.y0) / (w.y.1 - w.y.0);
+    let style = font(m.tick);
+    let gap = (0.5 * m.label).round() as i32;
+    let leg = ((rect.x1 - rect.x0) as f64 * 0.14).round() as i32;
+    for g in guides {
+        let anchors: Vec<(i32, i32)> = match g.near {
+            Some(i) => {
+                let mp = &mapped[i];
+                let mut v: Vec<(i32, i32)> = Vec::new();
+                let pts: Vec<(i32, i32)> = if mp.pieces.is_empty() {
+                    mp.markers.clone()
+                } else {
+                    mp.pieces.concat()
+                };
+                for s in pts.windows(2) {
+                    v.push(s[0]);
+                    v.push(((s[0].0 + s[1].0) / 2, (s[0].1 + s[1].1) / 2));
+                }
+                v.extend(pts.last());
+                v
+            }
+            None => {
+                let mut v = Vec::new();
+                for j in 1..8 {
+                    for i in 1..8 {
+                        v.push((
+                            rect.x0 + (rect.x1 - rect.x0) * i / 8,
+                            rect.y0 + (rect.y1 - rect.y0) * j / 8,
+                        ));
+                    }
+                }
+                v
+            }
+        };
+        let tw = text_width(root, &g.label, &style)?;
+        let th = (1.2 * m.tick).round() as i32;
+        let s = -g.slope * sy / sx;
+        let Some(tri) = place_triangle(&anchors, s, leg, gap, (tw, th), rect, occupied) else {
+            continue;
+        };
+        let color = g.color.map(palette_color).unwrap_or(RGBColor(80, 80, 80));
+        root.draw(&PathElement::new(
+            vec![tri.a, tri.b, tri.corner, tri.a],
+            color.stroke_width(m.lw.max(1) + m.lw / 2),
+        ))
+        .msg()?;
+        draw_text(
+            root,
+            &g.label,
+            &style.color(&color),
+            tri.label,
+            HPos::Center,
+            VPos::Center,
+        )?;
+        for yy in (tri.a.1.min(tri.b.1)..=tri.a.1.max(tri.b.1)).step_by(3) {
+            for xx in (tri.a.0.min(tri.b.0)..=tri.a.0.max(tri.b.0)).step_by(3) {
+                if tri.contains((xx, yy)) {
+                    occupied.push((xx, yy));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Draws the legend box of `entries` with its top-left corner at `(bx, by)`.
+fn draw_legend<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    (bx, by): (i32, i32),
+    (bw, bh): (i32, i32),
+    entries: &[&Prepared],
+    m: &Metrics,
+) -> Result<(), String> {
     let style = font(m.tick);
     let row = (1.45 * m.tick).round() as i32;
     let pad = (0.4 * m.label).round() as i32;
     let glyph = (2.2 * m.label).round() as i32;
-    let mut text_w = 0;
-    for e in &entries {
-        text_w = text_w.max(text_width(root, &e.series.label, &style)?);
-    }
-    let bw = pad + glyph + pad + text_w + pad;
-    let bh = pad + row * entries.len() as i32 + pad / 2;
-    let inset = (0.5 * m.label).round() as i32;
-    let corners = [
-        (rect.x1 - inset - bw, rect.y0 + inset),
-        (rect.x0 + inset, rect.y0 + inset),
-        (rect.x1 - inset - bw, rect.y1 - inset - bh),
-        (rect.x0 + inset, rect.y1 - inset - bh),
-    ];
-    let (bx, by) = corners[emptiest(&corners, (bw, bh), occupied)];
     root.draw(&Rectangle::new(
         [(bx, by), (bx + bw, by + bh)],
         WHITE.filled(),
@@ -1617,23 +2150,22 @@ fn draw_legend<DB: DrawingBackend>(
     .msg()?;
     root.draw(&Rectangle::new(
         [(bx, by), (bx + bw, by + bh)],
-        RGBColor(120, 120, 120).stroke_width(1),
+        RGBColor(120, 120, 120).stroke_width(m.lw),
     ))
     .msg()?;
-    let r = marker_radius(m);
     for (k, e) in entries.iter().enumerate() {
         let cy = by + pad + row * k as i32 + row / 2;
         let gx0 = bx + pad;
         let gx1 = gx0 + glyph;
+        let r = e.radius(m);
+        let mid = ((gx0 + gx1) / 2, cy);
         match e.series.style {
             Style::Line => draw_polyline(root, vec![(gx0, cy), (gx1, cy)], e.color, false, m)?,
             Style::Dashed => draw_polyline(root, vec![(gx0, cy), (gx1, cy)], e.color, true, m)?,
-            Style::Markers(mk) => {
-                draw_marker(root, mk, e.series.filled, e.color, r, ((gx0 + gx1) / 2, cy))?
-            }
+            Style::Markers(mk) => draw_marker(root, mk, e.series.filled, e.color, r, m.lw, mid)?,
             Style::LineMarkers(mk) => {
                 draw_polyline(root, vec![(gx0, cy), (gx1, cy)], e.color, false, m)?;
-                draw_marker(root, mk, e.series.filled, e.color, r, ((gx0 + gx1) / 2, cy))?;
+                draw_marker(root, mk, e.series.filled, e.color, r, m.lw, mid)?;
             }
         }
         draw_text(
@@ -1666,7 +2198,7 @@ fn draw_color_map<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     cell: &DrawingArea<DB, Shift>,
     axes: &Axes,
-    (x, y, value): (&[f64], &[f64], &[f64]),
+    (x, y, value, sides): (&[f64], &[f64], &[f64], &[f64]),
     value_label: &str,
     point_size: u32,
     m: &Metrics,
@@ -1740,15 +2272,22 @@ fn draw_color_map<DB: DrawingBackend>(
         .map(|&i| chart.backend_coord(&(u[i], v[i])))
         .collect();
     let r = point_size as i32;
+    // Pixels per data unit (equal on both axes after the equal-aspect layout).
+    let per_unit = f64::from(rect.x1 - rect.x0) / (w.x.1 - w.x.0);
     for k in last_per_pixel(&px, rect) {
         let color = viridis((value[inside[k]] - vmin) * scale);
-        if r == 0 {
+        if let Some(&side) = sides.get(inside[k]) {
+            // A filled disc through the corners of the particle's square cell (radius
+            // side/√2, rounded up), so cells of any orientation leave no gap.
+            let rad = (0.72 * side * per_unit).ceil().max(f64::from(r)).max(1.0) as i32;
+            root.draw(&Circle::new(px[k], rad, color.filled())).msg()?;
+        } else if r == 0 {
             root.draw(&Pixel::new(px[k], color)).msg()?;
         } else {
             root.draw(&Circle::new(px[k], r, color.filled())).msg()?;
         }
     }
-    draw_frame(root, rect)?;
+    draw_frame(root, rect, m.lw)?;
 
     // The colour bar spans the plot's height, one rectangle per pixel row.
     let bx0 = rect.x1 + (1.2 * m.label).round() as i32;
@@ -1768,7 +2307,7 @@ fn draw_color_map<DB: DrawingBackend>(
         ))
         .msg()?;
     }
-    draw_frame(root, bar)?;
+    draw_frame(root, bar, m.lw)?;
     let to_py = |val: f64| {
         let t = (val - vmin) * scale;
         (f64::from(bar.y1 - 1) - t * f64::from(bar.y1 - 1 - bar.y0)).round() as i32
@@ -1780,7 +2319,7 @@ fn draw_color_map<DB: DrawingBackend>(
         let py = to_py(*val);
         root.draw(&PathElement::new(
             vec![(bar.x1 - 1, py), (bar.x1 - 1 + m.tick_len, py)],
-            BLACK,
+            BLACK.stroke_width(m.lw),
         ))
         .msg()?;
         draw_text(
@@ -1830,16 +2369,16 @@ mod tests {
         assert_eq!(t.first().map(|t| t.1.as_str()), Some("-0.6"));
         assert!(t.iter().any(|t| t.1 == "0"));
         let t = linear_ticks(1.0e-5, 3.0e-5, 5);
-        assert_eq!(t.first().map(|t| t.1.as_str()), Some("1.0e-5"));
+        assert_eq!(t.first().map(|t| t.1.as_str()), Some("1.0×10⁻⁵"));
     }
 
     #[test]
-    fn decade_ticks_are_scientific() {
+    fn decade_ticks_are_powers_of_ten() {
         let t = log_ticks(-8.3, -1.7, 8);
         let labels: Vec<&str> = t.major.iter().map(|t| t.1.as_str()).collect();
         assert_eq!(
             labels,
-            ["1e-8", "1e-7", "1e-6", "1e-5", "1e-4", "1e-3", "1e-2"]
+            ["10⁻⁸", "10⁻⁷", "10⁻⁶", "10⁻⁵", "10⁻⁴", "10⁻³", "10⁻²"]
         );
         // Minor ticks at 2..9 per decade inside the range.
         assert!(
@@ -1910,6 +2449,7 @@ mod tests {
                     .with_filled(false),
             ],
             legend: true,
+            guides: vec![],
         };
         let convergence = Panel::Xy {
             axes: Axes::new("Convergence", "particles N", "entropy error").log_log(),
@@ -1929,6 +2469,7 @@ mod tests {
                 ),
             ],
             legend: true,
+            guides: vec![],
         };
         let crosses = Panel::Xy {
             axes: Axes::new("", "r", "p"),
@@ -1939,11 +2480,13 @@ mod tests {
                 Style::Markers(Marker::Cross),
             )],
             legend: false,
+            guides: vec![],
         };
         let dots = Panel::Xy {
             axes: Axes::new("Dots", "r", "u"),
             series: vec![Series::new("", x, y, Style::LineMarkers(Marker::Dot))],
             legend: true,
+            guides: vec![],
         };
         Figure {
             title: Some("Figure title".into()),
@@ -1971,18 +2514,24 @@ mod tests {
         let files = save(&fig, &stem).expect("figure renders");
         assert_eq!(
             files,
-            vec![with_suffix(&stem, "png"), with_suffix(&stem, "svg")]
+            vec![
+                with_suffix(&stem, "png"),
+                with_suffix(&stem, "svg"),
+                with_suffix(&stem, "pdf")
+            ]
         );
 
         let img = image::open(&files[0]).expect("PNG decodes").to_rgb8();
-        let (w, h) = figure_size(&fig);
+        let k = png_scale(&fig);
+        assert_eq!(k, 3.0);
+        let (w, h) = figure_size(&scaled(&fig, k), k);
         assert_eq!((img.width(), img.height()), (w, h));
-        assert_eq!((w, h), (800, 600 + title_height(&fig)));
+        assert_eq!((w, h), (2400, 1800 + title_height(&scaled(&fig, k), k)));
         // Filled blue circles and red square outlines are drawn in their exact colours.
         assert!(count_color(&img, PALETTE[0]) > 500, "blue markers missing");
         assert!(count_color(&img, PALETTE[1]) > 300, "red markers missing");
         // The title strip holds dark text pixels, and only near its centre.
-        let th = title_height(&fig);
+        let th = title_height(&scaled(&fig, k), k);
         let dark: Vec<u32> = (0..th)
             .flat_map(|y| (0..w).map(move |x| (x, y)))
             .filter(|&(x, y)| img.get_pixel(x, y).0.iter().all(|&c| c < 80))
@@ -2002,7 +2551,7 @@ mod tests {
             "density ρ",
             "particles N",
             "Figure title",
-            "1e-5",
+            "10⁻⁵",
             "0.5",
         ] {
             assert!(
@@ -2138,6 +2687,7 @@ mod tests {
                 x,
                 y,
                 value,
+                cell: vec![],
                 value_label: "radius".into(),
                 point_size: 2,
             }],
@@ -2164,7 +2714,8 @@ mod tests {
         let mut bbox = (u32::MAX, u32::MAX, 0, 0);
         let mut ncol = 0;
         for (x, y, p) in img.enumerate_pixels() {
-            if x + 40 < bar_x0 && is_colour(p) {
+            if f64::from(x + 40) * 1.0 < f64::from(bar_x0) - 40.0 * png_scale(&fig) && is_colour(p)
+            {
                 ncol += 1;
                 bbox = (bbox.0.min(x), bbox.1.min(y), bbox.2.max(x), bbox.3.max(y));
             }
@@ -2195,6 +2746,209 @@ mod tests {
     }
 
     #[test]
+    fn log_labels_are_superscript_powers_of_ten() {
+        assert_eq!(log_label(1, -3, false), "10⁻³");
+        assert_eq!(log_label(1, 12, false), "10¹²");
+        assert_eq!(log_label(2, 4, false), "2×10⁴");
+        assert_eq!(log_label(5, -2, true), "0.05");
+        assert_eq!(scientific_label(1.5e-5, 1), "1.5×10⁻⁵");
+        assert_eq!(scientific_label(-2.0e6, 0), "-2×10⁶");
+        // No tick label of any kind carries an "e" exponent or a middle dot.
+        let t = log_ticks(2.9, 4.9, 8);
+        for (_, l) in t.major.iter().chain(&linear_ticks(1e-6, 9e-6, 6)) {
+            assert!(!l.contains('e') && !l.contains('·'), "{l}");
+        }
+    }
+
+    #[test]
+    fn legend_takes_a_free_corner_or_none() {
+        let rect = PixelRect {
+            x0: 0,
+            y0: 0,
+            x1: 200,
+            y1: 100,
+        };
+        // Data along the top edge, right half: upper right is taken, upper left free.
+        let top_right: Vec<(i32, i32)> = (100..200).map(|x| (x, 10)).collect();
+        assert_eq!(
+            free_corner(rect, (60, 30), 5, 4, &top_right),
+            Some((5, 5)),
+            "upper left"
+        );
+        // A point just outside the box but within the margin also blocks a corner.
+        assert_eq!(
+            free_corner(rect, (60, 30), 5, 4, &[(66, 20)]),
+            Some((135, 5))
+        );
+        assert_eq!(
+            free_corner(rect, (60, 30), 5, 4, &[(66, 20), (140, 10)]),
+            Some((135, 65)),
+            "lower right"
+        );
+        // Data in all four corners: no corner, the legend goes outside.
+        let everywhere = [(10, 10), (190, 10), (10, 90), (190, 90)];
+        assert_eq!(free_corner(rect, (60, 30), 5, 4, &everywhere), None);
+        // A legend larger than the plot never fits inside.
+        assert_eq!(free_corner(rect, (300, 30), 5, 4, &[]), None);
+    }
+
+    #[test]
+    fn slope_triangle_stays_inside_and_off_the_data() {
+        let rect = PixelRect {
+            x0: 100,
+            y0: 50,
+            x1: 700,
+            y1: 450,
+        };
+        // A falling line from top left to bottom right (pixel slope 2/3).
+        let line: Vec<(i32, i32)> = (0..=60).map(|k| (100 + 10 * k, 50 + 20 * k / 3)).collect();
+        for s in [2.0 / 3.0, 2.0, 0.2] {
+            let tri = place_triangle(&line, s, 80, 10, (40, 14), rect, &line).expect("fits");
+            for p in [tri.a, tri.b, tri.corner, tri.label] {
+                assert!(
+                    p.0 > rect.x0 && p.0 < rect.x1 && p.1 > rect.y0 && p.1 < rect.y1,
+                    "{p:?} outside for slope {s}"
+                );
+            }
+            assert!(
+                !line.iter().any(|&p| tri.contains(p)),
+                "triangle covers the line for slope {s}: {tri:?}"
+            );
+            // The hypotenuse has the requested slope (to rounding).
+            let got = f64::from(tri.b.1 - tri.a.1) / f64::from(tri.b.0 - tri.a.0);
+            assert!((got - s).abs() < 0.05 * s.max(0.3), "slope {got} for {s}");
+        }
+        // An anchor on the plot's edge still yields a triangle inside the plot.
+        let tri = place_triangle(&[(690, 440), (400, 250)], 1.0, 80, 10, (40, 14), rect, &[]);
+        let tri = tri.expect("fits");
+        assert!(tri.a.0 >= 102 && tri.b.0 <= 697 && tri.corner.1 <= 447);
+        // Nowhere to go: a plot smaller than the triangle.
+        let tiny = PixelRect {
+            x0: 0,
+            y0: 0,
+            x1: 20,
+            y1: 20,
+        };
+        assert_eq!(
+            place_triangle(&[(10, 10)], 1.0, 80, 10, (40, 14), tiny, &[]),
+            None
+        );
+    }
+
+    #[test]
+    fn png_is_print_wide_and_pdf_is_written() {
+        let stem = tmp_stem("wide");
+        let mut fig = demo_figure();
+        if let Panel::Xy { guides, .. } = &mut fig.panels[1] {
+            guides.push(SlopeGuide::new(-1.0, "order 1").near(0, Some(0)));
+        }
+        let files = save(&fig, &stem).expect("figure renders");
+        assert_eq!(files.len(), 3);
+        let img = image::open(&files[0]).expect("PNG decodes").to_rgb8();
+        assert!(img.width() >= MIN_PNG_WIDTH, "PNG {} px wide", img.width());
+        let k = png_scale(&fig);
+        assert_eq!(
+            (img.width(), img.height()),
+            figure_size(&scaled(&fig, k), k)
+        );
+        let pdf = std::fs::read(&files[2]).expect("PDF written");
+        assert!(pdf.starts_with(b"%PDF-"), "not a PDF");
+        assert!(
+            pdf.len() > 2000,
+            "PDF suspiciously small: {} bytes",
+            pdf.len()
+        );
+        let svg = std::fs::read_to_string(&files[1]).expect("SVG written");
+        assert!(svg.contains(">\norder 1\n</text>"), "slope label missing");
+        if std::env::var_os("SPHMOOD_KEEP_FIGURES").is_none() {
+            clean(&files);
+        }
+    }
+
+    #[test]
+    fn cell_map_has_no_holes_where_particles_spread() {
+        // Rings of particles whose spacing grows with radius, as in a blast's rarefied
+        // ring; each particle's cell is its spacing.
+        let (mut x, mut y, mut value, mut cell) = (vec![0.0], vec![0.0], vec![0.0], vec![0.02]);
+        let mut r = 0.02;
+        while r < 1.0 {
+            let dr = 0.02 + 0.06 * r;
+            let n = (std::f64::consts::TAU * r / dr).ceil() as usize;
+            for k in 0..n {
+                let th = std::f64::consts::TAU * k as f64 / n as f64;
+                x.push(r * th.cos());
+                y.push(r * th.sin());
+                value.push(r);
+                cell.push(dr);
+            }
+            r += dr;
+        }
+        let fig = Figure::new(
+            vec![Panel::ColorMap {
+                axes: Axes::new("rings", "x", "y"),
+                x,
+                y,
+                value,
+                cell,
+                value_label: "r".into(),
+                point_size: 0,
+            }],
+            1,
+        )
+        .with_cells(500, 400);
+        let files = save_png(&fig, &tmp_stem("cells")).expect("renders");
+        let img = image::open(&files[0]).expect("PNG decodes").to_rgb8();
+        // The disc's bounding box: extent of strongly coloured pixels left of the bar.
+        let colour = |p: &image::Rgb<u8>| {
+            let [r, g, b] = p.0;
+            r.max(g).max(b) - r.min(g).min(b) > 40
+        };
+        let w = img.width();
+        let cols: Vec<u32> = (0..w * 3 / 4)
+            .filter(|&x| (0..img.height()).any(|y| colour(img.get_pixel(x, y))))
+            .collect();
+        let (x0, x1) = (cols[0], *cols.last().unwrap());
+        let (cx, rad) = ((x0 + x1) / 2, (x1 - x0) / 2);
+        let rows: Vec<u32> = (0..img.height())
+            .filter(|&y| colour(img.get_pixel(cx, y)))
+            .collect();
+        let cy = (rows[0] + rows.last().unwrap()) / 2;
+        // Every pixel within 90 % of the radius is coloured: no white speckles.
+        let mut holes = 0;
+        for yy in cy - rad..=cy + rad {
+            for xx in cx - rad..=cx + rad {
+                let d = (f64::from(xx) - f64::from(cx)).hypot(f64::from(yy) - f64::from(cy));
+                if d < 0.9 * f64::from(rad) && !colour(img.get_pixel(xx, yy)) {
+                    holes += 1;
+                }
+            }
+        }
+        assert!(rad > 300, "disc too small: radius {rad} px");
+        assert_eq!(holes, 0, "{holes} uncoloured pixels inside the disc");
+        if std::env::var_os("SPHMOOD_KEEP_FIGURES").is_none() {
+            clean(&files);
+        }
+    }
+
+    #[test]
+    fn bad_marker_size_and_guide_are_rejected() {
+        let mut f = demo_figure();
+        if let Panel::Xy { series, .. } = &mut f.panels[0] {
+            series[1].size = 0.0;
+        }
+        assert!(
+            matches!(save(&f, &tmp_stem("b6")), Err(PlotError::InvalidArgument(m)) if m.contains("size"))
+        );
+        let mut f = demo_figure();
+        if let Panel::Xy { guides, .. } = &mut f.panels[1] {
+            guides.push(SlopeGuide::new(-1.0, "x").near(9, None));
+        }
+        assert!(
+            matches!(save(&f, &tmp_stem("b7")), Err(PlotError::InvalidArgument(m)) if m.contains("slope guide"))
+        );
+    }
+
+    #[test]
     fn viridis_ends_and_clamps() {
         assert_eq!(viridis(0.0), RGBColor(0x44, 0x01, 0x54));
         assert_eq!(viridis(1.0), RGBColor(0xfd, 0xe7, 0x25));
@@ -2212,6 +2966,7 @@ mod tests {
                 x,
                 y,
                 value,
+                cell: vec![],
                 value_label: "radius".into(),
                 point_size: 1,
             }],

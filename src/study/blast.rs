@@ -459,7 +459,13 @@ pub fn run(args: &Args) -> Result<(), String> {
                 find_case(&cases, problem, set, "cubic").filter(|c| c.ok()),
                 find_case(&cases, problem, set, "base").filter(|c| c.ok()),
             ) else {
-                for f in ["density_map.png", "cut.png", "cut.svg", "scatter.png"] {
+                for f in [
+                    "density_map.png",
+                    "cut.png",
+                    "cut.svg",
+                    "cut.pdf",
+                    "scatter.png",
+                ] {
                     let path = stem(f);
                     if path.exists() {
                         std::fs::remove_file(&path)
@@ -487,6 +493,7 @@ pub fn run(args: &Args) -> Result<(), String> {
                     x: cc[1].clone(),
                     y: cc[2].clone(),
                     value: cc[4].clone(),
+                    cell: cc[3].iter().map(|v| v.sqrt()).collect(),
                     value_label: "ρ".into(),
                     point_size: 1,
                 }],
@@ -519,13 +526,17 @@ pub fn run(args: &Args) -> Result<(), String> {
                     axes: Axes::new(format!("{name} on the cut y = 0"), "x", name),
                     series: vec![
                         Series::new("reference (radial FV)", xs, ys, Style::Line).with_color(2),
-                        Series::new("SPH-MOOD-MLS cubic", cx, cy, Style::Markers(Marker::Circle))
-                            .with_color(0),
+                        // Empty squares first and larger, filled circles on top.
                         Series::new("base", bx, by, Style::Markers(Marker::Square))
                             .with_color(1)
-                            .with_filled(false),
+                            .with_filled(false)
+                            .with_size(1.35),
+                        Series::new("SPH-MOOD-MLS cubic", cx, cy, Style::Markers(Marker::Circle))
+                            .with_color(0)
+                            .with_size(0.75),
                     ],
                     legend: true,
+                    guides: vec![],
                 });
             }
             let mut fig = Figure::new(panels, 2);
@@ -557,6 +568,7 @@ pub fn run(args: &Args) -> Result<(), String> {
                         Series::new("reference", rx, ry, Style::Line).with_color(2),
                     ],
                     legend: true,
+                    guides: vec![],
                 });
             }
             let mut fig = Figure::new(panels, 3);

@@ -8,7 +8,7 @@
 //! study file.
 
 use super::{StoredCase, named_scene, reports_dir, sci};
-use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save};
+use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
 use crate::study::analysis::{LsqOrder, fmt_opt, lsq_order, observed_order};
 use crate::study::provenance::Provenance;
 use crate::study::store::CaseStore;
@@ -460,26 +460,10 @@ fn write_outputs(out: &Path, r: &Results) -> Result<(), String> {
 
 fn figure(out: &Path, r: &Results) -> Result<(), String> {
     let mut series = Vec::new();
-    // Colour tells the degree; a filled circle on a line is ours, an empty square the paper's.
+    let mut guides = Vec::new();
+    // Colour tells the degree; a filled circle on a line is ours, a larger empty square
+    // (drawn first, so both stay visible where they agree) the paper's.
     for &d in &r.study.degrees {
-        let pts: Vec<(f64, f64)> = r
-            .rows
-            .iter()
-            .filter(|x| x.degree == d)
-            .filter_map(|x| x.entropy_l2.map(|e| (x.n as f64, e)))
-            .collect();
-        if !pts.is_empty() {
-            series.push(
-                Series::new(
-                    format!("{} (ours)", NAMES[d]),
-                    pts.iter().map(|p| p.0).collect(),
-                    pts.iter().map(|p| p.1).collect(),
-                    Style::LineMarkers(Marker::Circle),
-                )
-                .with_color(d)
-                .with_filled(true),
-            );
-        }
         let paper: Vec<(f64, f64)> = sphmood_reference::published::table1()
             .map_err(|e| e.to_string())?
             .iter()
@@ -493,23 +477,49 @@ fn figure(out: &Path, r: &Results) -> Result<(), String> {
                 Style::Markers(Marker::Square),
             )
             .with_color(d)
-            .with_filled(false),
+            .with_filled(false)
+            .with_size(1.5),
         );
+        let pts: Vec<(f64, f64)> = r
+            .rows
+            .iter()
+            .filter(|x| x.degree == d)
+            .filter_map(|x| x.entropy_l2.map(|e| (x.n as f64, e)))
+            .collect();
+        if !pts.is_empty() {
+            // Nominal order d + 1 in h; N = n² particles, so the error falls as N^-(d+1)/2.
+            guides.push(
+                SlopeGuide::new(-((d + 1) as f64) / 2.0, format!("order {}", d + 1))
+                    .near(series.len(), Some(d)),
+            );
+            series.push(
+                Series::new(
+                    format!("{} (ours)", NAMES[d]),
+                    pts.iter().map(|p| p.0).collect(),
+                    pts.iter().map(|p| p.1).collect(),
+                    Style::LineMarkers(Marker::Circle),
+                )
+                .with_color(d)
+                .with_filled(true)
+                .with_size(0.8),
+            );
+        }
     }
     let fig = Figure {
         panels: vec![Panel::Xy {
             axes: Axes::new(
-                "Ringleb flow: L2 entropy error (paper Fig. 5)",
+                "Ringleb flow: L2 entropy error (paper Fig. 5); triangles: order p in h, slope −p/2 in N",
                 "N (particles)",
                 "L2 entropy error",
             )
             .log_log(),
             series,
             legend: true,
+            guides,
         }],
         columns: 1,
-        panel_width: 800,
-        panel_height: 600,
+        panel_width: 960,
+        panel_height: 640,
         title: None,
     };
     save(&fig, &out.join("fig5")).map_err(|e| e.to_string())?;
@@ -609,7 +619,7 @@ fn markdown(r: &Results) -> String {
     }
     let _ = writeln!(
         m,
-        "\n![L2 entropy error against N](fig5.png)\n\n(`fig5.svg` is the vector version. Colour: degree; filled circles on lines: ours; empty squares: the paper's Table 1.)\n"
+        "\n![L2 entropy error against N](fig5.png)\n\n(`fig5.svg` and `fig5.pdf` are the vector versions. Colour: degree; filled circles on lines: ours; larger empty squares: the paper's Table 1; triangles: the nominal order d + 1 in h, slope −(d + 1)/2 in N.)\n"
     );
     let _ = writeln!(
         m,

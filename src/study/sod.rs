@@ -7,7 +7,7 @@
 //! `reports/sod/results.csv`.
 
 use super::{Profile, StoredCase, cached_case, named_scene, reports_dir, sci};
-use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save};
+use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
 use crate::study::analysis::{fmt_opt, lsq_order};
 use crate::study::exact::Riemann;
 use crate::study::provenance::Provenance;
@@ -56,6 +56,9 @@ const AV: Scheme = Scheme {
 };
 
 const T1_NS: [usize; 5] = [50, 100, 200, 400, 800];
+/// Colours (palette indices) of the resolutions in the all-N figures, coarse to fine;
+/// black (2) is the exact solution's.
+const N_COLORS: [usize; 5] = [6, 0, 3, 4, 1];
 const T1_NS_SHORT: [usize; 3] = [100, 200, 400];
 
 /// A finished case of the study.
@@ -236,23 +239,34 @@ fn profile_figure(
     which: [usize; 4],
 ) -> Result<(), String> {
     let (xe, ce) = exact_columns(ex, 1.4);
+    // Empty markers are drawn first and larger, filled ones last and smaller, so where
+    // they coincide both stay visible (a filled circle inside an empty square).
+    let mut cases: Vec<&(&Case, Style, bool, usize, String)> = cases.iter().collect();
+    cases.sort_by_key(|c| c.2);
     let mut panels = Vec::new();
     for &v in &which {
         let mut series =
             vec![Series::new("exact", xe.clone(), ce[v].clone(), Style::Line).with_color(2)];
-        for (c, style, filled, color, label) in cases {
+        for (c, style, filled, color, label) in cases.iter().copied() {
             let Some(p) = &c.data.profile else { continue };
             let (x, cols) = columns(p);
+            let size = match style {
+                Style::Markers(Marker::Dot) => 1.0,
+                _ if *filled => 0.75,
+                _ => 1.35,
+            };
             series.push(
                 Series::new(label.clone(), x, cols[v].clone(), *style)
                     .with_color(*color)
-                    .with_filled(*filled),
+                    .with_filled(*filled)
+                    .with_size(size),
             );
         }
         panels.push(Panel::Xy {
             axes: Axes::new(VARS[v].0, "x", VARS[v].0),
             series,
             legend: true,
+            guides: vec![],
         });
     }
     let mut fig = Figure::new(panels, 2);
@@ -307,7 +321,7 @@ fn figures(
                 c,
                 Style::Markers(Marker::Dot),
                 true,
-                (k + 3) % 8,
+                N_COLORS[k % N_COLORS.len()],
                 format!("cubic N = {n}"),
             ));
         }
@@ -327,7 +341,7 @@ fn figures(
                 c,
                 Style::Markers(Marker::Dot),
                 true,
-                (k + 3) % 8,
+                N_COLORS[k % N_COLORS.len()],
                 format!("base N = {n}"),
             ));
         }
@@ -357,23 +371,37 @@ fn figures(
         ex2,
         [0, 1, 2, 3],
     )?;
-    // L1(ρ) against N.
+    // L1(ρ) against N, with first-order triangles (a shock limits L1 to order 1).
     let mut series = Vec::new();
-    for (k, s) in [BASE, LIN, QUAD, CUBIC, AV].into_iter().enumerate() {
+    let mut guides = Vec::new();
+    for (k, (s, marker, filled)) in [
+        (BASE, Marker::Square, false),
+        (LIN, Marker::Triangle, false),
+        (QUAD, Marker::Circle, false),
+        (CUBIC, Marker::Circle, true),
+        (AV, Marker::Cross, false),
+    ]
+    .into_iter()
+    .enumerate()
+    {
         let pts: Vec<(f64, f64)> = cases
             .iter()
             .filter(|c| c.case == "T1" && c.scheme == s)
             .filter_map(|c| c.l1("rho").map(|e| (c.n as f64, e)))
             .collect();
         if !pts.is_empty() {
+            if s == CUBIC {
+                guides.push(SlopeGuide::new(-1.0, "order 1").near(series.len(), None));
+            }
             series.push(
                 Series::new(
                     s.label,
                     pts.iter().map(|p| p.0).collect(),
                     pts.iter().map(|p| p.1).collect(),
-                    Style::LineMarkers(Marker::Circle),
+                    Style::LineMarkers(marker),
                 )
-                .with_color(k),
+                .with_color(k)
+                .with_filled(filled),
             );
         }
     }
@@ -382,6 +410,7 @@ fn figures(
             axes: Axes::new("Sod T1: L1 density error", "N", "L1(ρ)").log_log(),
             series,
             legend: true,
+            guides,
         }],
         1,
     );

@@ -12,7 +12,7 @@
 //! evaluations × passes" is what it counts.
 
 use super::{named_scene, reports_dir, run_case, sci};
-use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save};
+use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
 use crate::study::provenance::Provenance;
 use crate::study::run::RunOptions;
 use crate::study::store::{CaseStore, fingerprint};
@@ -59,6 +59,39 @@ pub struct Point {
     pub cost: u64,
     /// Mean MOOD passes per stage.
     pub passes: f64,
+}
+
+/// Order-slope triangles for the error-against-cost panel. An error of order `p` in
+/// h ∝ N^(-1/dim) falls as cost^(-p / (dim · c)) when the cost grows as N^c; `c` is the
+/// least-squares slope of log cost against log N over the case's points (no triangle
+/// if it cannot be fitted). Sod T1 (1D, a shock: order 1) gets order 1; Ringleb (2D,
+/// smooth) orders 2 and 4.
+fn cost_guides(case: &str, pts: &[&Point]) -> Vec<SlopeGuide> {
+    let (dim, orders): (f64, &[usize]) = if case == "ringleb" {
+        (2.0, &[2, 4])
+    } else {
+        (1.0, &[1])
+    };
+    let xy: Vec<(f64, f64)> = pts
+        .iter()
+        .filter(|p| p.n > 0 && p.cost > 0)
+        .map(|p| ((p.n as f64).ln(), (p.cost as f64).ln()))
+        .collect();
+    let k = xy.len() as f64;
+    let (mx, my) = (
+        xy.iter().map(|p| p.0).sum::<f64>() / k,
+        xy.iter().map(|p| p.1).sum::<f64>() / k,
+    );
+    let sxx: f64 = xy.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = xy.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let c = sxy / sxx;
+    if !(c.is_finite() && c > 0.0) {
+        return Vec::new();
+    }
+    orders
+        .iter()
+        .map(|&p| SlopeGuide::new(-(p as f64) / (dim * c), format!("order {p}")))
+        .collect()
 }
 
 fn cascades(d: usize) -> Vec<Vec<usize>> {
@@ -280,6 +313,7 @@ pub fn run(args: &Args) -> Result<(), String> {
             .with_color(2)
             .with_filled(false),
         );
+        let guides = cost_guides(case, &pts);
         let fig = Figure::new(
             vec![
                 Panel::Xy {
@@ -291,6 +325,7 @@ pub fn run(args: &Args) -> Result<(), String> {
                     .log_log(),
                     series: s_wall,
                     legend: true,
+                    guides: vec![],
                 },
                 Panel::Xy {
                     axes: Axes::new(
@@ -301,6 +336,7 @@ pub fn run(args: &Args) -> Result<(), String> {
                     .log_log(),
                     series: s_cost,
                     legend: true,
+                    guides,
                 },
             ],
             2,
