@@ -583,7 +583,13 @@ fn degree0_is_the_base_scheme_bit_for_bit_small_bwp1() {
     degree0_variants_agree::<2>("bwp1", &["particles.generators=800"]);
 }
 
+/// Runs `f` on a pool of `k` threads; with `k > 1` every loop of the operator
+/// runs on the pool, however small (the default sends small loops down the
+/// sequential path, which 1 thread takes), so the comparison covers both paths.
 fn on_threads<T: Send>(k: usize, f: impl FnOnce() -> T + Send) -> T {
+    if k > 1 {
+        sphmood::solver::exec::set_min_parallel(1);
+    }
     rayon::ThreadPoolBuilder::new()
         .num_threads(k)
         .build()

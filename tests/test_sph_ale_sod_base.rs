@@ -175,7 +175,13 @@ fn sod_t1_base_scheme_is_mirror_symmetric() {
     assert!((sa[0][2] - sa[n - 1][2]).abs() > 0.5);
 }
 
+/// Runs `f` on a pool of `k` threads; with `k > 1` every loop of the operator
+/// runs on the pool, however small (the default sends small loops down the
+/// sequential path, which 1 thread takes), so the comparison covers both paths.
 fn on_threads<T: Send>(k: usize, f: impl FnOnce() -> T + Send) -> T {
+    if k > 1 {
+        sphmood::solver::exec::set_min_parallel(1);
+    }
     rayon::ThreadPoolBuilder::new()
         .num_threads(k)
         .build()

@@ -17,6 +17,7 @@
 //! d r_i/dt      =   w_i                                    (eq. 5)
 //! ```
 
+use crate::solver::exec;
 use crate::solver::flux::NumericalFlux;
 use crate::solver::kernel::{CubicSpline, Kernel};
 use crate::solver::mls::{self, MlsOperator, MlsSettings};
@@ -49,7 +50,7 @@ pub struct Geometry<const D: usize> {
     /// DMP neighbour set 𝒱_i: nearest stencil member in each sector (SCHEME.md §4).
     pub dmp: Vec<Vec<usize>>,
     /// MLS operators per particle and degree (index = degree; `None` = not yet fitted
-    /// or not achievable).
+    /// or not achievable; empty when `d_max = 0`).
     pub ops: Vec<Vec<Option<MlsOperator<D>>>>,
     /// Highest degree each particle's stencil supports (≤ `d_max`).
     pub cap: Vec<usize>,
@@ -140,36 +141,29 @@ impl<const D: usize> SphAle<D> {
         let active: Vec<bool> = p.fixed.iter().map(|f| !f).collect();
         let (pairs, grid) = PairList::build(&p.pos, &h, k.support(), &active);
         self.phases.neighbours += clock.lap();
-        let geo: Vec<(f64, Vect<D>, f64)> = pairs
-            .pairs
-            .par_iter()
-            .map(|pr| {
-                let d = p.pos[pr.j] - p.pos[pr.i];
-                let r = d.norm();
-                let hij = 0.5 * (h[pr.i] + h[pr.j]);
-                let grad = -k.d_dr(r, hij, D);
-                (
-                    2.0 * p.vol[pr.i] * p.vol[pr.j] * grad,
-                    d / r,
-                    k.value(r, hij, D),
-                )
-            })
-            .collect();
+        let geo: Vec<(f64, Vect<D>, f64)> = exec::map_slice(&pairs.pairs, |pr| {
+            let d = p.pos[pr.j] - p.pos[pr.i];
+            let r = d.norm();
+            let hij = 0.5 * (h[pr.i] + h[pr.j]);
+            let grad = -k.d_dr(r, hij, D);
+            (
+                2.0 * p.vol[pr.i] * p.vol[pr.j] * grad,
+                d / r,
+                k.value(r, hij, D),
+            )
+        });
         self.work.geometry_evaluations += pairs.pairs.len() as u64;
         let a: Vec<f64> = geo.iter().map(|g| g.0).collect();
         let nn: Vec<Vect<D>> = geo.iter().map(|g| g.1).collect();
         let w: Vec<f64> = geo.iter().map(|g| g.2).collect();
-        let g: Vec<Vect<D>> = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let mut s = Vect::<D>::zeros();
-                for &kk in pairs.of(i) {
-                    let (_, sg) = pairs.other(kk, i);
-                    s += nn[kk] * (sg * a[kk]);
-                }
-                s
-            })
-            .collect();
+        let g: Vec<Vect<D>> = exec::map(n, |i| {
+            let mut s = Vect::<D>::zeros();
+            for &kk in pairs.of(i) {
+                let (_, sg) = pairs.other(kk, i);
+                s += nn[kk] * (sg * a[kk]);
+            }
+            s
+        });
         // MLS stencils: the particle itself and its neighbours within R·h_i
         // (boundary points included with a relative tolerance, so lattice points at
         // exactly R·h_i count). A stencil with too few points for d_max (fewer than
@@ -184,13 +178,12 @@ impl<const D: usize> SphAle<D> {
         } else {
             0
         };
-        let stencils: Vec<(Vec<usize>, bool)> = (0..n)
-            .into_par_iter()
-            .map(|i| {
+        let (stencil, st_start, ext) =
+            exec::flat_map(n, |i, cand: &mut Vec<(f64, usize)>, v: &mut Vec<usize>| {
                 let limit = k.support() * h[i];
-                let mut cand: Vec<(f64, usize)> = Vec::new();
+                cand.clear();
                 if p.fixed[i] || radius > 1.0 {
-                    grid.for_each_within(&p.pos, &p.pos[i], limit.min(grid.cell()), |j, d2| {
+                    grid.for_each_within(&p.pos, &p.pos[i], limit, |j, d2| {
                         if j != i {
                             cand.push((d2, j));
                         }
@@ -201,64 +194,52 @@ impl<const D: usize> SphAle<D> {
                         cand.push(((p.pos[j] - p.pos[i]).norm_squared(), j));
                     }
                 }
+                let base = v.len();
                 let mut rr = radius * h[i] * (1.0 + 1e-9);
                 let mut extended = false;
                 loop {
-                    let mut v = vec![i];
+                    v.truncate(base);
+                    v.push(i);
                     v.extend(cand.iter().filter(|c| c.0 <= rr * rr).map(|c| c.1));
-                    v[1..].sort_unstable();
-                    if v.len() >= want || rr >= limit || p.fixed[i] {
-                        return (v, extended);
+                    v[base + 1..].sort_unstable();
+                    if v.len() - base >= want || rr >= limit || p.fixed[i] {
+                        return extended;
                     }
                     rr = (rr * 1.25).min(limit);
                     extended = true;
                 }
-            })
-            .collect();
-        let extended = stencils
+            });
+        let extended = ext
             .iter()
             .zip(&p.fixed)
-            .filter(|(s, f)| s.1 && !**f)
+            .filter(|(e, f)| **e && !**f)
             .count();
-        let stencils: Vec<Vec<usize>> = stencils.into_iter().map(|s| s.0).collect();
-        let mut st_start = Vec::with_capacity(n + 1);
-        st_start.push(0);
-        let mut stencil = Vec::new();
-        for s in &stencils {
-            stencil.extend_from_slice(s);
-            st_start.push(stencil.len());
-        }
-        let dmp: Vec<Vec<usize>> = (0..n)
-            .into_par_iter()
-            .map(|i| dmp_set(&p.pos, i, &stencils[i]))
-            .collect();
+        let stencil_of = |i: usize| &stencil[st_start[i]..st_start[i + 1]];
+        let dmp: Vec<Vec<usize>> = exec::map(n, |i| dmp_set(&p.pos, i, stencil_of(i)));
         self.phases.geometry += clock.lap();
         let dmax = self.params.degree;
         let settings = self.mls;
-        let fits: Vec<(Vec<Option<MlsOperator<D>>>, usize, u64)> = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let mut ops = vec![None; dmax + 1];
-                if dmax == 0 {
-                    return (ops, 0, 0);
-                }
-                let offs: Vec<Vect<D>> = stencils[i].iter().map(|&j| p.pos[j] - p.pos[i]).collect();
-                // Inputs are validated (finite positions, h > 0), so only a
-                // degenerate stencil can lower the degree; an invalid-argument
-                // error leaves the particle at degree 0.
-                let achieved = match mls::fit_capped(&offs, h[i], dmax, &settings) {
-                    Ok(fit) => {
-                        let a = fit.achieved;
-                        if a > 0 {
-                            ops[a] = Some(fit.operator);
-                        }
-                        a
+        let fits: Vec<(Vec<Option<MlsOperator<D>>>, usize, u64)> = exec::map(n, |i| {
+            if dmax == 0 {
+                return (Vec::new(), 0, 0);
+            }
+            let mut ops = vec![None; dmax + 1];
+            let offs: Vec<Vect<D>> = stencil_of(i).iter().map(|&j| p.pos[j] - p.pos[i]).collect();
+            // Inputs are validated (finite positions, h > 0), so only a
+            // degenerate stencil can lower the degree; an invalid-argument
+            // error leaves the particle at degree 0.
+            let achieved = match mls::fit_capped(&offs, h[i], dmax, &settings) {
+                Ok(fit) => {
+                    let a = fit.achieved;
+                    if a > 0 {
+                        ops[a] = Some(fit.operator);
                     }
-                    Err(_) => 0,
-                };
-                (ops, achieved, offs.len() as u64)
-            })
-            .collect();
+                    a
+                }
+                Err(_) => 0,
+            };
+            (ops, achieved, offs.len() as u64)
+        });
         let mut ops = Vec::with_capacity(n);
         let mut cap = Vec::with_capacity(n);
         let mut capped = 0;
@@ -315,47 +296,38 @@ impl<const D: usize> SphAle<D> {
         };
         let w: Vec<Vect<D>> = match self.motion {
             Motion::Eulerian => vec![Vect::<D>::zeros(); n],
-            Motion::Lagrangian => (0..n)
-                .into_par_iter()
-                .map(|i| {
-                    if p.fixed[i] {
-                        return Vect::<D>::zeros();
-                    }
-                    // Shepard average including the particle itself (eq. 5).
-                    let w0 = CubicSpline.value(0.0, geom.h[i], D);
-                    let mut num = u[i].mom / u[i].rho * (p.vol[i] * w0);
-                    let mut den = p.vol[i] * w0;
-                    for &k in geom.pairs.of(i) {
-                        let (j, _) = geom.pairs.other(k, i);
-                        num += u[j].mom / u[j].rho * (p.vol[j] * geom.w[k]);
-                        den += p.vol[j] * geom.w[k];
-                    }
-                    num / den
-                })
-                .collect(),
+            Motion::Lagrangian => exec::map(n, |i| {
+                if p.fixed[i] {
+                    return Vect::<D>::zeros();
+                }
+                // Shepard average including the particle itself (eq. 5).
+                let w0 = CubicSpline.value(0.0, geom.h[i], D);
+                let mut num = u[i].mom / u[i].rho * (p.vol[i] * w0);
+                let mut den = p.vol[i] * w0;
+                for &k in geom.pairs.of(i) {
+                    let (j, _) = geom.pairs.other(k, i);
+                    num += u[j].mom / u[j].rho * (p.vol[j] * geom.w[k]);
+                    den += p.vol[j] * geom.w[k];
+                }
+                num / den
+            }),
         };
         let dvol: Vec<f64> = match self.motion {
             Motion::Eulerian => vec![0.0; n],
-            Motion::Lagrangian => (0..n)
-                .into_par_iter()
-                .map(|i| {
-                    if p.fixed[i] {
-                        return 0.0;
-                    }
-                    let mut s = 0.0;
-                    for &k in geom.pairs.of(i) {
-                        let (j, sg) = geom.pairs.other(k, i);
-                        let wij = (w[i] + w[j]) * 0.5;
-                        s += geom.a[k] * sg * (wij - w[i]).dot(&geom.n[k]);
-                    }
-                    s
-                })
-                .collect(),
+            Motion::Lagrangian => exec::map(n, |i| {
+                if p.fixed[i] {
+                    return 0.0;
+                }
+                let mut s = 0.0;
+                for &k in geom.pairs.of(i) {
+                    let (j, sg) = geom.pairs.other(k, i);
+                    let wij = (w[i] + w[j]) * 0.5;
+                    s += geom.a[k] * sg * (wij - w[i]).dot(&geom.n[k]);
+                }
+                s
+            }),
         };
-        let hg: Vec<Cons<D>> = (0..n)
-            .into_par_iter()
-            .map(|i| gas.flux_moving(&u[i], &w[i], &geom.g[i]))
-            .collect();
+        let hg: Vec<Cons<D>> = exec::map(n, |i| gas.flux_moving(&u[i], &w[i], &geom.g[i]));
         let dmax = self.params.degree;
         self.phases.rates += clock.lap();
         StageStart {
@@ -406,14 +378,13 @@ impl<const D: usize> SphAle<D> {
         let settings = self.mls;
         let geom = &s.geom;
         let have = &s.have[k];
-        let missing: Vec<(usize, Option<MlsOperator<D>>)> = (0..n)
-            .into_par_iter()
+        let todo: Vec<usize> = (0..n)
             .filter(|&i| need[i] && !have[i] && geom.ops[i][k].is_none() && geom.cap[i] >= k)
-            .map(|i| {
-                let offs: Vec<Vect<D>> = geom.stencil(i).iter().map(|&j| pos[j] - pos[i]).collect();
-                (i, mls::fit(&offs, geom.h[i], k, &settings).ok())
-            })
             .collect();
+        let missing: Vec<(usize, Option<MlsOperator<D>>)> = exec::map_slice(&todo, |&i| {
+            let offs: Vec<Vect<D>> = geom.stencil(i).iter().map(|&j| pos[j] - pos[i]).collect();
+            (i, mls::fit(&offs, geom.h[i], k, &settings).ok())
+        });
         for (i, op) in missing {
             self.work.stencil_evaluations += s.geom.stencil(i).len() as u64;
             s.geom.ops[i][k] = op;
@@ -422,28 +393,29 @@ impl<const D: usize> SphAle<D> {
         let geom = &s.geom;
         let x = &s.x;
         let have = &s.have[k];
-        let done: Vec<(bool, u64)> = s.coef[k]
-            .par_chunks_mut(m)
-            .enumerate()
-            .map(|(i, c)| {
-                if !need[i] || have[i] {
-                    return (have[i], 0);
+        let sum = |(i, c): (usize, &mut [Cons<D>])| {
+            if !need[i] || have[i] {
+                return (have[i], 0);
+            }
+            let Some(op) = &geom.ops[i][k] else {
+                return (false, 0);
+            };
+            let st = geom.stencil(i);
+            for (kk, ck) in c.iter_mut().enumerate().skip(1) {
+                let row = op.row(kk).unwrap_or(&[]);
+                let mut acc = Cons::zero();
+                for (wt, &j) in row.iter().zip(st) {
+                    acc += x[j] * *wt;
                 }
-                let Some(op) = &geom.ops[i][k] else {
-                    return (false, 0);
-                };
-                let st = geom.stencil(i);
-                for (kk, ck) in c.iter_mut().enumerate().skip(1) {
-                    let row = op.row(kk).unwrap_or(&[]);
-                    let mut acc = Cons::zero();
-                    for (wt, &j) in row.iter().zip(st) {
-                        acc += x[j] * *wt;
-                    }
-                    *ck = acc;
-                }
-                (true, st.len() as u64)
-            })
-            .collect();
+                *ck = acc;
+            }
+            (true, st.len() as u64)
+        };
+        let done: Vec<(bool, u64)> = if exec::parallel(n) {
+            s.coef[k].par_chunks_mut(m).enumerate().map(sum).collect()
+        } else {
+            s.coef[k].chunks_mut(m).enumerate().map(sum).collect()
+        };
         for (i, (h, cost)) in done.into_iter().enumerate() {
             s.have[k][i] = h;
             self.work.stencil_evaluations += cost;
@@ -524,13 +496,11 @@ impl<const D: usize> SphAle<D> {
         };
         match pairs {
             None => {
-                flux.par_iter_mut()
-                    .enumerate()
-                    .for_each(|(pk, f)| *f = one(pk));
+                exec::fill(flux, one);
                 self.work.flux_evaluations += npairs as u64;
             }
             Some(list) => {
-                let out: Vec<Cons<D>> = list.par_iter().map(|&pk| one(pk)).collect();
+                let out: Vec<Cons<D>> = exec::map_slice(list, |&pk| one(pk));
                 for (&pk, f) in list.iter().zip(out) {
                     flux[pk] = f;
                 }
@@ -542,17 +512,14 @@ impl<const D: usize> SphAle<D> {
 
     /// `d(V_i U_i)/dt` of the listed particles from the current pair fluxes (eq. 3).
     pub fn rates(&self, s: &StageStart<D>, particles: &[usize], flux: &[Cons<D>]) -> Vec<Cons<D>> {
-        particles
-            .par_iter()
-            .map(|&i| {
-                let mut acc = s.hg[i];
-                for &k in s.geom.pairs.of(i) {
-                    let (_, sg) = s.geom.pairs.other(k, i);
-                    acc -= flux[k] * (sg * s.geom.a[k]);
-                }
-                acc
-            })
-            .collect()
+        exec::map_slice(particles, |&i| {
+            let mut acc = s.hg[i];
+            for &k in s.geom.pairs.of(i) {
+                let (_, sg) = s.geom.pairs.other(k, i);
+                acc -= flux[k] * (sg * s.geom.a[k]);
+            }
+            acc
+        })
     }
 
     /// Time step `dt = CFL · min_i h_i/(c_i + |u_i|)` over the moving (non-fixed)
@@ -561,15 +528,25 @@ impl<const D: usize> SphAle<D> {
         let gas = self.gas;
         let sigma = self.params.sigma;
         let cfl = self.params.cfl;
-        (0..p.len())
-            .into_par_iter()
-            .filter(|&i| !p.fixed[i])
-            .map(|i| {
-                let w = gas.to_prim(&p.u(i));
-                let c = gas.sound_speed(w.rho, w.p.max(0.0));
-                cfl * p.h(i, sigma) / (c + w.vel.norm())
-            })
-            .reduce(|| f64::INFINITY, f64::min)
+        let dt = |i: usize| {
+            let w = gas.to_prim(&p.u(i));
+            let c = gas.sound_speed(w.rho, w.p.max(0.0));
+            cfl * p.h(i, sigma) / (c + w.vel.norm())
+        };
+        // The minimum is exact, so its order does not matter.
+        let fluid = |i: &usize| !p.fixed[*i];
+        if exec::parallel(p.len()) {
+            (0..p.len())
+                .into_par_iter()
+                .filter(fluid)
+                .map(dt)
+                .reduce(|| f64::INFINITY, f64::min)
+        } else {
+            (0..p.len())
+                .filter(fluid)
+                .map(dt)
+                .fold(f64::INFINITY, f64::min)
+        }
     }
 }
 
@@ -596,7 +573,8 @@ fn to_cons<const D: usize>(gas: &IdealGas, recon: ReconVars, x: &Cons<D>) -> Con
 /// counts as zero, so round-off in lattice positions does not move a neighbour
 /// across a quadrant boundary. Ties in distance go to the lower index.
 fn dmp_set<const D: usize>(pos: &[Vect<D>], i: usize, stencil: &[usize]) -> Vec<usize> {
-    let mut best: Vec<(f64, usize)> = vec![(f64::INFINITY, usize::MAX); 1 << D];
+    assert!(D <= 3, "DMP sectors are defined for D ≤ 3");
+    let mut best = [(f64::INFINITY, usize::MAX); 8];
     for &j in stencil {
         if j == i {
             continue;
@@ -627,7 +605,8 @@ fn dmp_set<const D: usize>(pos: &[Vect<D>], i: usize, stencil: &[usize]) -> Vec<
             best[o] = (r2, j);
         }
     }
-    best.into_iter()
+    best[..1 << D]
+        .iter()
         .filter(|b| b.1 != usize::MAX)
         .map(|b| b.1)
         .collect()

@@ -10,6 +10,7 @@
 //! candidate that is still not physically admissible is a run failure, reported,
 //! never hidden.
 
+use crate::solver::exec;
 use crate::solver::mood::detectors::{Candidate, MoodLoop, MoodStats, Outcome, admissible};
 use crate::solver::particles::{Lap, Motion, Particles, Phases, Work};
 use crate::solver::physics::{Cons, IdealGas};
@@ -125,12 +126,17 @@ fn mood_loop<const D: usize>(
             dmp_vars: &scheme.params.dmp_vars,
             plateau_eps: scheme.params.plateau_eps,
         };
-        let outcomes: Vec<(usize, Outcome)> = check
-            .par_iter()
-            .filter(|&&i| ppd[i] > 0)
-            .map(|&i| (i, chain.examine(&view, i)))
-            .filter(|x| x.1 != Outcome::Accepted)
-            .collect();
+        let examine = |&i: &usize| (ppd[i] > 0).then(|| (i, chain.examine(&view, i)));
+        let rejected = |x: &(usize, Outcome)| x.1 != Outcome::Accepted;
+        let outcomes: Vec<(usize, Outcome)> = if exec::parallel(check.len()) {
+            check
+                .par_iter()
+                .filter_map(examine)
+                .filter(rejected)
+                .collect()
+        } else {
+            check.iter().filter_map(examine).filter(rejected).collect()
+        };
         let mut failed = Vec::new();
         for (i, o) in outcomes {
             stats.count(o);
