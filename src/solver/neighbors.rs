@@ -2,13 +2,13 @@
 //! `2 h_ij`; MLS stencils within `R·h_i`).
 //!
 //! A [`CellGrid`] bins particles into cubic cells of a given edge on a dense grid
-//! over their bounding box (a counting sort, O(N)); a query visits the `3^D`
-//! cells around a point, so the query radius must not exceed the cell edge.
+//! over their bounding box (a counting sort, O(N)); a query of radius `ρ`
+//! visits the `(2⌈ρ/cell⌉ + 1)^D` cells around a point.
 //! Results come in a fixed order (cell by cell, particle index within a cell), so
 //! everything built from them is independent of the number of threads.
 
+use crate::solver::exec;
 use crate::solver::physics::Vect;
-use rayon::prelude::*;
 
 /// Particles binned into a dense grid of cells.
 #[derive(Clone, Debug)]
@@ -84,7 +84,7 @@ impl<const D: usize> CellGrid<D> {
     }
 
     /// Calls `f(j, r²)` for every binned particle `j` with `|r_j − p|² ≤ radius²`,
-    /// in a deterministic order. Requires `radius ≤ cell`.
+    /// in a deterministic order.
     pub fn for_each_within(
         &self,
         pos: &[Vect<D>],
@@ -92,13 +92,12 @@ impl<const D: usize> CellGrid<D> {
         radius: f64,
         mut f: impl FnMut(usize, f64),
     ) {
-        debug_assert!(
-            radius <= self.cell * (1.0 + 1e-12),
-            "query radius exceeds cell edge"
-        );
         let c = self.coords(p);
         let r2 = radius * radius;
-        let mut offs = [-1i64; D];
+        // Cells within reach: a point inside cell c is within `radius` only of
+        // cells c ± ⌈radius/cell⌉ (one ring when radius ≤ cell).
+        let reach = ((radius / self.cell).ceil() as i64).max(1);
+        let mut offs = [-reach; D];
         loop {
             let mut inside = true;
             let mut cc = [0i64; D];
@@ -117,17 +116,17 @@ impl<const D: usize> CellGrid<D> {
                     }
                 }
             }
-            // Odometer over {-1, 0, 1}^D.
+            // Odometer over {-reach, …, reach}^D.
             let mut d = 0;
             loop {
                 if d == D {
                     return;
                 }
                 offs[d] += 1;
-                if offs[d] <= 1 {
+                if offs[d] <= reach {
                     break;
                 }
-                offs[d] = -1;
+                offs[d] = -reach;
                 d += 1;
             }
         }
@@ -156,37 +155,64 @@ pub struct PairList {
 
 impl PairList {
     /// All pairs `i < j` with `|r_i − r_j| < support · (h_i + h_j)/2`, skipping
-    /// pairs where `keep(i)` and `keep(j)` are both false (ghost–ghost pairs).
+    /// pairs where `active(i)` and `active(j)` are both false (ghost–ghost pairs).
+    ///
+    /// Each pair is found from its end with the larger `h` (the lower index on a
+    /// tie), which lies within `support · h` of the other end, so a query
+    /// reaches `support · h_i` instead of `support · max h`. The grid's cells
+    /// are `support · h_max` wide (one ring of cells per query) unless the
+    /// smoothing lengths differ by more than a factor 2; then they are
+    /// `support · max(h_min, h_max/4)` wide, so the many small-`h` particles'
+    /// queries visit few particles. The list is sorted by `(i, j)`, whatever
+    /// the search.
     pub fn build<const D: usize>(
         pos: &[Vect<D>],
         h: &[f64],
         support: f64,
         active: &[bool],
     ) -> (Self, CellGrid<D>) {
+        let n = pos.len();
         let hmax = h.iter().cloned().fold(0.0, f64::max);
-        let grid = CellGrid::new(pos, (support * hmax).max(1e-300));
-        let per: Vec<Vec<usize>> = (0..pos.len())
-            .into_par_iter()
-            .map(|i| {
-                let mut v = Vec::new();
-                let hi = h[i];
-                grid.for_each_within(pos, &pos[i], support * hmax, |j, d2| {
-                    if j > i && (active[i] || active[j]) {
-                        let r = support * 0.5 * (hi + h[j]);
-                        if d2 < r * r {
-                            v.push(j);
-                        }
+        let hmin = h.iter().cloned().fold(f64::INFINITY, f64::min).min(hmax);
+        let hcell = if hmax <= 2.0 * hmin {
+            hmax
+        } else {
+            hmin.max(0.25 * hmax)
+        };
+        let grid = CellGrid::new(pos, (support * hcell).max(1e-300));
+        let (found, _, _) = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<Pair>| {
+            let hi = h[i];
+            grid.for_each_within(pos, &pos[i], support * hi, |j, d2| {
+                let owner = h[j] < hi || (h[j] == hi && j > i);
+                if owner && j != i && (active[i] || active[j]) {
+                    let r = support * 0.5 * (hi + h[j]);
+                    if d2 < r * r {
+                        v.push(Pair {
+                            i: i.min(j),
+                            j: i.max(j),
+                        });
                     }
-                });
-                v.sort_unstable();
-                v
-            })
-            .collect();
-        let mut pairs = Vec::with_capacity(per.iter().map(|v| v.len()).sum());
-        for (i, v) in per.iter().enumerate() {
-            pairs.extend(v.iter().map(|&j| Pair { i, j }));
+                }
+            });
+        });
+        // Counting sort by i, then each particle's partners by j.
+        let mut start = vec![0usize; n + 1];
+        for p in &found {
+            start[p.i + 1] += 1;
         }
-        let list = Self::from_pairs(pairs, pos.len());
+        for k in 0..n {
+            start[k + 1] += start[k];
+        }
+        let mut fill = start.clone();
+        let mut pairs = vec![Pair { i: 0, j: 0 }; found.len()];
+        for p in &found {
+            pairs[fill[p.i]] = *p;
+            fill[p.i] += 1;
+        }
+        for i in 0..n {
+            pairs[start[i]..start[i + 1]].sort_unstable_by_key(|p| p.j);
+        }
+        let list = Self::from_pairs(pairs, n);
         (list, grid)
     }
 
@@ -230,6 +256,39 @@ mod tests {
 
     #[test]
     fn pairs_match_brute_force() {
+        brute_force_check(0.02);
+    }
+
+    #[test]
+    fn pairs_match_brute_force_widely_varying_h() {
+        // h from 0.005 to 0.045: the fine-cell search with queries of several rings.
+        brute_force_check(0.005);
+        // A 1D Sod-like layout: spacing 1/1280 and 1/160, h = 2 × spacing.
+        let mut pos = Vec::new();
+        let mut h = Vec::new();
+        for k in 0..640 {
+            pos.push(Vect::<1>::new(-0.5 + (k as f64 + 0.5) / 1280.0));
+            h.push(2.0 / 1280.0);
+        }
+        for k in 0..80 {
+            pos.push(Vect::<1>::new((k as f64 + 0.5) / 160.0));
+            h.push(2.0 / 160.0);
+        }
+        let n = pos.len();
+        let (list, _) = PairList::build(&pos, &h, 2.0, &vec![true; n]);
+        let mut brute = Vec::new();
+        for i in 0..n {
+            for j in i + 1..n {
+                let r = 2.0 * 0.5 * (h[i] + h[j]);
+                if (pos[i] - pos[j]).norm_squared() < r * r {
+                    brute.push(Pair { i, j });
+                }
+            }
+        }
+        assert_eq!(list.pairs, brute);
+    }
+
+    fn brute_force_check(h0: f64) {
         // A deterministic pseudo-random 2D cloud with variable h.
         let mut s = 12345u64;
         let mut rnd = || {
@@ -240,13 +299,14 @@ mod tests {
         };
         let n = 400;
         let pos: Vec<Vect<2>> = (0..n).map(|_| Vect::<2>::new(rnd(), rnd() * 0.5)).collect();
-        let h: Vec<f64> = (0..n).map(|_| 0.02 + 0.02 * rnd()).collect();
+        let h: Vec<f64> = (0..n).map(|_| h0 + 0.04 * rnd()).collect();
         let active = vec![true; n];
         let (list, _) = PairList::build(&pos, &h, 2.0, &active);
         let mut brute = Vec::new();
         for i in 0..n {
             for j in i + 1..n {
-                if (pos[i] - pos[j]).norm() < (h[i] + h[j]) {
+                let r = 2.0 * 0.5 * (h[i] + h[j]);
+                if (pos[i] - pos[j]).norm_squared() < r * r {
                     brute.push(Pair { i, j });
                 }
             }
