@@ -557,6 +557,8 @@ impl Scene {
         if t.max_steps == 0 {
             return Err("field `time.max_steps`: must be >= 1".into());
         }
+        t.validate()
+            .map_err(|e| format!("field `{}", e.replacen(": ", "`: ", 1)))?;
         if let Some(s) = &t.steady {
             if !(s.tol.is_finite() && s.tol > 0.0) {
                 return Err(format!(

@@ -663,6 +663,12 @@ impl<const D: usize> Scheme<D> for AvSph<D> {
         (moving, ghosts)
     }
 
+    /// Classical SPH lets particles interpenetrate at a contact (the 1D Sod
+    /// tube does), so the time loop's order check does not apply.
+    fn keeps_order(&self) -> bool {
+        false
+    }
+
     fn work(&self) -> Work {
         self.work
     }

@@ -64,6 +64,17 @@ pub trait Scheme<const D: usize> {
         MoodStats::default()
     }
 
+    /// Whether the scheme's particles must keep their order in 1D, so that the
+    /// time loop's `time.order_check` applies (default true). SPH-ALE needs it:
+    /// a pair's normal `n_ij` and the volume equation (SCHEME.md §2) assume the
+    /// particles do not pass each other. Classical SPH with artificial
+    /// viscosity lets particles interpenetrate at a contact (Monaghan 1992, §4;
+    /// the AV-SPH Sod tube does at step 184 of 200 particles, with V/V0 ≈ 2)
+    /// and answers false.
+    fn keeps_order(&self) -> bool {
+        true
+    }
+
     /// Whether the scheme supports a steady-state rule.
     fn supports_steady(&self) -> bool {
         true
@@ -147,10 +158,179 @@ pub struct TimeSpec {
     /// Cap on the number of steps (reported if hit).
     #[serde(default = "default_max_steps")]
     pub max_steps: usize,
+    /// Stall guard on the time step: the run fails when a step's stable size
+    /// (before it is shortened to land on `t_end`) falls below `dt_floor` times
+    /// the first step's. Default 1e−4, range `[0, 1)`; 0 switches it off.
+    /// A collapsing step is how a run stalls without failing (issue 15: Toro 3
+    /// cubic at N = 400 fell from 4e−5 to 2e−8 and would have crawled for an hour).
+    /// Omitted from the stored scene when default.
+    #[serde(
+        default = "default_dt_floor",
+        skip_serializing_if = "is_default_dt_floor"
+    )]
+    pub dt_floor: f64,
+    /// Stall guard on the particle volumes: the run fails when a moving
+    /// particle's volume falls below `volume_floor` times its initial volume.
+    /// Default 1e−3, range `[0, 1)`; 0 switches it off. A single ideal-gas shock
+    /// compresses by at most `(γ + 1)/(γ − 1)` (6 for γ = 1.4, 4 for γ = 5/3), so
+    /// a factor 1000 is far beyond any compression of the verification cases
+    /// (the colliding shocks of Toro 5 reach about 6) and flags only collapsing
+    /// particles (issue 15: 4e−4 at the stall). Omitted from the stored scene
+    /// when default.
+    #[serde(
+        default = "default_volume_floor",
+        skip_serializing_if = "is_default_volume_floor"
+    )]
+    pub volume_floor: f64,
+    /// Stall guard for 1D runs: the run fails when two particles change order
+    /// (a particle overtakes its neighbour, which Lagrangian SPH-ALE must never
+    /// do: the pair's normal `n_ij` flips and the volume equation loses its
+    /// meaning). Only moving particles can change order, so the check is idle
+    /// on Eulerian runs; schemes that allow interpenetration (AV-SPH, see
+    /// [`Scheme::keeps_order`]) are exempt. Default true; omitted from the
+    /// stored scene when true.
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub order_check: bool,
 }
 
 fn default_max_steps() -> usize {
     10_000_000
+}
+
+/// Default of [`TimeSpec::dt_floor`].
+pub const DEFAULT_DT_FLOOR: f64 = 1e-4;
+/// Default of [`TimeSpec::volume_floor`].
+pub const DEFAULT_VOLUME_FLOOR: f64 = 1e-3;
+
+fn default_dt_floor() -> f64 {
+    DEFAULT_DT_FLOOR
+}
+
+fn default_volume_floor() -> f64 {
+    DEFAULT_VOLUME_FLOOR
+}
+
+fn is_default_dt_floor(x: &f64) -> bool {
+    *x == DEFAULT_DT_FLOOR
+}
+
+fn is_default_volume_floor(x: &f64) -> bool {
+    *x == DEFAULT_VOLUME_FLOOR
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
+}
+
+impl TimeSpec {
+    /// A transient rule to `t_end` with every other field at its default.
+    pub fn until(t_end: f64) -> Self {
+        Self {
+            t_end,
+            steady: None,
+            max_steps: default_max_steps(),
+            dt_floor: DEFAULT_DT_FLOOR,
+            volume_floor: DEFAULT_VOLUME_FLOOR,
+            order_check: true,
+        }
+    }
+
+    /// Range checks of the stall guards; the error starts with the field's
+    /// dotted path (`time.dt_floor: …`).
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, v) in [
+            ("dt_floor", self.dt_floor),
+            ("volume_floor", self.volume_floor),
+        ] {
+            if !(v.is_finite() && (0.0..1.0).contains(&v)) {
+                return Err(format!("time.{name}: must be in [0, 1), got {v}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Position, volume and primitive state of particle `i` of `p`, for failure
+/// messages (`V/V0` against the initial volume `vol0` when given).
+fn describe<const D: usize>(
+    gas: &IdealGas,
+    p: &Particles<D>,
+    i: usize,
+    vol0: Option<f64>,
+) -> String {
+    let u = p.u(i);
+    let vel: Vec<f64> = (u.mom / u.rho).iter().copied().collect();
+    let pos: Vec<f64> = p.pos[i].iter().copied().collect();
+    let ratio = vol0
+        .map(|v0| format!(", V/V0 = {:.3e}", p.vol[i] / v0))
+        .unwrap_or_default();
+    format!(
+        "particle {i} at {pos:?}: rho = {:e}, u = {vel:?}, p = {:e}, V = {:e}{ratio}",
+        u.rho,
+        gas.pressure(&u),
+        p.vol[i]
+    )
+}
+
+/// The moving particle with the smallest acoustic time scale `V^(1/D)/(c + |u|)`:
+/// the one that limits the CFL step of SPH-ALE (SCHEME.md §2, any `σ`).
+fn step_limiter<const D: usize>(gas: &IdealGas, p: &Particles<D>) -> Option<usize> {
+    (0..p.len())
+        .filter(|&i| !p.fixed[i])
+        .map(|i| {
+            let u = p.u(i);
+            let c = gas.sound_speed(u.rho, gas.pressure(&u));
+            let s = p.vol[i].powf(1.0 / D as f64) / (c + (u.mom / u.rho).norm());
+            (i, s)
+        })
+        .filter(|(_, s)| s.is_finite())
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(i, _)| i)
+}
+
+/// The stall guards of [`TimeSpec`] on an accepted step's state (issue 15):
+/// the first moving particle whose volume fell below `volume_floor · V0`, then
+/// (1D, `order_check`) the first pair of particles that changed order. `order`
+/// lists the particles by initial position (empty when the order is not
+/// checked: 2D, `order_check` off, or a scheme that does not keep order).
+fn stall_check<const D: usize>(
+    time: &TimeSpec,
+    gas: &IdealGas,
+    p: &Particles<D>,
+    vol0: &[f64],
+    order: &[usize],
+) -> Result<(), String> {
+    if time.volume_floor > 0.0 {
+        if let Some(i) = (0..p.len())
+            .filter(|&i| !p.fixed[i])
+            .find(|&i| p.vol[i].is_nan() || p.vol[i] < time.volume_floor * vol0[i])
+        {
+            return Err(format!(
+                "{}: its volume fell below time.volume_floor = {:e} of its initial volume {:e}",
+                describe(gas, p, i, Some(vol0[i])),
+                time.volume_floor,
+                vol0[i]
+            ));
+        }
+    }
+    {
+        if let Some(w) = order.windows(2).find(|w| {
+            p.pos[w[1]][0].partial_cmp(&p.pos[w[0]][0]) != Some(std::cmp::Ordering::Greater)
+        }) {
+            return Err(format!(
+                "particles {} and {} changed order (1D; time.order_check): {}; {}",
+                w[0],
+                w[1],
+                describe(gas, p, w[0], Some(vol0[w[0]])),
+                describe(gas, p, w[1], Some(vol0[w[1]]))
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Relative drift of the conserved totals between start and end (non-fixed particles).
@@ -273,6 +453,17 @@ pub fn integrate<const D: usize, S: Scheme<D>>(
         );
     }
     let totals0 = scheme.particles(&y).totals();
+    let (vol0, order) = {
+        let p = scheme.particles(&y);
+        let mut order: Vec<usize> = if D == 1 && time.order_check && scheme.keeps_order() {
+            (0..p.len()).collect()
+        } else {
+            Vec::new()
+        };
+        order.sort_by(|&a, &b| p.pos[a][0].total_cmp(&p.pos[b][0]));
+        (p.vol.clone(), order)
+    };
+    let mut dt_first: Option<f64> = None;
     let (particles, ghosts) = scheme.counts(&y);
     let mut summary = RunSummary {
         particles,
@@ -311,6 +502,23 @@ pub fn integrate<const D: usize, S: Scheme<D>>(
             ));
             break;
         }
+        let dt0 = *dt_first.get_or_insert(dt);
+        if dt < time.dt_floor * dt0 {
+            let p = scheme.particles(&y);
+            let who = step_limiter(gas, &p)
+                .map(|i| {
+                    format!(
+                        "; the step is limited by {}",
+                        describe(gas, &p, i, Some(vol0[i]))
+                    )
+                })
+                .unwrap_or_default();
+            summary.failure = Some(format!(
+                "step {step}, t = {t:.6e}: time step collapsed: dt = {dt:.3e} fell below time.dt_floor = {:e} of the first step's {dt0:.3e}{who}",
+                time.dt_floor
+            ));
+            break;
+        }
         // Land exactly on t_end; avoid a sliver step just before it.
         let dt_cfl = dt;
         if t + dt >= t_end || t + 1.000001 * dt >= t_end {
@@ -325,6 +533,14 @@ pub fn integrate<const D: usize, S: Scheme<D>>(
                 break;
             }
         };
+        if let Err(e) = stall_check(time, gas, &scheme.particles(&next), &vol0, &order) {
+            // The last accepted state stays `y`; the message describes the
+            // rejected step's particles.
+            summary.failure = Some(format!(
+                "step {step}, end of step, t = {t:.6e}, dt = {dt:.3e}: {e}"
+            ));
+            break;
+        }
         let mut residual = None;
         if let (Some(s), Some(rule)) = (steady.as_mut(), time.steady.as_ref()) {
             let (p0, p1) = (scheme.particles(&y), scheme.particles(&next));
@@ -397,4 +613,221 @@ pub fn integrate<const D: usize, S: Scheme<D>>(
     summary.mood = scheme.mood_stats();
     summary.steady = steady;
     Ok(RunResult { particles, summary })
+}
+
+#[cfg(test)]
+mod tests {
+    //! The stall guards of [`TimeSpec`] on a toy scheme whose rates are
+    //! constant, so SSP-RK3 integrates them exactly and the time at which each
+    //! guard must fire is known in closed form.
+    use super::*;
+    use crate::solver::physics::Vect;
+
+    /// Three particles of unit volume at rest states; `vel` moves them at
+    /// constant speeds, `dvol` changes the volumes at constant rates, and the
+    /// step is `dt0 · shrink^(n − 1)` at step `n`.
+    struct Toy {
+        vel: [f64; 3],
+        dvol: [f64; 3],
+        dt0: f64,
+        shrink: f64,
+        steps: i32,
+    }
+
+    fn initial() -> Particles<1> {
+        Particles {
+            pos: [0.0, 1.0, 2.0].iter().map(|&x| Vect::<1>::new(x)).collect(),
+            vol: vec![1.0; 3],
+            q: vec![
+                Cons {
+                    rho: 1.0,
+                    mom: Vect::<1>::zeros(),
+                    energy: 2.5,
+                };
+                3
+            ],
+            fixed: vec![false; 3],
+        }
+    }
+
+    impl Scheme<1> for Toy {
+        type State = Particles<1>;
+        fn time_step(&mut self, _y: &Particles<1>) -> Result<f64, String> {
+            self.steps += 1;
+            Ok(self.dt0 * self.shrink.powi(self.steps - 1))
+        }
+        fn stage(&mut self, _k: usize, y: &Particles<1>, dt: f64) -> Result<Particles<1>, String> {
+            let mut out = y.clone();
+            for i in 0..3 {
+                out.pos[i][0] += self.vel[i] * dt;
+                out.vol[i] += self.dvol[i] * dt;
+            }
+            Ok(out)
+        }
+        fn combine(&self, a: f64, x: &Particles<1>, b: f64, y: Particles<1>) -> Particles<1> {
+            let mut out = y;
+            for i in 0..3 {
+                out.pos[i] = x.pos[i] * a + out.pos[i] * b;
+                out.vol[i] = a * x.vol[i] + b * out.vol[i];
+                out.q[i] = x.q[i] * a + out.q[i] * b;
+            }
+            out
+        }
+        fn particles<'a>(&self, y: &'a Particles<1>) -> Cow<'a, Particles<1>> {
+            Cow::Borrowed(y)
+        }
+        fn min_states(&self, _y: &Particles<1>) -> (f64, f64) {
+            (1.0, 1.0)
+        }
+        fn counts(&self, _y: &Particles<1>) -> (usize, usize) {
+            (3, 0)
+        }
+        fn work(&self) -> Work {
+            Work::default()
+        }
+    }
+
+    fn toy() -> Toy {
+        Toy {
+            vel: [0.0; 3],
+            dvol: [0.0; 3],
+            dt0: 0.01,
+            shrink: 1.0,
+            steps: 0,
+        }
+    }
+
+    fn go(mut s: Toy, time: &TimeSpec) -> RunResult<1> {
+        integrate(&mut s, initial(), &IdealGas::default(), time, &mut |_| {
+            Ok(())
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn defaults_are_kept_out_of_the_stored_time_table() {
+        let t: TimeSpec = serde_json::from_str(r#"{"t_end": 1.0}"#).unwrap();
+        assert_eq!(t, TimeSpec::until(1.0));
+        assert_eq!(
+            serde_json::to_string(&t).unwrap(),
+            r#"{"t_end":1.0,"steady":null,"max_steps":10000000}"#
+        );
+        let t: TimeSpec =
+            serde_json::from_str(r#"{"t_end": 1.0, "dt_floor": 0, "order_check": false}"#).unwrap();
+        assert_eq!((t.dt_floor, t.order_check), (0.0, false));
+        for (field, bad) in [("dt_floor", 1.0), ("volume_floor", -1e-3)] {
+            let mut t = TimeSpec::until(1.0);
+            if field == "dt_floor" {
+                t.dt_floor = bad;
+            } else {
+                t.volume_floor = bad;
+            }
+            let e = t.validate().unwrap_err();
+            assert!(
+                e.starts_with(&format!("time.{field}: must be in [0, 1)")),
+                "{e}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_collapsing_time_step_is_a_named_failure() {
+        // dt_n = 0.01 · 0.5^(n−1): the steps sum to 0.02, so t_end = 1 is never
+        // reached (a true stall). 0.5^(n−1) < 1e−4 first at n = 15.
+        let s = Toy {
+            shrink: 0.5,
+            ..toy()
+        };
+        let r = go(s, &TimeSpec::until(1.0));
+        let f = r.summary.failure.expect("the stall must fail");
+        assert!(
+            f.starts_with("step 15, t = ") && f.contains("time step collapsed"),
+            "{f}"
+        );
+        assert!(f.contains("limited by particle"), "{f}");
+        assert_eq!(r.summary.steps, 14);
+        // Switched off, the same run crawls to its step cap.
+        let s = Toy {
+            shrink: 0.5,
+            ..toy()
+        };
+        let r = go(
+            s,
+            &TimeSpec {
+                dt_floor: 0.0,
+                max_steps: 40,
+                ..TimeSpec::until(1.0)
+            },
+        );
+        assert!(r.summary.failure.is_none() && r.summary.hit_step_cap);
+        // A step that shrinks by less than the floor runs to the end.
+        let s = Toy {
+            shrink: 0.999,
+            ..toy()
+        };
+        let r = go(s, &TimeSpec::until(0.5));
+        assert!(r.summary.failure.is_none(), "{:?}", r.summary.failure);
+        assert_eq!(r.summary.t_final, 0.5);
+    }
+
+    #[test]
+    fn a_collapsing_volume_is_a_named_failure() {
+        // V_1 = 1 − t (exact under SSP-RK3): below 1e−3 after t = 0.999, i.e. at
+        // step 100 of dt = 0.01 (t = 1.0 − round-off: V ≈ 0).
+        let mk = || Toy {
+            dvol: [0.0, -1.0, 0.0],
+            ..toy()
+        };
+        let r = go(mk(), &TimeSpec::until(0.995));
+        assert!(r.summary.failure.is_none(), "{:?}", r.summary.failure);
+        let r = go(mk(), &TimeSpec::until(2.0));
+        let f = r.summary.failure.expect("the collapse must fail");
+        assert!(
+            f.starts_with("step 100, end of step") && f.contains("particle 1 at [1.0]"),
+            "{f}"
+        );
+        assert!(f.contains("time.volume_floor"), "{f}");
+        // The particles kept are the last accepted ones (step 99).
+        assert_eq!(r.summary.steps, 99);
+        assert!((r.particles.vol[1] - 0.01).abs() < 1e-12);
+        // A higher floor fires earlier: V = 0.51 after step 49, 0.50 after 50.
+        let r = go(
+            mk(),
+            &TimeSpec {
+                volume_floor: 0.505,
+                ..TimeSpec::until(2.0)
+            },
+        );
+        assert!(r.summary.failure.unwrap().starts_with("step 50,"));
+    }
+
+    #[test]
+    fn particles_that_change_order_are_a_named_failure() {
+        // Particles 1 and 2 (at 1 and 2) approach at relative speed 2 and meet
+        // at t = 0.5: step 50 of dt = 0.01 ends with them at the same point
+        // (up to round-off), which already counts as a change of order, or
+        // step 51 past it.
+        let mk = || Toy {
+            vel: [0.0, 1.0, -1.0],
+            ..toy()
+        };
+        let r = go(mk(), &TimeSpec::until(0.45));
+        assert!(r.summary.failure.is_none(), "{:?}", r.summary.failure);
+        let r = go(mk(), &TimeSpec::until(1.0));
+        let f = r.summary.failure.expect("the crossing must fail");
+        assert!(f.contains("particles 1 and 2 changed order"), "{f}");
+        let step = r.summary.steps + 1;
+        assert!(step == 50 || step == 51, "{f}");
+        assert!(r.particles.pos[1][0] < r.particles.pos[2][0]);
+        // Switched off, the run ends with the particles crossed.
+        let r = go(
+            mk(),
+            &TimeSpec {
+                order_check: false,
+                ..TimeSpec::until(1.0)
+            },
+        );
+        assert!(r.summary.failure.is_none());
+        assert!(r.particles.pos[1][0] > r.particles.pos[2][0]);
+    }
 }

@@ -1,0 +1,95 @@
+//! No silent stall (issue 15, item 1): the two cubic runs of the issue that
+//! crawled toward the step cap with `summary.failure` null now stop with a
+//! named failure (step, time, the two particles and their states, the reason),
+//! `study run` exits with 1, and the run ends within 20 × the steps the base
+//! scheme needs for the same case.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+/// `study run SCENE --out DIR SETS...`: exit code and the `summary` member.
+fn run(scene: &str, name: &str, sets: &[String]) -> (i32, serde_json::Value, String) {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("stall-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut args = vec![
+        "run".to_string(),
+        scene.to_string(),
+        "--out".into(),
+        dir.display().to_string(),
+    ];
+    for s in sets {
+        args.push("--set".into());
+        args.push(s.clone());
+    }
+    let o = Command::new(env!("CARGO_BIN_EXE_study"))
+        .args(&args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("spawn study");
+    let text = std::fs::read_to_string(dir.join("summary.json")).expect("summary written");
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    (
+        o.status.code().expect("exit code"),
+        v["summary"].clone(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// Runs `scene` with `sets` at degree 3 (must fail on a crossing) and at
+/// degree 0 (must finish), and checks the failure and the step budget.
+fn fails_fast(scene: &str, name: &str, sets: &[&str]) {
+    let with = |d: usize| {
+        let mut v: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        v.push(format!("scheme.degree={d}"));
+        v
+    };
+    let (code0, base, err0) = run(scene, &format!("{name}-base"), &with(0));
+    assert_eq!(code0, 0, "base scheme: {err0}");
+    let (code, s, err) = run(scene, &format!("{name}-cubic"), &with(3));
+    assert_eq!(code, 1, "{err}");
+    let f = s["failure"].as_str().expect("a named failure");
+    assert!(f.starts_with("step "), "{f}");
+    assert!(f.contains(", t = "), "{f}");
+    assert!(f.contains("changed order"), "{f}");
+    assert!(
+        f.contains("rho = ") && f.contains("p = ") && f.contains("V/V0 = "),
+        "{f}"
+    );
+    assert!(err.contains("run failed: step"), "{err}");
+    let (steps, base_steps) = (
+        s["steps"].as_u64().unwrap(),
+        base["steps"].as_u64().unwrap(),
+    );
+    assert!(
+        steps < 20 * base_steps,
+        "{steps} steps against {base_steps} of the base scheme"
+    );
+    assert!(s["t_final"].as_f64().unwrap() < base["t_final"].as_f64().unwrap());
+}
+
+/// Toro's Table 6.2 test 5, the Toro 3 shock seen from a frame moving with
+/// −19.59745 (built from `sod-t1`), at N = 200: the issue's case (about 3 s in
+/// release; it used to run toward the 10⁷-step cap).
+#[test]
+fn moving_frame_strong_shock_cubic_fails_fast() {
+    fails_fast(
+        "sod-t1",
+        "moving",
+        &[
+            "particles.n=200",
+            "initial.left=[1,-19.59745,1000]",
+            "initial.right=[1,-19.59745,0.01]",
+            "initial.interface=0.8",
+            "time.t_end=0.012",
+        ],
+    );
+}
+
+/// The issue's Toro 3 case at N = 400 (about 7 s in release).
+#[test]
+#[ignore = "release: Toro 3 cubic at N = 400, about 7 s"]
+fn toro3_cubic_at_400_fails_fast() {
+    fails_fast("toro3", "toro3", &["particles.n=400"]);
+}
