@@ -93,3 +93,40 @@ fn moving_frame_strong_shock_cubic_fails_fast() {
 fn toro3_cubic_at_400_fails_fast() {
     fails_fast("toro3", "toro3", &["particles.n=400"]);
 }
+
+/// The `robust` preset (the DMP on ρ and p) runs the moving-frame case that the
+/// paper's chain cannot (above) to its end, closer to the exact solution than
+/// the base scheme (measured: L1 ρ 0.119 against 0.147, L1 p 11.0 against 21.4).
+#[test]
+fn robust_preset_finishes_the_moving_frame_shock() {
+    let sets: Vec<String> = [
+        "particles.n=200",
+        "initial.left=[1,-19.59745,1000]",
+        "initial.right=[1,-19.59745,0.01]",
+        "initial.interface=0.8",
+        "time.t_end=0.012",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let scene = |extra: &[&str]| {
+        let mut v = sets.clone();
+        v.extend(extra.iter().map(|s| s.to_string()));
+        sphmood::study::named_scene("sod-t1", &v).unwrap()
+    };
+    let opts = sphmood::study::run::RunOptions::default();
+    let base = sphmood::study::run_case(&scene(&["scheme.degree=0"]), &opts).unwrap();
+    let rob = sphmood::study::run_case(&scene(&["scheme.degree=3", "scheme.preset=robust"]), &opts)
+        .unwrap();
+    assert!(rob.summary.failure.is_none(), "{:?}", rob.summary.failure);
+    assert_eq!(rob.summary.t_final, 0.012);
+    let l1 = |c: &sphmood::study::CaseOutput, v: &str| c.errors[v].l1;
+    for v in ["rho", "p"] {
+        assert!(
+            l1(&rob, v) < l1(&base, v),
+            "{v}: {} vs {}",
+            l1(&rob, v),
+            l1(&base, v)
+        );
+    }
+}

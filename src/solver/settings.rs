@@ -11,7 +11,7 @@
 
 use crate::solver::flux::FluxKind;
 use crate::solver::mls::MlsSettings;
-use crate::solver::mood::detectors::{DetectorChain, DmpVar, MoodLoop};
+use crate::solver::mood::detectors::{Detector, DetectorChain, DmpVar, MoodLoop};
 use serde::{Deserialize, Serialize};
 
 /// Which scheme a scene runs (`scheme.name`).
@@ -24,6 +24,32 @@ pub enum SchemeName {
     /// Classical SPH with Monaghan's artificial viscosity.
     AvSph,
 }
+
+/// A named SPH-MOOD-MLS configuration (`scheme.preset`, issue 15): which MOOD
+/// detector settings a run uses on top of the fields given.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Preset {
+    /// The paper's chain as configured by the other fields (default: PAD →
+    /// region → DMP on `ρ` → plateau, paper Fig. 3 and eq. 16). Reproduces the
+    /// paper's studies.
+    #[default]
+    Paper,
+    /// The robust chain: the DMP detector bounds [`ROBUST_DMP_VARS`] as well as
+    /// the variables of `dmp_vars` (SCHEME.md §4; docs/studies.md, § no silent
+    /// stall, for why and what it costs). Needs `dmp` in the detector chain.
+    Robust,
+}
+
+impl Preset {
+    /// True for the default (kept out of serialised scenes).
+    pub fn is_default(&self) -> bool {
+        *self == Preset::default()
+    }
+}
+
+/// Variables the `robust` preset adds to the DMP detector.
+pub const ROBUST_DMP_VARS: [DmpVar; 2] = [DmpVar::Rho, DmpVar::P];
 
 /// Which variables the MLS reconstruction acts on (SCHEME.md §3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -140,6 +166,10 @@ pub struct SchemeParams {
     pub mood_loop: MoodLoop,
     /// Variables bounded by the DMP detector (default `[rho]`, paper eq. 16).
     pub dmp_vars: Vec<DmpVar>,
+    /// Named configuration (default `paper`; `robust` adds
+    /// [`ROBUST_DMP_VARS`] to the DMP). Omitted from the stored scene when default.
+    #[serde(skip_serializing_if = "Preset::is_default")]
+    pub preset: Preset,
     /// Plateau threshold ε_P of the plateau detector, an **absolute** difference
     /// (paper: 1e−15); ≥ 0.
     pub plateau_eps: f64,
@@ -172,6 +202,7 @@ impl Default for SchemeParams {
             cascade: None,
             mood_loop: MoodLoop::Recheck,
             dmp_vars: vec![DmpVar::Rho],
+            preset: Preset::Paper,
             plateau_eps: 1e-15,
             detectors: DetectorChain::default(),
             reconstruct: ReconVars::Conservative,
@@ -227,7 +258,27 @@ impl SchemeParams {
             .validate()
             .map_err(|e| format!("scheme.detectors: {e}"))?;
         self.av.validate().map_err(|e| format!("scheme.av.{e}"))?;
+        if self.preset == Preset::Robust && !self.detectors.0.contains(&Detector::Dmp) {
+            return Err(format!(
+                "scheme.preset: `robust` acts through the DMP detector, but scheme.detectors has no `dmp`: {:?}",
+                self.detectors.0
+            ));
+        }
         Ok(())
+    }
+
+    /// The variables the DMP detector bounds: `dmp_vars`, followed for the
+    /// `robust` preset by those of [`ROBUST_DMP_VARS`] not already in it.
+    pub fn effective_dmp_vars(&self) -> Vec<DmpVar> {
+        let mut v = self.dmp_vars.clone();
+        if self.preset == Preset::Robust {
+            for x in ROBUST_DMP_VARS {
+                if !v.contains(&x) {
+                    v.push(x);
+                }
+            }
+        }
+        v
     }
 
     /// The MOOD degree cascade: the setting, or `[degree, …, 1, 0]` when absent.
@@ -256,6 +307,35 @@ mod tests {
         // Defaults added later stay out of the serialised table.
         let text = serde_json::to_string(&SchemeParams::default()).unwrap();
         assert!(!text.contains("mood_loop") && !text.contains("detectors"));
+    }
+
+    #[test]
+    fn the_robust_preset_adds_the_pressure_to_the_dmp() {
+        let p: SchemeParams = serde_json::from_value(json!({"preset": "robust"})).unwrap();
+        assert_eq!(p.effective_dmp_vars(), vec![DmpVar::Rho, DmpVar::P]);
+        let p: SchemeParams =
+            serde_json::from_value(json!({"preset": "robust", "dmp_vars": ["e"]})).unwrap();
+        assert_eq!(
+            p.effective_dmp_vars(),
+            vec![DmpVar::E, DmpVar::Rho, DmpVar::P]
+        );
+        assert_eq!(
+            SchemeParams::default().effective_dmp_vars(),
+            vec![DmpVar::Rho]
+        );
+        assert!(
+            !serde_json::to_string(&SchemeParams::default())
+                .unwrap()
+                .contains("preset")
+        );
+        let e = SchemeParams {
+            preset: Preset::Robust,
+            detectors: DetectorChain(vec![Detector::Pad]),
+            ..Default::default()
+        }
+        .validate()
+        .unwrap_err();
+        assert!(e.starts_with("scheme.preset:"), "{e}");
     }
 
     #[test]

@@ -296,6 +296,8 @@ fn detector(scene: &crate::scene::Scene) -> (String, Detector) {
         .map(|v| match v {
             DmpVar::Rho => "ρ",
             DmpVar::P => "p",
+            DmpVar::U => "u",
+            DmpVar::E => "ε",
         })
         .collect();
     let dmp = if vars.is_empty() {

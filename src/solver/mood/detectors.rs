@@ -24,15 +24,33 @@ pub enum DmpVar {
     Rho,
     /// Pressure `p`.
     P,
+    /// Velocity `u`, each of its `D` components bounded separately (a
+    /// robustness addition, not in the paper; issue 15).
+    U,
+    /// Specific internal energy `ε = p/((γ − 1) ρ)` (a robustness addition,
+    /// not in the paper; issue 15).
+    E,
 }
 
 impl DmpVar {
-    /// The variable's value in a state per unit volume.
+    /// Number of scalar values the variable bounds in `D` dimensions (`D` for
+    /// the velocity, 1 otherwise).
     #[inline]
-    pub fn of<const D: usize>(self, gas: &IdealGas, u: &Cons<D>) -> f64 {
+    pub fn components<const D: usize>(self) -> usize {
+        match self {
+            DmpVar::U => D,
+            _ => 1,
+        }
+    }
+
+    /// Scalar `k` (`0..components()`) of the variable in a state per unit volume.
+    #[inline]
+    pub fn of<const D: usize>(self, gas: &IdealGas, u: &Cons<D>, k: usize) -> f64 {
         match self {
             DmpVar::Rho => u.rho,
             DmpVar::P => gas.pressure(u),
+            DmpVar::U => u.mom[k] / u.rho,
+            DmpVar::E => gas.pressure(u) / ((gas.gamma - 1.0) * u.rho),
         }
     }
 }
@@ -202,12 +220,16 @@ impl DetectorChain {
                 Detector::Dmp => {
                     let set = &c.dmp[i];
                     let ui = c.cand.q[i] * (1.0 / c.cand.vol[i]);
-                    for &var in c.dmp_vars {
-                        let vi = var.of(c.gas, &ui);
-                        let v0 = var.of(c.gas, &c.start_u[i]);
+                    for (var, k) in c
+                        .dmp_vars
+                        .iter()
+                        .flat_map(|&v| (0..v.components::<D>()).map(move |k| (v, k)))
+                    {
+                        let vi = var.of(c.gas, &ui, k);
+                        let v0 = var.of(c.gas, &c.start_u[i], k);
                         let (mut lo, mut hi) = (v0, v0);
                         for &j in set {
-                            let vj = var.of(c.gas, &c.start_u[j]);
+                            let vj = var.of(c.gas, &c.start_u[j], k);
                             lo = lo.min(vj);
                             hi = hi.max(vj);
                         }
@@ -215,7 +237,7 @@ impl DetectorChain {
                             let flat = release
                                 && set.iter().all(|&j| {
                                     let uj = c.cand.q[j] * (1.0 / c.cand.vol[j]);
-                                    (vi - var.of(c.gas, &uj)).abs() <= c.plateau_eps
+                                    (vi - var.of(c.gas, &uj, k)).abs() <= c.plateau_eps
                                 });
                             if !flat {
                                 return Outcome::Dmp;

@@ -110,6 +110,7 @@ fn mood_loop<const D: usize>(
     let mut passes: u64 = 1;
     let mut check: Vec<usize> = fluid.clone();
     let lagrangian = scheme.motion == Motion::Lagrangian;
+    let dmp_vars = scheme.params.effective_dmp_vars();
     while use_mood {
         let chain = &scheme.params.detectors;
         let view = Candidate {
@@ -119,7 +120,7 @@ fn mood_loop<const D: usize>(
             cand: &cand,
             dmp: &s.geom.dmp,
             lagrangian,
-            dmp_vars: &scheme.params.dmp_vars,
+            dmp_vars: &dmp_vars,
             plateau_eps: scheme.params.plateau_eps,
         };
         let outcomes: Vec<(usize, Outcome)> = check
