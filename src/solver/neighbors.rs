@@ -276,6 +276,12 @@ mod tests {
         }
         let n = pos.len();
         let (list, _) = PairList::build(&pos, &h, 2.0, &vec![true; n]);
+        assert_eq!(list.pairs, brute_pairs(&pos, &h));
+    }
+
+    /// Every pair within the support `2 h_ij`, by testing all pairs.
+    fn brute_pairs<const D: usize>(pos: &[Vect<D>], h: &[f64]) -> Vec<Pair> {
+        let n = pos.len();
         let mut brute = Vec::new();
         for i in 0..n {
             for j in i + 1..n {
@@ -285,7 +291,7 @@ mod tests {
                 }
             }
         }
-        assert_eq!(list.pairs, brute);
+        brute
     }
 
     fn brute_force_check(h0: f64) {
@@ -302,16 +308,7 @@ mod tests {
         let h: Vec<f64> = (0..n).map(|_| h0 + 0.04 * rnd()).collect();
         let active = vec![true; n];
         let (list, _) = PairList::build(&pos, &h, 2.0, &active);
-        let mut brute = Vec::new();
-        for i in 0..n {
-            for j in i + 1..n {
-                let r = 2.0 * 0.5 * (h[i] + h[j]);
-                if (pos[i] - pos[j]).norm_squared() < r * r {
-                    brute.push(Pair { i, j });
-                }
-            }
-        }
-        assert_eq!(list.pairs, brute);
+        assert_eq!(list.pairs, brute_pairs(&pos, &h));
         for p in 0..n {
             for &k in list.of(p) {
                 let pr = list.pairs[k];

@@ -323,18 +323,17 @@ fn stall_check<const D: usize>(
             ));
         }
     }
+    if let Some(w) = order
+        .windows(2)
+        .find(|w| p.pos[w[1]][0].partial_cmp(&p.pos[w[0]][0]) != Some(std::cmp::Ordering::Greater))
     {
-        if let Some(w) = order.windows(2).find(|w| {
-            p.pos[w[1]][0].partial_cmp(&p.pos[w[0]][0]) != Some(std::cmp::Ordering::Greater)
-        }) {
-            return Err(format!(
-                "particles {} and {} changed order (1D; time.order_check): {}; {}",
-                w[0],
-                w[1],
-                describe(gas, p, w[0], Some(vol0[w[0]])),
-                describe(gas, p, w[1], Some(vol0[w[1]]))
-            ));
-        }
+        return Err(format!(
+            "particles {} and {} changed order (1D; time.order_check): {}; {}",
+            w[0],
+            w[1],
+            describe(gas, p, w[0], Some(vol0[w[0]])),
+            describe(gas, p, w[1], Some(vol0[w[1]]))
+        ));
     }
     Ok(())
 }
