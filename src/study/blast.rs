@@ -8,7 +8,7 @@
 use super::{StoredCase, named_scene, reports_dir, sci};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save, save_png};
 use crate::solver::mood::detectors::DmpVar;
-use crate::study::provenance::Provenance;
+use crate::study::provenance::{Provenance, shell_quote};
 use crate::study::store::CaseStore;
 use sphmood_reference::radial::{RadialProblem, RadialSolution};
 use std::fmt::Write as _;
@@ -612,10 +612,10 @@ fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) ->
         let _ = write!(cmd, " --schemes {}", args.schemes.join(","));
     }
     for o in &args.overrides {
-        let _ = write!(cmd, " --set '{o}'");
+        let _ = write!(cmd, " --set {}", shell_quote(o));
     }
     if let Some(o) = &args.out {
-        let _ = write!(cmd, " --out {}", o.display());
+        let _ = write!(cmd, " --out {}", shell_quote(&o.display().to_string()));
     }
     if args.stored_only {
         cmd.push_str(" --stored-only");

@@ -10,7 +10,7 @@
 use super::{StoredCase, named_scene, reports_dir, sci};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
 use crate::study::analysis::{LsqOrder, fmt_opt, lsq_order, observed_order};
-use crate::study::provenance::Provenance;
+use crate::study::provenance::{Provenance, shell_quote};
 use crate::study::store::CaseStore;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -566,13 +566,13 @@ fn markdown(r: &Results) -> String {
                 )
             };
             for s in &r.sets {
-                let _ = write!(cmd, " --set {s}");
+                let _ = write!(cmd, " --set {}", shell_quote(s));
             }
             if let Some((h, _)) = &r.reused_from_code {
                 let _ = write!(cmd, " --reuse-code {h}");
             }
             if let Some(dir) = &r.out_arg {
-                let _ = write!(cmd, " --out {dir}");
+                let _ = write!(cmd, " --out {}", shell_quote(dir));
             }
             cmd
         }
