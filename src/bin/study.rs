@@ -6,9 +6,9 @@
 //!
 //! | code | meaning |
 //! |---|---|
-//! | 0 | finished: `run` reached `t_end` (or its steady state); a study completed (and `ringleb --gate` passed) |
-//! | 1 | failed: `run` stopped on an inadmissible state; `ringleb --gate` found a failed gate |
-//! | 2 | error: a bad command line (clap's usage errors use 2 too), scene, override or study file, or an I/O error; nothing was computed, or the outputs could not be written |
+//! | 0 | finished: `run` reached `t_end` (or its steady state); a study completed (and `ringleb --gate` passed); `--list-cases`, `--case`, `--shard`, `--slurm` did their part |
+//! | 1 | failed: `run` stopped on an inadmissible state; `ringleb --gate` found a failed gate; `--report` found cases missing from the store |
+//! | 2 | error: a bad command line (clap's usage errors use 2 too; an unknown `--case` id, a bad `--shard`), scene, override or study file, or an I/O error; nothing was computed, or the outputs could not be written |
 //! | 3 | `run` stopped at a cap before finishing: `time.max_steps` before `t_end`, or a steady run's step or time cap before its steady state |
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
@@ -48,11 +48,7 @@ enum Cmd {
         residual_log: Option<PathBuf>,
     },
     /// Sod shock tubes T1 and T2 (paper Figs. 6-8): reports/sod/.
-    Sod {
-        /// Recompute every case instead of reusing finished ones.
-        #[arg(long)]
-        fresh: bool,
-    },
+    Sod(study::sod::Args),
     /// Ringleb convergence study (paper Table 1, Fig. 5): reports/ringleb/.
     Ringleb(study::ringleb::Args),
     /// Cylindrical blast waves BWP1, BWP2 (paper Figs. 9-13): reports/blast/ (reports/blast-gN/ with --particles N).
@@ -63,6 +59,8 @@ enum Cmd {
     #[command(name = "work-precision")]
     WorkPrecision(study::work_precision::Args),
     /// Step throughput on 2D lattices, 1 vs 2 threads, with machine-independent work: reports/bench/.
+    /// Not a sweep of cases: it has no --list-cases, --case, --shard, --report, --jobs, --store
+    /// or --slurm (its timings need the machine to itself).
     Bench(study::bench::Args),
 }
 
@@ -110,15 +108,11 @@ fn main() -> ExitCode {
             sets,
             residual_log,
         } => run_one(&scene, &out, &sets, residual_log),
-        Cmd::Sod { fresh } => study::sod::run(fresh).map(|()| true).map_err(Stop::from),
+        Cmd::Sod(args) => study::sod::run(&args).map_err(Stop::from),
         Cmd::Ringleb(args) => study::ringleb::run(&args).map_err(Stop::from),
-        Cmd::Blast(args) => study::blast::run(&args).map(|()| true).map_err(Stop::from),
-        Cmd::Extremes(args) => study::extremes::run(&args)
-            .map(|()| true)
-            .map_err(Stop::from),
-        Cmd::WorkPrecision(args) => study::work_precision::run(&args)
-            .map(|()| true)
-            .map_err(Stop::from),
+        Cmd::Blast(args) => study::blast::run(&args).map_err(Stop::from),
+        Cmd::Extremes(args) => study::extremes::run(&args).map_err(Stop::from),
+        Cmd::WorkPrecision(args) => study::work_precision::run(&args).map_err(Stop::from),
         Cmd::Bench(args) => study::bench::run(&args).map(|()| true).map_err(Stop::from),
     };
     match result {

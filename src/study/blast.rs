@@ -9,7 +9,7 @@ use super::{StoredCase, named_scene, reports_dir, sci};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save, save_png};
 use crate::solver::mood::detectors::DmpVar;
 use crate::study::provenance::Provenance;
-use crate::study::store::CaseStore;
+use crate::study::sweep::{Claim, Outcome, Planned, Work, drive, first_table, print_summary};
 use sphmood_reference::radial::{RadialProblem, RadialSolution};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -23,7 +23,8 @@ pub struct Args {
     /// Cells of the radial reference solution.
     #[arg(long, default_value_t = 10_000)]
     pub cells: usize,
-    /// Recompute every case.
+    /// Recompute the cases this process runs instead of reusing stored ones
+    /// (their store entries are replaced; other entries are kept).
     #[arg(long)]
     pub fresh: bool,
     /// Output directory (default reports/blast at the paper's resolution,
@@ -45,13 +46,17 @@ pub struct Args {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub overrides: Vec<String>,
     /// Run nothing: report the finished cases of the store, list the others as
-    /// not computed (for a long study still running, or interrupted).
+    /// not computed (for a long study still running, or interrupted); the same
+    /// as --report.
     #[arg(long, conflicts_with = "fresh")]
     pub stored_only: bool,
     /// Also reuse finished cases computed by the solver with this source hash (an
     /// earlier version shown to give identical numbers); the report lists them.
     #[arg(long, value_name = "SOLVER_HASH")]
     pub reuse_code: Option<String>,
+    /// Cases as units of work: list, one case, a share, report only, Slurm, jobs, store.
+    #[command(flatten)]
+    pub sweep: crate::study::sweep::SweepArgs,
 }
 
 const PROBLEMS: [&str; 2] = ["bwp1", "bwp2"];
@@ -337,8 +342,9 @@ fn reference_line(reference: &RadialSolution, rmax: f64, which: usize) -> (Vec<f
     (xs, ys)
 }
 
-/// Runs the blast study and writes `reports/blast/`.
-pub fn run(args: &Args) -> Result<(), String> {
+/// Runs the blast study and writes `reports/blast/`; `Ok(false)` when cases
+/// are missing from the report (`--report`, `--stored-only`).
+pub fn run(args: &Args) -> Result<bool, String> {
     let mut args = args.clone();
     args.check()?;
     let args = &args;
@@ -349,27 +355,10 @@ pub fn run(args: &Args) -> Result<(), String> {
             reports_dir().join(format!("blast-g{}", args.particles))
         }
     });
-    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let store = CaseStore::open(&out.join("cases"))?;
-    if args.fresh {
-        store.clear()?;
-    }
-    let mut refs = Vec::new();
-    for (name, prob) in [
-        ("bwp1", RadialProblem::bwp1(args.cells)),
-        ("bwp2", RadialProblem::bwp2(args.cells)),
-    ] {
-        eprintln!("  reference {name}: {} cells", args.cells);
-        refs.push((
-            name,
-            prob.solve()
-                .map_err(|e| format!("radial reference {name}: {e}"))?,
-        ));
-    }
-    let mut cases = Vec::new();
-    let mut missing = Vec::new();
-    let mut reused = Vec::new();
-    for (problem, reference) in &refs {
+    // The plan: (problem, set, scheme) and the scene of each case.
+    let mut at = Vec::new();
+    let mut plan = Vec::new();
+    for problem in PROBLEMS {
         if !args.problems.iter().any(|p| p == problem) {
             continue;
         }
@@ -391,44 +380,77 @@ pub fn run(args: &Args) -> Result<(), String> {
                 }
                 sets.extend(args.overrides.iter().cloned());
                 let scene = named_scene(problem, &sets)?;
-                let id = format!("{problem}-{set}-{scheme}-g{}", args.particles);
-                let found = if args.stored_only {
-                    super::stored_case(&store, &id, &scene, true, args.reuse_code.as_deref())?
-                } else {
-                    Some(super::cached_case_from(
-                        &store,
-                        &id,
-                        &scene,
-                        true,
-                        args.fresh,
-                        args.reuse_code.as_deref(),
-                    )?)
-                };
-                let Some((data, from_alt)) = found else {
-                    eprintln!("  {id}: not computed (--stored-only)");
-                    missing.push(id);
-                    continue;
-                };
-                if from_alt {
-                    reused.push(id.clone());
-                }
-                let m = if data.summary.failure.is_none() {
-                    measures(&data, reference)?
-                } else {
-                    Measures::default()
-                };
-                let (dmp, kind) = detector(&scene);
-                cases.push(Case {
-                    problem,
-                    set,
-                    scheme,
-                    data,
-                    m,
-                    dmp,
-                    kind,
-                });
+                plan.push(Planned::new(
+                    &format!("{problem}-{set}-{scheme}-g{}", args.particles),
+                    scene,
+                    true,
+                    "",
+                )?);
+                at.push((problem, set, scheme));
             }
         }
+    }
+    let mut sweep = args.sweep.clone();
+    sweep.report |= args.stored_only;
+    let store = sweep.open_store("blast")?;
+    let reuse = args.reuse_code.as_deref();
+    let load = |k: usize| super::stored_case(&store, &plan[k].id, &plan[k].scene, true, reuse);
+    let compute = |k: usize, progress: bool| {
+        super::compute_case(&store, &plan[k].id, &plan[k].scene, true, progress).map(|c| (c, false))
+    };
+    let (results, missing) = match drive(&Work {
+        study: "blast",
+        cases: &plan,
+        args: &sweep,
+        fresh: args.fresh,
+        load: &load,
+        compute: &compute,
+    })? {
+        Outcome::Done => return Ok(true),
+        Outcome::Report { results, missing } => (results, missing),
+    };
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut refs = Vec::new();
+    for (name, prob) in [
+        ("bwp1", RadialProblem::bwp1(args.cells)),
+        ("bwp2", RadialProblem::bwp2(args.cells)),
+    ] {
+        eprintln!("  reference {name}: {} cells", args.cells);
+        refs.push((
+            name,
+            prob.solve()
+                .map_err(|e| format!("radial reference {name}: {e}"))?,
+        ));
+    }
+    let mut cases = Vec::new();
+    let mut reused = Vec::new();
+    for ((found, &(problem, set, scheme)), p) in results.into_iter().zip(&at).zip(&plan) {
+        let Some((data, from_alt)) = found else {
+            continue;
+        };
+        if from_alt {
+            reused.push(p.id.clone());
+        }
+        let reference = &refs
+            .iter()
+            .find(|r| r.0 == problem)
+            .ok_or_else(|| format!("no reference for {problem}"))?
+            .1;
+        let m = if data.summary.failure.is_none() {
+            measures(&data, reference)?
+        } else {
+            Measures::default()
+        };
+        let (dmp, kind) = detector(&p.scene);
+        cases.push(Case {
+            problem,
+            set,
+            scheme,
+            data,
+            m,
+            dmp,
+            kind,
+        });
     }
     // results.csv
     let mut csv = String::from("problem,particles,scheme,n,l1_rho,l1_v,l1_p,symmetry,wall_s\n");
@@ -582,16 +604,29 @@ pub fn run(args: &Args) -> Result<(), String> {
             save_png(&fig, &stem("scatter")).map_err(|e| e.to_string())?;
         }
     }
-    std::fs::write(
-        out.join("report.md"),
-        report(args, &cases, &missing, &reused),
-    )
-    .map_err(|e| e.to_string())?;
+    let mut claims = Vec::new();
+    let md = report(args, &cases, &missing, &reused, &mut claims);
+    std::fs::write(out.join("report.md"), &md).map_err(|e| e.to_string())?;
     eprintln!("wrote {}", out.join("report.md").display());
-    Ok(())
+    print_summary(&first_table(&md), &claims);
+    if !missing.is_empty() {
+        eprintln!(
+            "report incomplete: {} case(s) missing: {} (exit 1)",
+            missing.len(),
+            missing.join(", ")
+        );
+        return Ok(false);
+    }
+    Ok(true)
 }
 
-fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) -> String {
+fn report(
+    args: &Args,
+    cases: &[Case],
+    missing: &[String],
+    reused: &[String],
+    claims: &mut Vec<Claim>,
+) -> String {
     let mut m = String::new();
     let _ = writeln!(
         m,
@@ -725,6 +760,13 @@ fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) ->
             }
             if let (Some(cu), Some(ba)) = (get(p, set, "cubic"), get(p, set, "base")) {
                 let holds = cu.m.l1_rho < ba.m.l1_rho && cu.m.l1_p < ba.m.l1_p;
+                claims.push(Claim {
+                    text: format!(
+                        "{} {set}: SPH-MOOD-MLS closer to the reference than the base scheme (L1 ρ and p)",
+                        p.to_uppercase()
+                    ),
+                    holds: Some(holds),
+                });
                 let _ = writeln!(
                     m,
                     "- {} {set}: SPH-MOOD-MLS closer to the reference than the base scheme — L1(ρ) {} vs {}, L1(p) {} vs {}: **{}**.",
@@ -738,6 +780,20 @@ fn report(args: &Args, cases: &[Case], missing: &[String], reused: &[String]) ->
             }
         }
         if let (Some(a), Some(b)) = (get(p, "polar", "cubic"), get(p, "random", "cubic")) {
+            claims.push(Claim {
+                text: format!(
+                    "{}: symmetry kept better on the structured (polar) set",
+                    p.to_uppercase()
+                ),
+                holds: Some(a.m.sym_rho < b.m.sym_rho),
+            });
+            claims.push(Claim {
+                text: format!(
+                    "{}: a larger spread of |v| on the random set",
+                    p.to_uppercase()
+                ),
+                holds: Some(b.m.sym_v > a.m.sym_v),
+            });
             let _ = writeln!(
                 m,
                 "- {}: symmetry kept better on the structured set — symmetry ρ polar {} vs random {}: **{}**.",

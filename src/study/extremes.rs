@@ -8,16 +8,19 @@
 //! candidate and names it). A run that has not reached `t_end` within the step
 //! cap (a collapsing time step) fails too, with the step count and the last `dt`.
 
-use super::{StoredCase, cached_case, named_scene, reports_dir, sci};
+use super::{StoredCase, compute_case, named_scene, reports_dir, sci, stored_case};
 use crate::study::provenance::Provenance;
-use crate::study::store::CaseStore;
+use crate::study::sweep::{
+    Claim, Outcome, Planned, Work, drive, first_table, missing_note, print_summary,
+};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
 /// Command-line options of `study extremes`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// Recompute every case.
+    /// Recompute the cases this process runs instead of reusing stored ones
+    /// (their store entries are replaced; other entries are kept).
     #[arg(long)]
     pub fresh: bool,
     /// Step cap of each run (a run that needs more fails: its time step collapsed).
@@ -26,6 +29,9 @@ pub struct Args {
     /// Output directory (default reports/extremes).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Cases as units of work: list, one case, a share, report only, Slurm, jobs, store.
+    #[command(flatten)]
+    pub sweep: crate::study::sweep::SweepArgs,
 }
 
 /// One extreme case: a scene and the overrides that make it.
@@ -106,29 +112,54 @@ pub fn failure_reason(c: &StoredCase) -> String {
     String::new()
 }
 
-/// Runs the suite and writes `reports/extremes/`.
-pub fn run(args: &Args) -> Result<(), String> {
+/// Runs the suite and writes `reports/extremes/`; `Ok(false)` when `--report`
+/// found cases missing.
+pub fn run(args: &Args) -> Result<bool, String> {
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| reports_dir().join("extremes"));
-    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let store = CaseStore::open(&out.join("cases"))?;
-    if args.fresh {
-        store.clear()?;
-    }
-    let mut rows = Vec::new();
+    let mut at = Vec::new();
+    let mut plan = Vec::new();
     for (k, case) in suite().into_iter().enumerate() {
         for (scheme, degree) in [("base", 0), ("sph-mood-mls-cubic", 3)] {
             let mut sets = case.sets.clone();
             sets.push(format!("scheme.degree={degree}"));
             sets.push(format!("time.max_steps={}", args.max_steps));
             let scene = named_scene(case.scene, &sets)?;
-            let id = format!("x{k:02}-{}-{scheme}", case.scene);
-            let c = cached_case(&store, &id, &scene, false, args.fresh)?;
-            rows.push((case.clone(), scheme, c));
+            plan.push(Planned::new(
+                &format!("x{k:02}-{}-{scheme}", case.scene),
+                scene,
+                false,
+                "",
+            )?);
+            at.push((case.clone(), scheme));
         }
     }
+    let store = args.sweep.open_store("extremes")?;
+    let load = |k: usize| {
+        stored_case(&store, &plan[k].id, &plan[k].scene, false, None).map(|c| c.map(|c| c.0))
+    };
+    let compute = |k: usize, progress: bool| {
+        compute_case(&store, &plan[k].id, &plan[k].scene, false, progress)
+    };
+    let (results, missing) = match drive(&Work {
+        study: "extremes",
+        cases: &plan,
+        args: &args.sweep,
+        fresh: args.fresh,
+        load: &load,
+        compute: &compute,
+    })? {
+        Outcome::Done => return Ok(true),
+        Outcome::Report { results, missing } => (results, missing),
+    };
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let rows: Vec<(ExtremeCase, &str, StoredCase)> = results
+        .into_iter()
+        .zip(at)
+        .filter_map(|(r, (case, scheme))| r.map(|c| (case, scheme, c)))
+        .collect();
     let mut csv =
         String::from("case,scheme,passed,min_rho,min_p,mass_drift,energy_drift,l1_rho,wall_s\n");
     for (case, scheme, c) in &rows {
@@ -235,7 +266,54 @@ pub fn run(args: &Args) -> Result<(), String> {
         Provenance::collect(rayon::current_num_threads()).to_markdown(),
         super::SOLVER_HASH
     );
-    std::fs::write(out.join("report.md"), m).map_err(|e| e.to_string())?;
+    m.push_str(&missing_note("extremes", &missing));
+    std::fs::write(out.join("report.md"), &m).map_err(|e| e.to_string())?;
     eprintln!("wrote {}", out.join("report.md").display());
-    Ok(())
+    let pass = |scheme: &str| {
+        let sel: Vec<_> = rows.iter().filter(|r| r.1 == scheme).collect();
+        (sel.iter().filter(|r| passed(&r.2)).count(), sel.len())
+    };
+    let (bp, bn) = pass("base");
+    let (cp, cn) = pass("sph-mood-mls-cubic");
+    let lost: Vec<&str> = rows
+        .iter()
+        .filter(|(c, s, k)| {
+            *s == "base"
+                && passed(k)
+                && !rows
+                    .iter()
+                    .any(|(c2, s2, k2)| c2.label == c.label && *s2 != "base" && passed(k2))
+        })
+        .map(|(c, _, _)| c.label.as_str())
+        .collect();
+    let claims = vec![
+        Claim {
+            text: format!("the base scheme passes every case ({bp} of {bn})"),
+            holds: Some(bp == bn),
+        },
+        Claim {
+            text: format!("SPH-MOOD-MLS cubic passes every case ({cp} of {cn})"),
+            holds: Some(cp == cn),
+        },
+        Claim {
+            text: format!(
+                "SPH-MOOD-MLS cubic (with its parachute) passes every case the base scheme passes{}",
+                if lost.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (not: {})", lost.join("; "))
+                }
+            ),
+            holds: Some(lost.is_empty()),
+        },
+    ];
+    print_summary(&first_table(&m), &claims);
+    if !missing.is_empty() {
+        eprintln!(
+            "report incomplete: {} case(s) missing (exit 1)",
+            missing.len()
+        );
+        return Ok(false);
+    }
+    Ok(true)
 }

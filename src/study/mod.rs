@@ -3,11 +3,14 @@
 //! measured case; every study and the `study run` command use it.
 
 pub mod analysis;
+pub mod cost;
 pub mod exact;
 pub mod output;
 pub mod provenance;
 pub mod run;
+pub mod slurm;
 pub mod store;
+pub mod sweep;
 
 pub mod bench;
 pub mod blast;
@@ -329,7 +332,21 @@ pub fn stored_case(
             eprintln!("  {id}: reused (finished earlier with the same scene and code)");
             return Ok(Some((c, false)));
         }
-        Lookup::Missing => "not in the store".to_string(),
+        Lookup::Missing => {
+            let now = case_about(scene, code_hash(scene), keep_profile)?;
+            match id
+                .rsplit_once('-')
+                .map(|(slug, _)| store.others_like(slug, id))
+            {
+                Some(others) if !others.is_empty() => format!(
+                    "not in the store; {} other case(s) named {}-…: {}",
+                    others.len(),
+                    id.rsplit_once('-').map_or(id, |x| x.0),
+                    explain_stale(others[0].1.as_ref(), &now)
+                ),
+                _ => "not in the store".to_string(),
+            }
+        }
         Lookup::Corrupt(e) => format!("the stored entry is unusable ({e})"),
         Lookup::Stale { stored_about, .. } => {
             let now = case_about(scene, code_hash(scene), keep_profile)?;
@@ -450,12 +467,24 @@ pub fn cached_case_from(
             return Ok(found);
         }
     }
+    compute_case(store, id, scene, keep_profile, true).map(|c| (c, false))
+}
+
+/// Runs a case and stores it under `id` (replacing any entry), with a progress
+/// bar if `progress`; never looks in the store first.
+pub fn compute_case(
+    store: &crate::study::store::CaseStore,
+    id: &str,
+    scene: &Scene,
+    keep_profile: bool,
+    progress: bool,
+) -> Result<StoredCase, String> {
     let fp = case_fingerprint(scene, code_hash(scene), keep_profile)?;
     eprintln!("  {id}: running");
     let out = run_case(
         scene,
         &RunOptions {
-            progress: true,
+            progress,
             ..Default::default()
         },
     )?;
@@ -483,7 +512,7 @@ pub fn cached_case_from(
         &case_about(scene, code_hash(scene), keep_profile)?,
         &c,
     )?;
-    Ok((c, false))
+    Ok(c)
 }
 
 /// Hash of the sources that determine numerical results (computed by `build.rs`).

@@ -7,11 +7,13 @@
 //! process when an order or an error ordering falls outside the thresholds of the
 //! study file.
 
-use super::{StoredCase, named_scene, reports_dir, sci};
+use super::{StoredCase, compute_case, named_scene, reports_dir, sci, stored_case};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
 use crate::study::analysis::{LsqOrder, fmt_opt, lsq_order, observed_order};
 use crate::study::provenance::Provenance;
-use crate::study::store::CaseStore;
+use crate::study::sweep::{
+    Claim, Outcome, Planned, Work, drive, first_table, missing_note, print_summary,
+};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -25,7 +27,8 @@ pub struct Args {
     /// Only the study file's quick resolutions (the three coarsest lattices).
     #[arg(long)]
     pub quick: bool,
-    /// Recompute every case instead of reusing finished ones.
+    /// Recompute the cases this process runs instead of reusing stored ones
+    /// (their store entries are replaced; other entries are kept).
     #[arg(long)]
     pub fresh: bool,
     /// Study file (default studies/ringleb.json).
@@ -44,6 +47,9 @@ pub struct Args {
     /// Extra scene overrides applied to every case, e.g. --set scheme.mls_radius=1.5.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// Cases as units of work: list, one case, a share, report only, Slurm, jobs, store.
+    #[command(flatten)]
+    pub sweep: crate::study::sweep::SweepArgs,
 }
 
 /// Gate thresholds (in the study file).
@@ -234,11 +240,6 @@ pub fn run(args: &Args) -> Result<bool, String> {
             "ringleb"
         })
     });
-    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let store = CaseStore::open(&out.join("cases"))?;
-    if args.fresh {
-        store.clear()?;
-    }
     let res = match &args.resolutions {
         Some(r) if r.len() >= 2 && r.iter().all(|&n| n >= 4) => r,
         Some(r) => {
@@ -249,10 +250,9 @@ pub fn run(args: &Args) -> Result<bool, String> {
         None if args.quick => &study.quick_resolutions,
         None => &study.resolutions,
     };
-    let mut rows = Vec::new();
-    let mut reused = Vec::new();
+    let mut plan = Vec::new();
+    let mut at = Vec::new();
     for &d in &study.degrees {
-        let mut prev: Option<(usize, f64)> = None;
         for &n in res {
             let mut sets = vec![
                 format!("particles.n={n}"),
@@ -261,39 +261,68 @@ pub fn run(args: &Args) -> Result<bool, String> {
             ];
             sets.extend(args.sets.iter().cloned());
             let scene = named_scene(&study.scene, &sets)?;
-            let id = format!("ringleb-d{d}-n{n}");
-            let (case, from_alt) = super::cached_case_from(
-                &store,
-                &id,
-                &scene,
+            plan.push(Planned::new(
+                &format!("ringleb-d{d}-n{n}"),
+                scene,
                 false,
-                args.fresh,
-                args.reuse_code.as_deref(),
-            )?;
-            if from_alt {
-                reused.push(id.clone());
-            }
-            let err = if case.summary.failure.is_none() {
-                case.l2("entropy")
-            } else {
-                None
-            };
-            let nn = n * n;
-            let order = match (prev, err) {
-                (Some((n1, e1)), Some(e2)) => observed_order(e1, e2, n1 as f64, nn as f64, 2),
-                _ => None,
-            };
-            prev = err.map(|e| (nn, e));
-            rows.push(Row {
-                degree: d,
-                n_axis: n,
-                n: nn,
-                entropy_l2: err,
-                order,
-                paper: paper_value(nn, d),
-                case,
-            });
+                "",
+            )?);
+            at.push((d, n));
         }
+    }
+    let store = args.sweep.open_store("ringleb")?;
+    let reuse = args.reuse_code.as_deref();
+    let load = |k: usize| stored_case(&store, &plan[k].id, &plan[k].scene, false, reuse);
+    let compute = |k: usize, progress: bool| {
+        compute_case(&store, &plan[k].id, &plan[k].scene, false, progress).map(|c| (c, false))
+    };
+    let (results, missing) = match drive(&Work {
+        study: "ringleb",
+        cases: &plan,
+        args: &args.sweep,
+        fresh: args.fresh,
+        load: &load,
+        compute: &compute,
+    })? {
+        Outcome::Done => return Ok(true),
+        Outcome::Report { results, missing } => (results, missing),
+    };
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let mut rows = Vec::new();
+    let mut reused = Vec::new();
+    let mut prev: Option<(usize, usize, f64)> = None;
+    for ((found, &(d, n)), p) in results.into_iter().zip(&at).zip(&plan) {
+        let Some((case, from_alt)) = found else {
+            continue;
+        };
+        if from_alt {
+            reused.push(p.id.clone());
+        }
+        let err = if case.summary.failure.is_none() {
+            case.l2("entropy")
+        } else {
+            None
+        };
+        let nn = n * n;
+        // Eq. 18 against the previous lattice of the same degree that has an error.
+        let order = match (prev.filter(|x| x.0 == d), err) {
+            (Some((_, n1, e1)), Some(e2)) => observed_order(e1, e2, n1 as f64, nn as f64, 2),
+            _ => None,
+        };
+        if let Some(e) = err {
+            prev = Some((d, nn, e));
+        } else if prev.is_some_and(|x| x.0 != d) {
+            prev = None;
+        }
+        rows.push(Row {
+            degree: d,
+            n_axis: n,
+            n: nn,
+            entropy_l2: err,
+            order,
+            paper: paper_value(nn, d),
+            case,
+        });
     }
     let fits: Vec<DegreeFit> = study
         .degrees
@@ -327,8 +356,17 @@ pub fn run(args: &Args) -> Result<bool, String> {
             .map(|h| (h, reused.clone())),
         provenance: Provenance::collect(rayon::current_num_threads()),
     };
-    write_outputs(&out, &results)?;
+    let note = missing_note("ringleb", &missing);
+    write_outputs(&out, &results, &note)?;
     eprintln!("wrote {}", out.join("report.md").display());
+    print_summary(&first_table(&markdown(&results)), &claims(&study, &results));
+    if !missing.is_empty() {
+        eprintln!(
+            "report incomplete: {} case(s) missing (exit 1)",
+            missing.len()
+        );
+        return Ok(false);
+    }
     if args.gate {
         if results.gate_failures.is_empty() {
             eprintln!("gate: PASS ({} checks)", gate_check_count(&study));
@@ -346,6 +384,59 @@ pub fn run(args: &Args) -> Result<bool, String> {
         }
     }
     Ok(true)
+}
+
+/// The study's claims for the closing summary: the gate's checks, each with its
+/// measured value.
+fn claims(study: &StudyFile, r: &Results) -> Vec<Claim> {
+    let mut c = Vec::new();
+    let fit = |d: usize| r.fits.iter().find(|f| f.degree == d);
+    if study.degrees.contains(&0) {
+        let m = fit(0).and_then(|f| f.all).map(|o| o.order);
+        c.push(Claim {
+            text: format!(
+                "base scheme: LSQ order over the sweep >= {} (gate; measured {})",
+                study.gates.base_order_min,
+                fmt_opt(m, 3)
+            ),
+            holds: m.map(|m| m >= study.gates.base_order_min),
+        });
+    }
+    if study.degrees.contains(&1) {
+        let m = fit(1).and_then(|f| f.finest3).map(|o| o.order);
+        c.push(Claim {
+            text: format!(
+                "linear: LSQ order over the finest three levels >= {} (gate; measured {})",
+                study.gates.linear_order_min,
+                fmt_opt(m, 3)
+            ),
+            holds: m.map(|m| m >= study.gates.linear_order_min),
+        });
+    }
+    if study.gates.higher_not_above_linear {
+        let bad = r
+            .gate_failures
+            .iter()
+            .filter(|g| g.check.contains("<= linear error"))
+            .count();
+        let checked = r.rows.iter().any(|x| x.degree >= 2) && r.rows.iter().any(|x| x.degree == 1);
+        c.push(Claim {
+            text: "quadratic and cubic errors <= linear error at every N (gate)".into(),
+            holds: checked.then_some(bad == 0),
+        });
+    }
+    let finite = r.rows.iter().filter(|x| x.entropy_l2.is_some()).count();
+    c.insert(
+        0,
+        Claim {
+            text: format!(
+                "every case reaches a finite error (gate; {finite} of {})",
+                r.rows.len()
+            ),
+            holds: Some(finite == r.rows.len()),
+        },
+    );
+    c
 }
 
 fn gate_check_count(s: &StudyFile) -> usize {
@@ -426,7 +517,7 @@ pub fn gate(study: &StudyFile, rows: &[Row], fits: &[DegreeFit]) -> Vec<GateFail
     f
 }
 
-fn write_outputs(out: &Path, r: &Results) -> Result<(), String> {
+fn write_outputs(out: &Path, r: &Results, note: &str) -> Result<(), String> {
     // results.csv (the columns scripts read) and results.json (everything).
     let mut csv = String::from("degree,n,entropy_l2,order,wall_s,steps,residual\n");
     for row in &r.rows {
@@ -454,7 +545,7 @@ fn write_outputs(out: &Path, r: &Results) -> Result<(), String> {
     std::fs::write(out.join("results.json"), js + "\n").map_err(|e| e.to_string())?;
     figure(out, r)?;
     std::fs::write(out.join("table1.tex"), latex(r)).map_err(|e| e.to_string())?;
-    std::fs::write(out.join("report.md"), markdown(r)).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("report.md"), markdown(r) + note).map_err(|e| e.to_string())?;
     Ok(())
 }
 

@@ -6,12 +6,14 @@
 //! particles with an over/undershoot count. Every number is also written to
 //! `reports/sod/results.csv`.
 
-use super::{Profile, StoredCase, cached_case, named_scene, reports_dir, sci};
+use super::{Profile, StoredCase, compute_case, named_scene, reports_dir, sci, stored_case};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
 use crate::study::analysis::{fmt_opt, lsq_order};
 use crate::study::exact::Riemann;
 use crate::study::provenance::Provenance;
-use crate::study::store::CaseStore;
+use crate::study::sweep::{
+    Claim, Outcome, Planned, Work, drive, first_table, missing_note, print_summary,
+};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -79,65 +81,116 @@ impl Case {
     }
 }
 
-fn run_one(
-    store: &CaseStore,
-    case: &'static str,
-    scene: &str,
-    s: Scheme,
-    n: usize,
-    fresh: bool,
-) -> Result<Case, String> {
-    let mut sets = vec![
-        format!("scheme.name=\"{}\"", s.name),
-        format!("scheme.degree={}", s.degree),
-        format!("scheme.mood={}", s.mood),
-    ];
-    if case == "T1" {
-        sets.push(format!("particles.n={n}"));
-    }
-    let scene = named_scene(scene, &sets)?;
-    let id = format!("{case}-{}-d{}-n{n}", s.name, s.degree);
-    let data = cached_case(store, &id, &scene, true, fresh)?;
-    Ok(Case {
-        case,
-        scheme: s,
-        n,
-        data,
-    })
+/// Command-line options of `study sod`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// Recompute the cases this process runs instead of reusing stored ones
+    /// (their store entries are replaced; other entries are kept).
+    #[arg(long)]
+    pub fresh: bool,
+    /// Output directory (default reports/sod).
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+    /// Cases as units of work: list, one case, a share, report only, Slurm, jobs, store.
+    #[command(flatten)]
+    pub sweep: crate::study::sweep::SweepArgs,
 }
 
-/// Runs the Sod study and writes `reports/sod/`.
-pub fn run(fresh: bool) -> Result<(), String> {
-    let out = reports_dir().join("sod");
-    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let store = CaseStore::open(&out.join("cases"))?;
-    if fresh {
-        store.clear()?;
-    }
-    let mut cases = Vec::new();
+/// The study's cases in report order: (case, scene, scheme, N).
+fn plan_list() -> Vec<(&'static str, &'static str, Scheme, usize)> {
+    let mut v = Vec::new();
     for s in [BASE, CUBIC, AV] {
         for n in T1_NS {
-            cases.push(run_one(&store, "T1", "sod-t1", s, n, fresh)?);
+            v.push(("T1", "sod-t1", s, n));
         }
     }
     for s in [LIN, QUAD] {
         for n in T1_NS_SHORT {
-            cases.push(run_one(&store, "T1", "sod-t1", s, n, fresh)?);
+            v.push(("T1", "sod-t1", s, n));
         }
     }
     for s in [BASE, CUBIC, AV] {
-        cases.push(run_one(&store, "T2", "sod-t2", s, 400, fresh)?);
+        v.push(("T2", "sod-t2", s, 400));
     }
+    v
+}
+
+/// Runs the Sod study and writes `reports/sod/`; `Ok(false)` when `--report`
+/// found cases missing.
+pub fn run(args: &Args) -> Result<bool, String> {
+    let list = plan_list();
+    let mut plan = Vec::new();
+    for &(case, scene, s, n) in &list {
+        let mut sets = vec![
+            format!("scheme.name=\"{}\"", s.name),
+            format!("scheme.degree={}", s.degree),
+            format!("scheme.mood={}", s.mood),
+        ];
+        if case == "T1" {
+            sets.push(format!("particles.n={n}"));
+        }
+        let sc = named_scene(scene, &sets)?;
+        plan.push(Planned::new(
+            &format!("{case}-{}-d{}-n{n}", s.name, s.degree),
+            sc,
+            true,
+            "",
+        )?);
+    }
+    let store = args.sweep.open_store("sod")?;
+    let load = |k: usize| {
+        stored_case(&store, &plan[k].id, &plan[k].scene, true, None).map(|c| c.map(|c| c.0))
+    };
+    let compute = |k: usize, progress: bool| {
+        compute_case(&store, &plan[k].id, &plan[k].scene, true, progress)
+    };
+    let (results, missing) = match drive(&Work {
+        study: "sod",
+        cases: &plan,
+        args: &args.sweep,
+        fresh: args.fresh,
+        load: &load,
+        compute: &compute,
+    })? {
+        Outcome::Done => return Ok(true),
+        Outcome::Report { results, missing } => (results, missing),
+    };
+    let cases: Vec<Case> = results
+        .into_iter()
+        .zip(&list)
+        .filter_map(|(r, &(case, _, scheme, n))| {
+            r.map(|data| Case {
+                case,
+                scheme,
+                n,
+                data,
+            })
+        })
+        .collect();
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| reports_dir().join("sod"));
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let t1 = named_scene("sod-t1", &[])?;
     let t2 = named_scene("sod-t2", &[])?;
     let ex1 = exact_of(&t1)?;
     let ex2 = exact_of(&t2)?;
     write_csv(&out, &cases)?;
     figures(&out, &cases, &ex1, &ex2)?;
-    let md = report(&cases, &ex2)?;
-    std::fs::write(out.join("report.md"), md).map_err(|e| e.to_string())?;
+    let mut claims = Vec::new();
+    let md = report(&cases, &ex2, &mut claims)? + &missing_note("sod", &missing);
+    std::fs::write(out.join("report.md"), &md).map_err(|e| e.to_string())?;
     eprintln!("wrote {}", out.join("report.md").display());
-    Ok(())
+    print_summary(&first_table(&md), &claims);
+    if !missing.is_empty() {
+        eprintln!(
+            "report incomplete: {} case(s) missing (exit 1)",
+            missing.len()
+        );
+        return Ok(false);
+    }
+    Ok(true)
 }
 
 fn exact_of(scene: &crate::scene::Scene) -> Result<(Riemann, f64, (f64, f64)), String> {
@@ -444,7 +497,11 @@ fn overshoots(p: &Profile, ex: &(Riemann, f64, (f64, f64)), gamma: f64, tol: f64
     counts
 }
 
-fn report(cases: &[Case], ex2: &(Riemann, f64, (f64, f64))) -> Result<String, String> {
+fn report(
+    cases: &[Case],
+    ex2: &(Riemann, f64, (f64, f64)),
+    claims: &mut Vec<Claim>,
+) -> Result<String, String> {
     let mut m = String::new();
     let _ = writeln!(m, "# Sod shock tubes (paper §4.2.1, Figs. 6–8)\n");
     let _ = writeln!(
@@ -552,6 +609,10 @@ fn report(cases: &[Case], ex2: &(Riemann, f64, (f64, f64))) -> Result<String, St
             "\n**The claim {} here** on L1(ρ), L1(u), L1(p).\n",
             if all { "holds" } else { "does not hold" }
         );
+        claims.push(Claim {
+            text: "T1: SPH-MOOD-MLS cubic with 100 particles beats the base scheme with 200 on L1(ρ), L1(u), L1(p)".into(),
+            holds: Some(all),
+        });
     }
     let _ = writeln!(
         m,
@@ -638,6 +699,26 @@ fn report(cases: &[Case], ex2: &(Riemann, f64, (f64, f64))) -> Result<String, St
                 .map(|p| overshoots(p, ex2, 1.4, 1e-3).iter().sum::<usize>())
                 .unwrap_or(0)
         };
+        claims.push(Claim {
+            text: "T2 (Fig. 8): SPH-MOOD-MLS is more accurate than the base scheme on every L1"
+                .into(),
+            holds: Some(better_base),
+        });
+        claims.push(Claim {
+            text: format!(
+                "T2 (Fig. 8): SPH-MOOD-MLS is more accurate than AV-SPH (wins on {} of the 4 L1 norms)",
+                better_av.len()
+            ),
+            holds: Some(better_av.len() == 4),
+        });
+        claims.push(Claim {
+            text: format!(
+                "T2 (Fig. 8): SPH-MOOD-MLS is free of the wiggles AV-SPH shows ({} against {})",
+                wig(c),
+                wig(a)
+            ),
+            holds: Some(wig(c) < wig(a)),
+        });
         let _ = writeln!(
             m,
             "\nThe paper's claims about Fig. 8, checked: SPH-MOOD-MLS is more accurate than the base scheme on every L1 — **{}**; more accurate than AV-SPH — **{}** (it wins on L1 of {} of ρ, u, p, e: {}); free of the wiggles AV-SPH shows — **{}** ({} wiggles against {}).",

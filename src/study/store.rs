@@ -286,6 +286,49 @@ impl CaseStore {
         Ok(())
     }
 
+    /// Other stored cases whose id starts with `slug-` (not `except`), with what
+    /// their fingerprints were made of: a case that is missing under its id can
+    /// then say how it differs from a neighbour with the same readable name.
+    /// Only files whose names start with the sanitised `slug-` are read;
+    /// unreadable ones are skipped.
+    pub fn others_like(
+        &self,
+        slug: &str,
+        except: &str,
+    ) -> Vec<(String, Option<serde_json::Value>)> {
+        let prefix = format!("{slug}-");
+        let stem = file_name_for(&prefix);
+        let Some((stem, _)) = stem.rsplit_once('-') else {
+            return Vec::new();
+        };
+        let stem = &stem[..stem.len().min(MAX_STEM)];
+        let Ok(entries) = fs::read_dir(&self.dir) else {
+            return Vec::new();
+        };
+        let mut found = Vec::new();
+        for e in entries.flatten() {
+            let name = e.file_name();
+            let Some(name) = name.to_str() else { continue };
+            if !is_case_file(name) || !name.starts_with(stem) {
+                continue;
+            }
+            let Ok(text) = fs::read_to_string(e.path()) else {
+                continue;
+            };
+            let Ok(entry) = serde_json::from_str::<EntryIn>(&text) else {
+                continue;
+            };
+            if entry.format == FORMAT
+                && entry.case_id.starts_with(&prefix)
+                && entry.case_id != except
+            {
+                found.push((entry.case_id, entry.about));
+            }
+        }
+        found.sort_by(|a, b| a.0.cmp(&b.0));
+        found
+    }
+
     /// Remove every stored case and any leftover temporary file (for a
     /// `--fresh` rerun); other files in the directory are left alone.
     /// Returns the number of files removed.
@@ -559,6 +602,86 @@ mod tests {
             }
         }
         assert_eq!(files_in(store.dir()).len(), 40);
+    }
+
+    #[test]
+    fn concurrent_writers_of_one_case_never_corrupt_it() {
+        // Eight writers store the same case over and over while a reader looks
+        // it up: every lookup sees a whole entry (one of the written values) or
+        // none yet, never a partial one; a stray partial temporary file is
+        // never read; no temporary file is left behind.
+        let tmp = TempDir::new("same");
+        let store = CaseStore::open(&tmp.0).unwrap();
+        fs::write(
+            tmp.0.join(format!("{TEMP_PREFIX}999-0-x.json")),
+            "{\"format\": \"sphm",
+        )
+        .unwrap();
+        let big: Vec<f64> = (0..2000).map(|k| k as f64 * 0.1).collect();
+        let done = std::sync::atomic::AtomicBool::new(false);
+        std::thread::scope(|s| {
+            let reader = s.spawn(|| {
+                let mut hits = 0;
+                while !done.load(Ordering::Relaxed) {
+                    match store.lookup::<(usize, Vec<f64>)>("ringleb-d1-n32", "fp") {
+                        Lookup::Hit((w, v)) => {
+                            assert!(w < 8 && v == big, "torn entry from writer {w}");
+                            hits += 1;
+                        }
+                        Lookup::Missing => {}
+                        other => panic!("reader saw {other:?}"),
+                    }
+                }
+                hits
+            });
+            let writers: Vec<_> = (0..8)
+                .map(|w| {
+                    let (store, big) = (&store, &big);
+                    s.spawn(move || {
+                        for _ in 0..25 {
+                            store
+                                .put("ringleb-d1-n32", "fp", &(w, big.clone()))
+                                .unwrap();
+                        }
+                    })
+                })
+                .collect();
+            for h in writers {
+                h.join().unwrap();
+            }
+            done.store(true, Ordering::Relaxed);
+            assert!(reader.join().unwrap() > 0);
+        });
+        let (w, v) = store
+            .get::<(usize, Vec<f64>)>("ringleb-d1-n32", "fp")
+            .unwrap();
+        assert!(w < 8 && v == big);
+        let files = files_in(store.dir());
+        assert_eq!(
+            files.len(),
+            2,
+            "one case file and the stray temp: {files:?}"
+        );
+        assert_eq!(files.iter().filter(|f| is_case_file(f)).count(), 1);
+    }
+
+    #[test]
+    fn others_like_finds_the_same_slug_only() {
+        let tmp = TempDir::new("like");
+        let store = CaseStore::open(&tmp.0).unwrap();
+        let about = serde_json::json!({"code": "a"});
+        store
+            .put_described("ringleb-d1-n32-0000aaaa", "fp", &about, &1)
+            .unwrap();
+        store
+            .put_described("ringleb-d1-n320-0000bbbb", "fp", &about, &1)
+            .unwrap();
+        store.put("ringleb-d1-n32-0000cccc", "fp", &1).unwrap();
+        let o = store.others_like("ringleb-d1-n32", "ringleb-d1-n32-0000cccc");
+        assert_eq!(
+            o,
+            vec![("ringleb-d1-n32-0000aaaa".to_string(), Some(about))]
+        );
     }
 
     #[test]

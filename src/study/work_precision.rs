@@ -15,7 +15,10 @@ use super::{named_scene, reports_dir, run_case, sci};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
 use crate::study::provenance::Provenance;
 use crate::study::run::RunOptions;
-use crate::study::store::{CaseStore, fingerprint};
+use crate::study::store::{Lookup, fingerprint};
+use crate::study::sweep::{
+    Outcome, Planned, Work, drive, first_table, missing_note, print_summary,
+};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -26,12 +29,17 @@ pub struct Args {
     /// Timed repeats per configuration (after one warm-up run).
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
-    /// Recompute every configuration.
+    /// Recompute the configurations this process runs instead of reusing stored
+    /// ones (their store entries are replaced; other entries are kept).
     #[arg(long)]
     pub fresh: bool,
     /// Output directory (default reports/work-precision).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Cases as units of work: list, one case, a share, report only, Slurm, store
+    /// (--jobs must stay 1: the study times its runs).
+    #[command(flatten)]
+    pub sweep: crate::study::sweep::SweepArgs,
 }
 
 /// One measured configuration.
@@ -102,14 +110,13 @@ fn cascades(d: usize) -> Vec<Vec<usize>> {
     }
 }
 
-/// Measures one configuration with the timing protocol of the module doc.
-pub fn measure(
+/// The scene of one configuration.
+fn scene_for(
     case: &str,
     n: usize,
     degree: usize,
     cascade: &[usize],
-    repeats: usize,
-) -> Result<Point, String> {
+) -> Result<crate::scene::Scene, String> {
     let cas = cascade
         .iter()
         .map(|c| c.to_string())
@@ -121,7 +128,18 @@ pub fn measure(
         "scheme.mood=true".to_string(),
         format!("scheme.cascade=[{cas}]"),
     ];
-    let scene = named_scene(case, &sets)?;
+    named_scene(case, &sets)
+}
+
+/// Measures one configuration with the timing protocol of the module doc.
+pub fn measure(
+    case: &str,
+    n: usize,
+    degree: usize,
+    cascade: &[usize],
+    repeats: usize,
+) -> Result<Point, String> {
+    let scene = scene_for(case, n, degree, cascade)?;
     let opts = RunOptions::default();
     let warm = run_case(&scene, &opts)?;
     let mut walls = Vec::new();
@@ -180,8 +198,9 @@ fn pareto<'a>(pts: &[&'a Point], cost: impl Fn(&Point) -> f64) -> Vec<&'a Point>
         .collect()
 }
 
-/// Runs the study and writes `reports/work-precision/`.
-pub fn run(args: &Args) -> Result<(), String> {
+/// Runs the study and writes `reports/work-precision/`; `Ok(false)` when
+/// `--report` found cases missing.
+pub fn run(args: &Args) -> Result<bool, String> {
     if args.repeats == 0 {
         return Err("--repeats: must be >= 1".into());
     }
@@ -189,46 +208,91 @@ pub fn run(args: &Args) -> Result<(), String> {
         .out
         .clone()
         .unwrap_or_else(|| reports_dir().join("work-precision"));
-    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let store = CaseStore::open(&out.join("cases"))?;
-    if args.fresh {
-        store.clear()?;
+    if args.sweep.jobs > 1 {
+        return Err(
+            "--jobs: work-precision times its runs, and cases computed at the same time would distort each other's wall times; run it with --jobs 1 (or --shard on separate machines)"
+                .into(),
+        );
     }
-    let plan: [(&str, &[usize]); 2] = [
+    let plan_spec: [(&str, &[usize]); 2] = [
         ("sod-t1", &[50, 100, 200, 400, 800]),
         ("ringleb", &[24, 32, 48, 64]),
     ];
-    let mut points = Vec::new();
-    for (case, ns) in plan {
+    let mut at = Vec::new();
+    let mut plan = Vec::new();
+    for (case, ns) in plan_spec {
         for d in 0..=3 {
             for c in cascades(d) {
                 for &n in ns {
-                    let id = format!(
+                    let slug = format!(
                         "{case}-d{d}-c{}-n{n}",
                         c.iter().map(|x| x.to_string()).collect::<String>()
                     );
-                    let scene_json = serde_json::to_string(&named_scene(case, &[])?)
-                        .map_err(|e| e.to_string())?;
-                    let fp = fingerprint(&[
-                        super::SOLVER_HASH,
-                        &args.repeats.to_string(),
-                        &id,
-                        &scene_json,
-                    ]);
-                    let p = match store.get::<Point>(&id, &fp) {
-                        Some(p) if !args.fresh => p,
-                        _ => {
-                            eprintln!("  {id}: measuring");
-                            let p = measure(case, n, d, &c, args.repeats)?;
-                            store.put(&id, &fp, &p)?;
-                            p
-                        }
-                    };
-                    points.push(p);
+                    let scene = scene_for(case, n, d, &c)?;
+                    plan.push(Planned::new(
+                        &slug,
+                        scene,
+                        false,
+                        &format!("repeats={}", args.repeats),
+                    )?);
+                    at.push((case, n, d, c.clone()));
                 }
             }
         }
     }
+    let fps: Vec<String> = plan
+        .iter()
+        .map(|p| {
+            let json = serde_json::to_string(&p.scene).map_err(|e| e.to_string())?;
+            Ok(fingerprint(&[
+                super::SOLVER_HASH,
+                &args.repeats.to_string(),
+                &p.id,
+                &json,
+            ]))
+        })
+        .collect::<Result<_, String>>()?;
+    let store = args.sweep.open_store("work-precision")?;
+    let load = |k: usize| -> Result<Option<Point>, String> {
+        let id = &plan[k].id;
+        Ok(match store.lookup::<Point>(id, &fps[k]) {
+            Lookup::Hit(p) => {
+                eprintln!(
+                    "  {id}: reused (measured earlier with the same scene, code and repeats)"
+                );
+                Some(p)
+            }
+            Lookup::Missing => None,
+            Lookup::Stale { .. } => {
+                eprintln!("  {id}: not reused: measured by another solver version or repeat count");
+                None
+            }
+            Lookup::Corrupt(e) => {
+                eprintln!("  {id}: not reused: the stored entry is unusable ({e})");
+                None
+            }
+        })
+    };
+    let compute = |k: usize, _progress: bool| -> Result<Point, String> {
+        let (case, n, d, c) = &at[k];
+        eprintln!("  {}: measuring", plan[k].id);
+        let p = measure(case, *n, *d, c, args.repeats)?;
+        store.put(&plan[k].id, &fps[k], &p)?;
+        Ok(p)
+    };
+    let (results, missing) = match drive(&Work {
+        study: "work-precision",
+        cases: &plan,
+        args: &args.sweep,
+        fresh: args.fresh,
+        load: &load,
+        compute: &compute,
+    })? {
+        Outcome::Done => return Ok(true),
+        Outcome::Report { results, missing } => (results, missing),
+    };
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let points: Vec<Point> = results.into_iter().flatten().collect();
     let mut csv = String::from("case,degree,cascade,n,error,wall_s,cost\n");
     for p in &points {
         let _ = writeln!(
@@ -424,7 +488,16 @@ pub fn run(args: &Args) -> Result<(), String> {
         Provenance::collect(rayon::current_num_threads()).to_markdown(),
         super::SOLVER_HASH
     );
-    std::fs::write(out.join("report.md"), m).map_err(|e| e.to_string())?;
+    m.push_str(&missing_note("work-precision", &missing));
+    std::fs::write(out.join("report.md"), &m).map_err(|e| e.to_string())?;
     eprintln!("wrote {}", out.join("report.md").display());
-    Ok(())
+    print_summary(&first_table(&m), &[]);
+    if !missing.is_empty() {
+        eprintln!(
+            "report incomplete: {} case(s) missing (exit 1)",
+            missing.len()
+        );
+        return Ok(false);
+    }
+    Ok(true)
 }

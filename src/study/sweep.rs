@@ -1,0 +1,586 @@
+//! Cases as units of work, shared by every study (ringleb, sod, blast, extremes,
+//! work-precision; docs/studies.md, docs/cluster.md).
+//!
+//! A study *plans* its cases ([`Planned`]: a stable id, the scene as it will run,
+//! a cost estimate from [`crate::study::cost`]) and hands them to [`drive`], which
+//! does what the command line asks: list them (`--list-cases`), run one
+//! (`--case ID`) or a cost-balanced share (`--shard I/N`) into the case store and
+//! stop, write a Slurm job array (`--slurm`), or give the study every case's
+//! result to report on — computed where missing (the default, `--jobs N` cases at
+//! a time), or only what the store holds (`--report`).
+//!
+//! Case ids are `<slug>-<8 hex digits>`: a readable slug (e.g. `ringleb-d1-n32`)
+//! and the first 32 bits of the FNV-1a fingerprint ([`crate::study::store::fingerprint`])
+//! of the scene as run (description left out), whether the final particles are
+//! kept, and any extra settings of the study (work-precision: the repeats). They
+//! depend on what the case is, not on its position in the sweep or on the code
+//! version (a stored case of another solver is found under the same id and
+//! recomputed, with the reason).
+
+use crate::scene::Scene;
+use crate::study::cost;
+use crate::study::store::CaseStore;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// The environment variable that moves the root of the case stores.
+pub const STORE_ENV: &str = "SPHMOOD_STORE";
+
+/// `I/N`: the I-th (0-based) of N shares.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    /// Which share, `0 ≤ index < count`.
+    pub index: usize,
+    /// How many shares, `≥ 1`.
+    pub count: usize,
+}
+
+/// Parses `I/N` with `N ≥ 1` and `I < N`.
+pub fn parse_shard(s: &str) -> Result<Shard, String> {
+    let (i, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("expected I/N (e.g. 0/4), got `{s}`"))?;
+    let index: usize = i
+        .trim()
+        .parse()
+        .map_err(|e| format!("I in I/N: `{i}`: {e}"))?;
+    let count: usize = n
+        .trim()
+        .parse()
+        .map_err(|e| format!("N in I/N: `{n}`: {e}"))?;
+    if count == 0 {
+        return Err(format!("N in I/N must be >= 1, got `{s}`"));
+    }
+    if index >= count {
+        return Err(format!(
+            "I in I/N must be < N (shares are numbered 0 to N-1), got `{s}`"
+        ));
+    }
+    Ok(Shard { index, count })
+}
+
+/// The options every study shares for working on its cases.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct SweepArgs {
+    /// Print one line per case (id, scene, N, degree, estimated cost) and exit.
+    #[arg(long)]
+    pub list_cases: bool,
+    /// Run exactly the case with this id (see --list-cases) into the store and exit.
+    #[arg(long, value_name = "ID")]
+    pub case: Option<String>,
+    /// Run the I-th (0-based) of N cost-balanced shares of the cases into the store and exit.
+    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+    pub shard: Option<Shard>,
+    /// Compute nothing: write the report from what the store holds and list what is
+    /// missing (exit 1 if anything is).
+    #[arg(long)]
+    pub report: bool,
+    /// Cases computed at the same time in this process (results are identical to
+    /// one at a time).
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub jobs: usize,
+    /// Case store directory (default: $SPHMOOD_STORE/<study> if that is set, else
+    /// target/sphmood-store/<study> in the workspace).
+    #[arg(long, value_name = "DIR")]
+    pub store: Option<PathBuf>,
+    /// Write a Slurm job array over the cases and a dependent report job (into
+    /// <store>/slurm/) and exit; see docs/cluster.md.
+    #[arg(long)]
+    pub slurm: bool,
+    /// --slurm: the partition (sbatch --partition).
+    #[arg(long, value_name = "P", requires = "slurm")]
+    pub partition: Option<String>,
+    /// --slurm: wall-time limit of each task (sbatch --time), default 01:00:00.
+    #[arg(long, value_name = "T", requires = "slurm")]
+    pub time: Option<String>,
+    /// --slurm: CPUs per task (sbatch --cpus-per-task; the task runs that many threads), default 1.
+    #[arg(long, value_name = "C", requires = "slurm")]
+    pub cpus: Option<usize>,
+}
+
+impl SweepArgs {
+    /// Checks that at most one mode is asked for and `--jobs ≥ 1`.
+    pub fn check(&self) -> Result<(), String> {
+        let modes: Vec<&str> = [
+            (self.list_cases, "--list-cases"),
+            (self.case.is_some(), "--case"),
+            (self.shard.is_some(), "--shard"),
+            (self.report, "--report"),
+            (self.slurm, "--slurm"),
+        ]
+        .into_iter()
+        .filter_map(|(on, name)| on.then_some(name))
+        .collect();
+        if modes.len() > 1 {
+            return Err(format!(
+                "{}: choose one of them (each is a mode of its own)",
+                modes.join(" and ")
+            ));
+        }
+        if self.jobs == 0 {
+            return Err("--jobs: must be >= 1, got 0".into());
+        }
+        if self.cpus == Some(0) {
+            return Err("--cpus: must be >= 1, got 0".into());
+        }
+        Ok(())
+    }
+
+    /// The case store of `study` (see [`store_dir`]), opened.
+    pub fn open_store(&self, study: &str) -> Result<CaseStore, String> {
+        CaseStore::open(&store_dir(self.store.as_deref(), study))
+    }
+}
+
+/// Where the case store of `study` lives: `explicit` if given; else
+/// `$SPHMOOD_STORE/<study>`; else `target/sphmood-store/<study>` under the
+/// workspace root (ignored by git, outside the tracked `reports/`).
+pub fn store_dir(explicit: Option<&Path>, study: &str) -> PathBuf {
+    if let Some(d) = explicit {
+        return d.to_path_buf();
+    }
+    match std::env::var_os(STORE_ENV) {
+        Some(root) if !root.is_empty() => PathBuf::from(root).join(study),
+        _ => Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("target")
+            .join("sphmood-store")
+            .join(study),
+    }
+}
+
+/// One case of a sweep, as planned before anything runs.
+#[derive(Clone, Debug)]
+pub struct Planned {
+    /// Stable id `<slug>-<8 hex>` (module doc).
+    pub id: String,
+    /// The scene as it will run.
+    pub scene: Scene,
+    /// Whether the final particles are kept in the store.
+    pub keep_profile: bool,
+    /// The cost estimate.
+    pub cost: cost::Estimate,
+}
+
+impl Planned {
+    /// Plans a case: its id from `slug`, the scene, `keep_profile` and `extra`
+    /// (study settings that change the result but are not in the scene).
+    pub fn new(
+        slug: &str,
+        scene: Scene,
+        keep_profile: bool,
+        extra: &str,
+    ) -> Result<Planned, String> {
+        let mut s = scene.clone();
+        s.description.clear();
+        let json = serde_json::to_string(&s).map_err(|e| e.to_string())?;
+        let fp = crate::study::store::fingerprint(&[
+            &json,
+            if keep_profile { "profile" } else { "" },
+            extra,
+        ]);
+        Ok(Planned {
+            id: format!("{slug}-{}", &fp[..8]),
+            cost: cost::estimate(&scene),
+            scene,
+            keep_profile,
+        })
+    }
+
+    /// `base`, `deg 1` … or `av-sph`, for listings.
+    pub fn degree_label(&self) -> String {
+        if self.scene.scheme.name == crate::scene::SchemeName::AvSph {
+            "av-sph".into()
+        } else {
+            self.scene.scheme.degree.to_string()
+        }
+    }
+}
+
+/// The cases of share `shard`, in plan order: greedy longest-processing-time
+/// balancing (cases by decreasing cost, ties by id, each to the share with the
+/// least total so far, ties to the lowest index), so every process that is
+/// given the same plan computes the same split.
+pub fn shard_of(cases: &[Planned], shard: Shard) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..cases.len()).collect();
+    order.sort_by(|&a, &b| {
+        cases[b]
+            .cost
+            .cost
+            .total_cmp(&cases[a].cost.cost)
+            .then_with(|| cases[a].id.cmp(&cases[b].id))
+    });
+    let mut load = vec![0.0f64; shard.count];
+    let mut mine = Vec::new();
+    for k in order {
+        let (best, _) = load
+            .iter()
+            .enumerate()
+            .fold(
+                (0, f64::INFINITY),
+                |(bi, bl), (i, &l)| {
+                    if l < bl { (i, l) } else { (bi, bl) }
+                },
+            );
+        load[best] += cases[k].cost.cost;
+        if best == shard.index {
+            mine.push(k);
+        }
+    }
+    mine.sort_unstable();
+    mine
+}
+
+/// The `--list-cases` table.
+pub fn list_text(cases: &[Planned]) -> String {
+    use std::fmt::Write as _;
+    let w = cases.iter().map(|c| c.id.len()).max().unwrap_or(2).max(2);
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "{:<w$}  {:<14}  {:>8}  {:>6}  {:>10}",
+        "id", "scene", "N", "degree", "cost"
+    );
+    for c in cases {
+        let _ = writeln!(
+            t,
+            "{:<w$}  {:<14}  {:>8}  {:>6}  {:>10.3e}",
+            c.id,
+            c.scene.name,
+            c.cost.particles,
+            c.degree_label(),
+            c.cost.cost
+        );
+    }
+    let total: f64 = cases.iter().map(|c| c.cost.cost).sum();
+    let _ = writeln!(
+        t,
+        "{} cases, estimated {:.3e} neighbour evaluations in all (cost model: src/study/cost.rs)",
+        cases.len(),
+        total
+    );
+    t
+}
+
+/// What [`drive`] leaves to the study.
+pub enum Outcome<T> {
+    /// The mode is done (listed, ran a case or a share, wrote Slurm scripts):
+    /// the process ends with success.
+    Done,
+    /// Report on these results (plan order; `None` = not in the store, only
+    /// with `--report`); `missing` lists the ids of the absent ones.
+    Report {
+        /// One per planned case.
+        results: Vec<Option<T>>,
+        /// Ids of the cases the store does not hold.
+        missing: Vec<String>,
+    },
+}
+
+/// Runs `f(k)` for every `k` in `todo` on `jobs` threads (one at a time for
+/// `jobs = 1`); results by position. The first error wins; no new case starts
+/// after it.
+pub fn run_all<T: Send>(
+    todo: &[usize],
+    jobs: usize,
+    f: &(dyn Fn(usize) -> Result<T, String> + Sync),
+) -> Result<Vec<T>, String> {
+    if jobs <= 1 || todo.len() <= 1 {
+        return todo.iter().map(|&k| f(k)).collect();
+    }
+    let next = AtomicUsize::new(0);
+    let failed = std::sync::atomic::AtomicBool::new(false);
+    let out: Mutex<Vec<Option<Result<T, String>>>> =
+        Mutex::new((0..todo.len()).map(|_| None).collect());
+    std::thread::scope(|s| {
+        for _ in 0..jobs.min(todo.len()) {
+            s.spawn(|| {
+                loop {
+                    if failed.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    if i >= todo.len() {
+                        break;
+                    }
+                    let r = f(todo[i]);
+                    if r.is_err() {
+                        failed.store(true, Ordering::Relaxed);
+                    }
+                    if let Ok(mut o) = out.lock() {
+                        o[i] = Some(r);
+                    }
+                }
+            });
+        }
+    });
+    let out = out
+        .into_inner()
+        .map_err(|_| "a case thread panicked".to_string())?;
+    let mut v = Vec::with_capacity(todo.len());
+    for r in out {
+        match r {
+            Some(r) => v.push(r?),
+            None => {
+                return Err("a case was not run (an earlier case failed)".into());
+            }
+        }
+    }
+    Ok(v)
+}
+
+/// How a study's cases are looked up and computed.
+pub struct Work<'a, T> {
+    /// The study's command name (`ringleb`, `work-precision`, …).
+    pub study: &'a str,
+    /// The planned cases.
+    pub cases: &'a [Planned],
+    /// The shared options.
+    pub args: &'a SweepArgs,
+    /// `--fresh`: recompute the cases this process runs (the store is not cleared).
+    pub fresh: bool,
+    /// The stored result of case `k`, if the store holds it (never computes).
+    pub load: &'a (dyn Fn(usize) -> Result<Option<T>, String> + Sync),
+    /// Computes case `k` and stores it; the flag asks for a progress bar.
+    pub compute: &'a (dyn Fn(usize, bool) -> Result<T, String> + Sync),
+}
+
+/// Does what the shared options ask with a study's cases (module doc).
+pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Outcome<T>, String> {
+    let a = w.args;
+    a.check()?;
+    let n = w.cases.len();
+    if a.list_cases {
+        print!("{}", list_text(w.cases));
+        return Ok(Outcome::Done);
+    }
+    if a.slurm {
+        crate::study::slurm::write(w.study, w.cases, a)?;
+        return Ok(Outcome::Done);
+    }
+    let progress = a.jobs <= 1;
+    let get = |k: usize| -> Result<T, String> {
+        if !w.fresh {
+            if let Some(v) = (w.load)(k)? {
+                return Ok(v);
+            }
+        }
+        (w.compute)(k, progress)
+    };
+    if let Some(id) = &a.case {
+        let Some(k) = w.cases.iter().position(|c| &c.id == id) else {
+            return Err(format!(
+                "--case {id}: no such case in this sweep ({n} cases; `study {} --list-cases` with the same options lists their ids)",
+                w.study
+            ));
+        };
+        get(k)?;
+        eprintln!("case {id}: in the store");
+        return Ok(Outcome::Done);
+    }
+    if let Some(sh) = a.shard {
+        let mine = shard_of(w.cases, sh);
+        let est: f64 = mine.iter().map(|&k| w.cases[k].cost.cost).sum();
+        eprintln!(
+            "shard {}/{}: {} of {n} cases, estimated {est:.3e} neighbour evaluations",
+            sh.index,
+            sh.count,
+            mine.len()
+        );
+        run_all(&mine, a.jobs, &get)?;
+        return Ok(Outcome::Done);
+    }
+    let all: Vec<usize> = (0..n).collect();
+    if a.report {
+        let mut results = Vec::with_capacity(n);
+        let mut missing = Vec::new();
+        for k in all {
+            let r = (w.load)(k)?;
+            if r.is_none() {
+                missing.push(w.cases[k].id.clone());
+            }
+            results.push(r);
+        }
+        return Ok(Outcome::Report { results, missing });
+    }
+    let results = run_all(&all, a.jobs, &get)?;
+    Ok(Outcome::Report {
+        results: results.into_iter().map(Some).collect(),
+        missing: Vec::new(),
+    })
+}
+
+/// Says what `--report` could not find (stderr) and returns the markdown
+/// section the report appends (empty when nothing is missing).
+pub fn missing_note(study: &str, missing: &[String]) -> String {
+    if missing.is_empty() {
+        return String::new();
+    }
+    eprintln!(
+        "report: {} case(s) missing from the store (the report leaves them out):",
+        missing.len()
+    );
+    let mut m = format!(
+        "\n## Missing cases\n\nThe store did not hold these {} case(s) when the report was written (`--report`); the tables and figures leave them out. Compute one with `study {study} --case ID` (same options), or all with `study {study}`.\n\n",
+        missing.len()
+    );
+    for id in missing {
+        eprintln!("  {id}");
+        m.push_str(&format!("- `{id}`\n"));
+    }
+    m
+}
+
+/// A claim of a study, checked on its results.
+#[derive(Clone, Debug)]
+pub struct Claim {
+    /// What is claimed.
+    pub text: String,
+    /// Whether it holds (`None`: could not be checked).
+    pub holds: Option<bool>,
+}
+
+/// The first markdown table of `md` (header, separator and rows), with the
+/// heading above it, for the closing summary.
+pub fn first_table(md: &str) -> String {
+    let lines: Vec<&str> = md.lines().collect();
+    let Some(start) = lines.iter().position(|l| l.starts_with('|')) else {
+        return String::new();
+    };
+    let end = lines[start..]
+        .iter()
+        .position(|l| !l.starts_with('|'))
+        .map_or(lines.len(), |e| start + e);
+    let heading = lines[..start]
+        .iter()
+        .rev()
+        .find(|l| l.starts_with('#'))
+        .map(|h| format!("{h}\n\n"))
+        .unwrap_or_default();
+    format!("{heading}{}\n", lines[start..end].join("\n"))
+}
+
+/// Prints a study's closing summary to stdout: its main table and its claims,
+/// each with holds / does not hold.
+pub fn print_summary(table: &str, claims: &[Claim]) {
+    println!("{table}");
+    if claims.is_empty() {
+        println!("Claims: none checked by this study.");
+        return;
+    }
+    println!("Claims:");
+    for c in claims {
+        let v = match c.holds {
+            Some(true) => "holds",
+            Some(false) => "does not hold",
+            None => "not checked",
+        };
+        println!("- {}: {v}", c.text);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn planned(costs: &[f64]) -> Vec<Planned> {
+        let s = crate::study::named_scene("sod-t1", &[]).unwrap();
+        costs
+            .iter()
+            .enumerate()
+            .map(|(k, &c)| {
+                let mut p = Planned::new(&format!("c{k}"), s.clone(), false, "").unwrap();
+                p.cost.cost = c;
+                p
+            })
+            .collect()
+    }
+
+    #[test]
+    fn shards_cover_every_case_once_and_balance() {
+        let cases = planned(&[9.0, 1.0, 1.0, 4.0, 3.0, 3.0, 2.0, 5.0]);
+        for count in 1..=5 {
+            let mut seen = vec![0; cases.len()];
+            let mut loads = Vec::new();
+            for index in 0..count {
+                let mine = shard_of(&cases, Shard { index, count });
+                assert!(mine.windows(2).all(|w| w[0] < w[1]));
+                loads.push(mine.iter().map(|&k| cases[k].cost.cost).sum::<f64>());
+                for k in mine {
+                    seen[k] += 1;
+                }
+            }
+            assert!(seen.iter().all(|&s| s == 1), "{count}: {seen:?}");
+            if count == 2 {
+                // 28 in all: LPT splits it 14 / 14.
+                assert_eq!(loads, vec![14.0, 14.0]);
+            }
+        }
+        assert_eq!(
+            shard_of(&cases, Shard { index: 1, count: 3 }),
+            shard_of(&cases, Shard { index: 1, count: 3 })
+        );
+    }
+
+    #[test]
+    fn shard_syntax_is_checked() {
+        assert_eq!(parse_shard("1/4"), Ok(Shard { index: 1, count: 4 }));
+        for bad in ["4/4", "0/0", "1", "a/2", "1/b", "-1/2"] {
+            assert!(parse_shard(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn ids_follow_the_content_not_the_position() {
+        let a = crate::study::named_scene("sod-t1", &["particles.n=50".into()]).unwrap();
+        let b = crate::study::named_scene("sod-t1", &["particles.n=100".into()]).unwrap();
+        let pa = Planned::new("sod", a.clone(), false, "").unwrap();
+        let pb = Planned::new("sod", b, false, "").unwrap();
+        assert_ne!(pa.id, pb.id);
+        assert_eq!(pa.id, Planned::new("sod", a.clone(), false, "").unwrap().id);
+        assert_ne!(pa.id, Planned::new("sod", a.clone(), true, "").unwrap().id);
+        assert_ne!(
+            pa.id,
+            Planned::new("sod", a.clone(), false, "3").unwrap().id
+        );
+        let mut d = a.clone();
+        d.description = "edited".into();
+        assert_eq!(pa.id, Planned::new("sod", d, false, "").unwrap().id);
+        assert!(pa.id.starts_with("sod-") && pa.id.len() == 12, "{}", pa.id);
+    }
+
+    #[test]
+    fn jobs_give_the_same_results_in_plan_order() {
+        let todo: Vec<usize> = (0..17).collect();
+        let f = |k: usize| -> Result<usize, String> { Ok(k * k) };
+        let one = run_all(&todo, 1, &f).unwrap();
+        assert_eq!(run_all(&todo, 3, &f).unwrap(), one);
+        let g =
+            |k: usize| -> Result<usize, String> { if k == 5 { Err("five".into()) } else { Ok(k) } };
+        assert_eq!(run_all(&todo, 3, &g).unwrap_err(), "five");
+    }
+
+    #[test]
+    fn modes_exclude_each_other() {
+        let mut a = SweepArgs {
+            jobs: 1,
+            ..Default::default()
+        };
+        assert!(a.check().is_ok());
+        a.report = true;
+        a.list_cases = true;
+        assert!(a.check().unwrap_err().contains("--list-cases and --report"));
+        let b = SweepArgs::default();
+        assert!(b.check().unwrap_err().starts_with("--jobs"));
+    }
+
+    #[test]
+    fn first_table_takes_the_heading_and_rows() {
+        let md = "# T\n\ntext\n\n## Main\n\n| a | b |\n|---|---|\n| 1 | 2 |\n\nafter\n| x |\n";
+        assert_eq!(
+            first_table(md),
+            "## Main\n\n| a | b |\n|---|---|\n| 1 | 2 |\n"
+        );
+        assert_eq!(first_table("no table"), "");
+    }
+}
