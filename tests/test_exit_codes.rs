@@ -1,7 +1,8 @@
 //! Exit codes of `study run` (docs/scenes.md, "Exit codes"): 0 finished,
 //! 1 stopped on an inadmissible state, 2 bad input (the same code as clap's
-//! usage errors), 3 stopped at a step or time cap. Each case runs the built
-//! `study` binary on a small scene.
+//! usage errors), 3 stopped at a step or time cap, 130/143 interrupted by
+//! SIGINT/SIGTERM after writing a checkpoint (a rerun continues it, bitwise).
+//! Each case runs the built `study` binary on a small scene.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -158,4 +159,113 @@ fn help_exits_0() {
         assert_eq!(o.status.code(), Some(0), "{args:?}");
         assert!(String::from_utf8_lossy(&o.stdout).contains("Usage"));
     }
+}
+
+/// `study run SCENE --out DIR ARGS...` as a child whose output is captured.
+fn spawn_run(dir: &Path, args: &[&str]) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_study"))
+        .args(["run", "sod-t1", "--out", dir.to_str().unwrap()])
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn study")
+}
+
+/// Sends `signal` to a child once its first checkpoint is on disk (so it is in
+/// its time loop); returns the exit code and stderr.
+fn interrupt(dir: &Path, args: &[&str], signal: &str) -> (i32, String) {
+    let child = spawn_run(dir, args);
+    let start = std::time::Instant::now();
+    while !dir.join("checkpoint.bin").exists() {
+        assert!(start.elapsed().as_secs() < 120, "no checkpoint after 120 s");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let sent = Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(sent.success());
+    let o = child.wait_with_output().expect("wait");
+    (
+        o.status
+            .code()
+            .expect("an exit code, not death by the signal"),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// A long enough run (about 700 steps) with a checkpoint every 20 ms.
+const LONG: [&str; 6] = [
+    "--set",
+    "particles.n=400",
+    "--set",
+    "scheme.degree=3",
+    "--checkpoint-every",
+    "0.02",
+];
+
+#[test]
+fn sigint_writes_a_checkpoint_exits_130_and_a_rerun_continues_bitwise() {
+    let dir = out_dir("sigint");
+    let (code, err) = interrupt(&dir, &LONG, "-INT");
+    assert_eq!(code, 130, "{err}");
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("SIGINT: "))
+        .unwrap_or_else(|| panic!("no SIGINT line: {err}"));
+    assert!(
+        line.contains("stopped at step")
+            && line.contains("checkpoint written to")
+            && line.contains("checkpoint.bin")
+            && line.contains("to continue, run: "),
+        "{line}"
+    );
+    assert!(!dir.join("summary.json").exists());
+    // Rerunning the same command continues from the checkpoint...
+    let o = spawn_run(&dir, &LONG).wait_with_output().unwrap();
+    let err2 = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err2}");
+    assert!(
+        err2.contains("continuing from the checkpoint of step"),
+        "{err2}"
+    );
+    assert!(!dir.join("checkpoint.bin").exists(), "removed at the end");
+    // ...to the particles of an uninterrupted run.
+    let whole = out_dir("sigint-whole");
+    let o = spawn_run(&whole, &LONG).wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(0));
+    let a = std::fs::read(dir.join("particles.csv")).unwrap();
+    let b = std::fs::read(whole.join("particles.csv")).unwrap();
+    assert!(
+        a == b,
+        "continued particles differ from the uninterrupted run"
+    );
+    let steps = |d: &Path| {
+        let t = std::fs::read_to_string(d.join("summary.json")).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&t).unwrap();
+        (
+            v["summary"]["steps"].clone(),
+            v["summary"]["neighbour_evaluations"].clone(),
+            v["summary"]["mood"].clone(),
+        )
+    };
+    assert_eq!(steps(&dir), steps(&whole));
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&whole);
+}
+
+#[test]
+fn sigterm_writes_a_checkpoint_and_exits_143() {
+    let dir = out_dir("sigterm");
+    let (code, err) = interrupt(&dir, &LONG, "-TERM");
+    assert_eq!(code, 143, "{err}");
+    assert!(err.contains("SIGTERM: sod-t1 stopped at step"), "{err}");
+    assert!(dir.join("checkpoint.bin").exists());
+    // --resume continues it; without a checkpoint it is an input error.
+    let _ = std::fs::remove_dir_all(&dir);
+    let (code, _, err) = run("sod-t1", "resume-none", &["--resume"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--resume: no checkpoint"), "{err}");
 }

@@ -44,6 +44,7 @@ fn round_off_floor_ends_a_run_whose_threshold_is_unreachable() {
     let opts = RunOptions {
         progress: false,
         residual_log: Some(log.clone()),
+        ..Default::default()
     };
     let r = run(&scene, p0, &opts).unwrap();
     let s = r.summary.steady.unwrap();
@@ -127,6 +128,7 @@ fn residual_log_needs_a_steady_scene() {
     let opts = RunOptions {
         progress: false,
         residual_log: Some(std::env::temp_dir().join("sphmood-never-written.csv")),
+        ..Default::default()
     };
     let e = run(&s, p0, &opts).unwrap_err();
     assert!(

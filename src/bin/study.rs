@@ -10,10 +10,17 @@
 //! | 1 | failed: `run` stopped on an inadmissible state; `ringleb --gate` found a failed gate |
 //! | 2 | error: a bad command line (clap's usage errors use 2 too), scene, override or study file, or an I/O error; nothing was computed, or the outputs could not be written |
 //! | 3 | `run` stopped at a cap before finishing: `time.max_steps` before `t_end`, or a steady run's step or time cap before its steady state |
+//! | 130 | interrupted by SIGINT (Ctrl-C) during a run: the checkpoint of the current step was written and the line printed says how to continue (a second SIGINT exits at once without it) |
+//! | 143 | the same for SIGTERM |
+//!
+//! A run writes a checkpoint every `--checkpoint-every` seconds of wall time
+//! (default 120; 0: only on SIGINT/SIGTERM): `study run` into `--out`
+//! (`checkpoint.bin`), a study beside the case in its case store. Rerunning
+//! the same command continues from it, bitwise; it is removed when the run ends.
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use sphmood::study;
-use sphmood::study::run::RunOptions;
+use sphmood::study::run::{CheckpointFile, RunOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -26,6 +33,10 @@ struct Cli {
     /// Worker threads (default: all cores). Results do not depend on it.
     #[arg(long, global = true)]
     threads: Option<usize>,
+    /// Seconds of wall time between checkpoints of a run (default 120; 0: only
+    /// on SIGINT/SIGTERM). A rerun continues from the checkpoint, bitwise.
+    #[arg(long, global = true, value_name = "SECONDS")]
+    checkpoint_every: Option<f64>,
     #[command(subcommand)]
     cmd: Cmd,
 }
@@ -46,6 +57,14 @@ enum Cmd {
         /// Steady scenes: write the residual of every step (step,t,dt,residual) to this CSV file.
         #[arg(long, value_name = "FILE")]
         residual_log: Option<PathBuf>,
+        /// Continue from the checkpoint in --out, and fail if there is none for
+        /// this scene and code (without it, a usable checkpoint is continued too).
+        #[arg(long)]
+        resume: bool,
+        /// Testing: stop as on an interrupt after this many steps (checkpoint
+        /// written, exit 2).
+        #[arg(long, hide = true, value_name = "N")]
+        stop_after_steps: Option<u64>,
     },
     /// Sod shock tubes T1 and T2 (paper Figs. 6-8): reports/sod/.
     Sod {
@@ -103,13 +122,21 @@ fn main() -> ExitCode {
             return ExitCode::from(EXIT_ERROR);
         }
     }
+    if let Some(s) = cli.checkpoint_every {
+        if let Err(e) = study::run::set_checkpoint_interval(s) {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_ERROR);
+        }
+    }
     let result = match cli.cmd {
         Cmd::Run {
             scene,
             out,
             sets,
             residual_log,
-        } => run_one(&scene, &out, &sets, residual_log),
+            resume,
+            stop_after_steps,
+        } => run_one(&scene, &out, &sets, residual_log, resume, stop_after_steps),
         Cmd::Sod { fresh } => study::sod::run(fresh).map(|()| true).map_err(Stop::from),
         Cmd::Ringleb(args) => study::ringleb::run(&args).map_err(Stop::from),
         Cmd::Blast(args) => study::blast::run(&args).map(|()| true).map_err(Stop::from),
@@ -131,6 +158,9 @@ fn main() -> ExitCode {
         }
     }
 }
+
+/// File name of a `study run` checkpoint in its output directory.
+const CHECKPOINT: &str = "checkpoint.bin";
 
 /// Exit code of a finished run or study.
 const EXIT_FINISHED: u8 = 0;
@@ -163,14 +193,24 @@ fn run_one(
     out: &std::path::Path,
     sets: &[String],
     residual_log: Option<PathBuf>,
+    resume: bool,
+    stop_after_steps: Option<u64>,
 ) -> Result<bool, Stop> {
     let scene = study::named_scene(scene, sets)?;
+    let checkpoint = CheckpointFile {
+        require: resume,
+        stop_after: stop_after_steps,
+        ..CheckpointFile::new(out.join(CHECKPOINT), study::run_fingerprint(&scene)?)
+    };
     let opts = RunOptions {
         progress: true,
         residual_log,
+        checkpoint: Some(checkpoint.clone()),
+        ..Default::default()
     };
     let case = study::run_case(&scene, &opts)?;
     let files = study::write_run_dir(out, &scene, &case)?;
+    checkpoint.remove()?;
     let s = &case.summary;
     eprintln!(
         "{}: {} particles, {} steps to t = {:.6}, {:.2} s wall, {} neighbour evaluations",

@@ -78,6 +78,7 @@
 //! the run cleanly with `summary.failure` naming the step, stage, time, particle
 //! and state; the last accepted particles are returned (as in [`crate::study::run`]).
 
+use crate::solver::checkpoint::{self, Record};
 use crate::solver::kernel::{CubicSpline, Kernel};
 use crate::solver::neighbors::PairList;
 use crate::solver::particles::{Particles, Work};
@@ -675,6 +676,35 @@ impl<const D: usize> Scheme<D> for AvSph<D> {
 
     fn supports_steady(&self) -> bool {
         false
+    }
+
+    /// Positions, velocities, internal energies, densities and the work
+    /// counters (the smoothing lengths and first-stage rates are recomputed by
+    /// every step's [`Scheme::time_step`]).
+    fn save(&self, y: &State<D>, rec: &mut Record) -> Result<(), String> {
+        rec.put_text("scheme.name", "av-sph");
+        rec.put_f64("scheme.pos", checkpoint::flat_vects(&y.pos));
+        rec.put_f64("scheme.vel", checkpoint::flat_vects(&y.vel));
+        rec.put_f64("scheme.e", y.e.clone());
+        rec.put_f64("scheme.rho", y.rho.clone());
+        checkpoint::put_work(rec, "scheme.work", &self.work);
+        Ok(())
+    }
+
+    fn restore(&mut self, rec: &Record) -> Result<State<D>, String> {
+        let name = rec.text("scheme.name")?;
+        if name != "av-sph" {
+            return Err(format!("written by scheme `{name}`, this run is av-sph"));
+        }
+        let n = self.mass.len();
+        let y = State {
+            pos: checkpoint::vects(rec, "scheme.pos", n)?,
+            vel: checkpoint::vects(rec, "scheme.vel", n)?,
+            e: rec.f64s_len("scheme.e", n)?.to_vec(),
+            rho: rec.f64s_len("scheme.rho", n)?.to_vec(),
+        };
+        self.work = checkpoint::work(rec, "scheme.work")?;
+        Ok(y)
     }
 }
 

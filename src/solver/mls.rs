@@ -491,6 +491,36 @@ pub struct MlsOperator<const D: usize> {
 }
 
 impl<const D: usize> MlsOperator<D> {
+    /// The operator as words for a checkpoint: `[d, n, m, h, rcond, weights…]`
+    /// (the integers are exact in an `f64`).
+    pub fn to_f64s(&self) -> Vec<f64> {
+        let mut v = vec![
+            self.degree as f64,
+            self.n as f64,
+            self.m as f64,
+            self.h,
+            self.rcond,
+        ];
+        v.extend_from_slice(&self.weights);
+        v
+    }
+
+    /// The operator written by [`MlsOperator::to_f64s`] (`None` if the words
+    /// do not describe one of dimension `D`).
+    pub fn from_f64s(v: &[f64]) -> Option<Self> {
+        let int = |x: f64| (x >= 0.0 && x.fract() == 0.0 && x < 1e9).then_some(x as usize);
+        let (degree, n, m) = (int(*v.first()?)?, int(*v.get(1)?)?, int(*v.get(2)?)?);
+        let weights = v.get(5..)?.to_vec();
+        (m == basis_len(D, degree) && weights.len() == m * n).then(|| Self {
+            degree,
+            n,
+            m,
+            h: v[3],
+            rcond: v[4],
+            weights,
+        })
+    }
+
     /// Polynomial degree `d` of the fit.
     pub fn degree(&self) -> usize {
         self.degree

@@ -17,6 +17,7 @@
 //! d r_i/dt      =   w_i                                    (eq. 5)
 //! ```
 
+use crate::solver::checkpoint::{self, Record};
 use crate::solver::exec;
 use crate::solver::flux::NumericalFlux;
 use crate::solver::kernel::{CubicSpline, Kernel};
@@ -80,6 +81,8 @@ pub struct SphAle<const D: usize> {
     pub cascade: Vec<usize>,
     mls: MlsSettings,
     cached: Option<Geometry<D>>,
+    /// Positions and volumes the cached geometry was built from (for a checkpoint).
+    cache_source: Option<(Vec<Vect<D>>, Vec<f64>)>,
     /// Work done so far.
     pub work: Work,
     /// Wall time per phase so far.
@@ -121,6 +124,7 @@ impl<const D: usize> SphAle<D> {
             motion,
             mls,
             cached: None,
+            cache_source: None,
             work: Work::default(),
             phases: Phases::default(),
         })
@@ -274,6 +278,10 @@ impl<const D: usize> SphAle<D> {
     pub fn start_stage(&mut self, p: &Particles<D>) -> StageStart<D> {
         let geom = match (self.motion, self.cached.take()) {
             (Motion::Eulerian, Some(g)) => g,
+            (Motion::Eulerian, None) => {
+                self.cache_source = Some((p.pos.clone(), p.vol.clone()));
+                self.build_geometry(p)
+            }
             _ => self.build_geometry(p),
         };
         let mut clock = Lap::start();
@@ -347,6 +355,74 @@ impl<const D: usize> SphAle<D> {
         if self.motion == Motion::Eulerian {
             self.cached = Some(s.geom);
         }
+    }
+
+    /// Writes the geometry cache of fixed (Eulerian) particles into `rec`, if
+    /// there is one: the positions and volumes it was built from (the stage
+    /// states drift from them by round-off in the SSP-RK3 combinations, so
+    /// the current particles would not give the same geometry) and the MLS
+    /// operators fitted lazily since (from the positions of their stage), so
+    /// that a continued run neither fits nor counts them again.
+    pub fn save_cache(&self, rec: &mut Record) {
+        let (Some(g), Some((pos, vol))) = (&self.cached, &self.cache_source) else {
+            return;
+        };
+        rec.put_f64("scheme.cache.pos", checkpoint::flat_vects(pos));
+        rec.put_f64("scheme.cache.vol", vol.clone());
+        let mut index = Vec::new();
+        let mut words = Vec::new();
+        for (i, ops) in g.ops.iter().enumerate() {
+            for (k, op) in ops.iter().enumerate() {
+                if let Some(op) = op.as_ref().filter(|_| k != g.cap[i]) {
+                    let w = op.to_f64s();
+                    index.extend([i as u64, k as u64, w.len() as u64]);
+                    words.extend(w);
+                }
+            }
+        }
+        rec.put_u64("scheme.cache.lazy_index", index);
+        rec.put_f64("scheme.cache.lazy_ops", words);
+    }
+
+    /// Rebuilds the geometry cache saved by [`SphAle::save_cache`] (nothing
+    /// if none was saved) for the particles `p` of a continued run. The work
+    /// counters are left as they were: the uninterrupted run did this work once.
+    pub fn restore_cache(&mut self, rec: &Record, p: &Particles<D>) -> Result<(), String> {
+        let Ok(vol) = rec.f64s("scheme.cache.vol") else {
+            return Ok(());
+        };
+        if self.motion != Motion::Eulerian || vol.len() != p.len() {
+            return Err(
+                "scheme.cache: a geometry cache exists only for fixed (eulerian) particles, one entry per particle"
+                    .into(),
+            );
+        }
+        let src = Particles {
+            pos: checkpoint::vects(rec, "scheme.cache.pos", vol.len())?,
+            vol: vol.to_vec(),
+            q: p.q.clone(),
+            fixed: p.fixed.clone(),
+        };
+        let work = self.work;
+        let mut g = self.build_geometry(&src);
+        let index = rec.u64s("scheme.cache.lazy_index")?;
+        let mut words = rec.f64s("scheme.cache.lazy_ops")?;
+        for e in index.chunks_exact(3) {
+            let (i, k, len) = (e[0] as usize, e[1] as usize, e[2] as usize);
+            let op = words
+                .get(..len)
+                .and_then(MlsOperator::<D>::from_f64s)
+                .filter(|_| i < g.ops.len() && k < g.ops[i].len())
+                .ok_or_else(|| {
+                    format!("scheme.cache: damaged operator of particle {i}, degree {k}")
+                })?;
+            g.ops[i][k] = Some(op);
+            words = &words[len..];
+        }
+        self.cached = Some(g);
+        self.cache_source = Some((src.pos, src.vol));
+        self.work = work;
+        Ok(())
     }
 
     /// The initial degree map: `min(d_max, cap_i)`.

@@ -17,12 +17,14 @@
 //! the step, stage, time, particle and state, the last accepted state is kept,
 //! and the summary records it (no NaN is ever written as a result).
 
+use crate::solver::checkpoint::{self, Record};
 use crate::solver::mood::detectors::MoodStats;
 use crate::solver::particles::{Particles, Phases, Work};
 use crate::solver::physics::{Cons, IdealGas};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 /// A scheme the time loop can drive: a state, a stable time step, a
 /// forward-Euler stage candidate and the convex combination of SSP-RK3.
@@ -84,6 +86,21 @@ pub trait Scheme<const D: usize> {
     /// Whether the scheme supports a steady-state rule.
     fn supports_steady(&self) -> bool {
         true
+    }
+
+    /// Writes into `rec` (names under `scheme.`) everything the scheme carries
+    /// from one step to the next besides what the time loop keeps: the state
+    /// `y`, the work counters, MOOD statistics and whatever cache would count
+    /// work again if it were rebuilt, so that [`Scheme::restore`] continues
+    /// bitwise (results and counts). Default: no checkpoints.
+    fn save(&self, _y: &Self::State, _rec: &mut Record) -> Result<(), String> {
+        Err("this scheme does not write checkpoints".into())
+    }
+
+    /// The state saved by [`Scheme::save`], with the scheme's carried counters
+    /// and caches restored (the scheme was built for the same scene).
+    fn restore(&mut self, _rec: &Record) -> Result<Self::State, String> {
+        Err("this scheme does not read checkpoints".into())
     }
 }
 
@@ -444,84 +461,274 @@ pub struct StepReport {
     pub residual: Option<f64>,
 }
 
+/// What the time loop carries from one step to the next (the scheme's own
+/// state apart): the part of a checkpoint under `loop.`.
+struct LoopState<const D: usize> {
+    /// Totals of the initial state (for the drift).
+    totals0: Cons<D>,
+    /// Initial volumes (for `time.volume_floor`).
+    vol0: Vec<f64>,
+    /// Particles by initial position (for `time.order_check`).
+    order: Vec<usize>,
+    /// The first step's size (for `time.dt_floor`).
+    dt_first: Option<f64>,
+    /// The summary so far (steps, `dt` range, smallest states, counts).
+    summary: RunSummary,
+    /// Time reached.
+    t: f64,
+    /// Steady runs: the residuals so far.
+    steady: Option<SteadyInfo>,
+    /// Wall time of the earlier pieces of a continued run.
+    wall_before: f64,
+}
+
+impl<const D: usize> LoopState<D> {
+    fn initial<S: Scheme<D>>(scheme: &S, y: &S::State, time: &TimeSpec) -> Self {
+        let totals0 = scheme.particles(y).totals();
+        let (vol0, order) = {
+            let p = scheme.particles(y);
+            let mut order: Vec<usize> = if D == 1 && time.order_check && scheme.keeps_order() {
+                (0..p.len()).collect()
+            } else {
+                Vec::new()
+            };
+            order.sort_by(|&a, &b| p.pos[a][0].total_cmp(&p.pos[b][0]));
+            (p.vol.clone(), order)
+        };
+        let (particles, ghosts) = scheme.counts(y);
+        let mut summary = RunSummary {
+            particles,
+            ghosts,
+            dt_min: f64::INFINITY,
+            ..Default::default()
+        };
+        (summary.min_rho, summary.min_p) = scheme.min_states(y);
+        Self {
+            totals0,
+            vol0,
+            order,
+            dt_first: None,
+            summary,
+            t: 0.0,
+            steady: time.steady.as_ref().map(|_| SteadyInfo {
+                residual: f64::INFINITY,
+                ..Default::default()
+            }),
+            wall_before: 0.0,
+        }
+    }
+
+    fn save(&self, rec: &mut Record, wall: f64) {
+        let s = &self.summary;
+        rec.put_u64("loop.dimension", vec![D as u64]);
+        rec.put_u64("loop.step", vec![s.steps]);
+        rec.put_u64("loop.counts", vec![s.particles as u64, s.ghosts as u64]);
+        rec.put_f64("loop.t", vec![self.t]);
+        rec.put_f64("loop.dt_first", self.dt_first.into_iter().collect());
+        rec.put_f64("loop.range", vec![s.dt_min, s.dt_max, s.min_rho, s.min_p]);
+        rec.put_f64("loop.wall_s", vec![wall]);
+        rec.put_f64("loop.totals0", checkpoint::flat_cons(&[self.totals0]));
+        rec.put_f64("loop.vol0", self.vol0.clone());
+        rec.put_u64("loop.order", self.order.iter().map(|&i| i as u64).collect());
+        if let Some(st) = &self.steady {
+            rec.put_f64("loop.residuals", vec![st.residual, st.initial_residual]);
+        }
+    }
+
+    fn load(rec: &Record, time: &TimeSpec) -> Result<Self, String> {
+        let dim = rec.u64("loop.dimension")?;
+        if dim != D as u64 {
+            return Err(format!("written for {dim}D particles, this run is {D}D"));
+        }
+        let counts = rec.u64s_len("loop.counts", 2)?;
+        let range = rec.f64s_len("loop.range", 4)?;
+        let dt_first = rec.f64s("loop.dt_first")?;
+        let vol0 = rec.f64s("loop.vol0")?.to_vec();
+        let order: Vec<usize> = rec
+            .u64s("loop.order")?
+            .iter()
+            .map(|&i| i as usize)
+            .collect();
+        if order.iter().any(|&i| i >= vol0.len()) {
+            return Err("loop.order names a particle that does not exist".into());
+        }
+        let steady = match (&time.steady, rec.f64s_len("loop.residuals", 2)) {
+            (None, _) => None,
+            (Some(_), Ok(r)) => Some(SteadyInfo {
+                residual: r[0],
+                initial_residual: r[1],
+                ..Default::default()
+            }),
+            (Some(_), Err(e)) => return Err(format!("{e} (the scene is steady)")),
+        };
+        Ok(Self {
+            totals0: checkpoint::cons::<D>(rec, "loop.totals0", 1)?[0],
+            vol0,
+            order,
+            dt_first: dt_first.first().copied(),
+            summary: RunSummary {
+                particles: counts[0] as usize,
+                ghosts: counts[1] as usize,
+                steps: rec.u64("loop.step")?,
+                dt_min: range[0],
+                dt_max: range[1],
+                min_rho: range[2],
+                min_p: range[3],
+                ..Default::default()
+            },
+            t: rec.f64("loop.t")?,
+            steady,
+            wall_before: rec.f64("loop.wall_s")?,
+        })
+    }
+}
+
 /// Runs `scheme` from `y` under the stopping rule `time` with the gas `gas`
 /// (for the steady residual's entropy): SSP-RK3 steps of the scheme's stable
 /// size, the last one landing on `t_end`. `observe` sees every accepted step;
 /// its error ends the run with that error (e.g. a log that cannot be written).
 pub fn integrate<const D: usize, S: Scheme<D>>(
     scheme: &mut S,
-    mut y: S::State,
+    y: S::State,
     gas: &IdealGas,
     time: &TimeSpec,
     observe: &mut dyn FnMut(&StepReport) -> Result<(), String>,
 ) -> Result<RunResult<D>, String> {
+    let mut none = |_: Record| Ok(());
+    match integrate_with(scheme, y, gas, time, observe, Checkpointing::off(&mut none))? {
+        Outcome::Finished(r) => Ok(r),
+        Outcome::Stopped { step, .. } => Err(format!(
+            "step {step}: stopped without a stop request (internal error)"
+        )),
+    }
+}
+
+/// Checkpoints of a run ([`integrate_with`]): where they go, how often, and
+/// when to stop.
+pub struct Checkpointing<'a> {
+    /// Continue from this checkpoint instead of from the initial state (the
+    /// caller makes sure it was written for the same scene and code).
+    pub resume: Option<&'a Record>,
+    /// Write a checkpoint when this much wall time has passed since the start
+    /// or the last checkpoint (checked once per step; `None`: only on a stop).
+    pub every: Option<Duration>,
+    /// A stop request (set by a signal handler): at the end of the current
+    /// step, write a checkpoint and return [`Outcome::Stopped`].
+    pub stop: Option<&'a AtomicBool>,
+    /// Stop as on a request after this many steps (for tests of the continuation).
+    pub stop_after: Option<u64>,
+    /// Receives every checkpoint (e.g. writes it to a file); its error ends
+    /// the run with that error.
+    pub write: &'a mut dyn FnMut(Record) -> Result<(), String>,
+}
+
+impl<'a> Checkpointing<'a> {
+    /// No checkpoints, no stop requests.
+    pub fn off(write: &'a mut dyn FnMut(Record) -> Result<(), String>) -> Self {
+        Self {
+            resume: None,
+            every: None,
+            stop: None,
+            stop_after: None,
+            write,
+        }
+    }
+}
+
+/// How [`integrate_with`] ended.
+#[derive(Clone, Debug)]
+pub enum Outcome<const D: usize> {
+    /// The run ended by its own rule (final time, steady state, cap or failure).
+    Finished(RunResult<D>),
+    /// A stop was requested; the checkpoint of the end of step `step` (time
+    /// `t`) was written.
+    Stopped {
+        /// Steps taken.
+        step: u64,
+        /// Time reached.
+        t: f64,
+    },
+}
+
+/// As [`integrate`], with checkpoints: continues from `ck.resume` if given,
+/// writes a checkpoint through `ck.write` every `ck.every` of wall time, and
+/// on a stop request writes one at the end of the current step and returns
+/// [`Outcome::Stopped`]. A run continued from the checkpoint of step `n`
+/// takes bitwise the steps the uninterrupted run takes after step `n`: its
+/// particles and its summary's counts (steps, work, MOOD statistics, `dt`
+/// range, residuals) are those of the uninterrupted run; only wall times
+/// (`wall_s` adds up the pieces, `phases` do not count the interrupted
+/// stages and include rebuilding caches) differ.
+pub fn integrate_with<const D: usize, S: Scheme<D>>(
+    scheme: &mut S,
+    mut y: S::State,
+    gas: &IdealGas,
+    time: &TimeSpec,
+    observe: &mut dyn FnMut(&StepReport) -> Result<(), String>,
+    ck: Checkpointing<'_>,
+) -> Result<Outcome<D>, String> {
     if time.steady.is_some() && !scheme.supports_steady() {
         return Err(
             "time.steady: this scheme runs transient problems only (no steady-state rule)".into(),
         );
     }
-    let totals0 = scheme.particles(&y).totals();
-    let (vol0, order) = {
-        let p = scheme.particles(&y);
-        let mut order: Vec<usize> = if D == 1 && time.order_check && scheme.keeps_order() {
-            (0..p.len()).collect()
-        } else {
-            Vec::new()
-        };
-        order.sort_by(|&a, &b| p.pos[a][0].total_cmp(&p.pos[b][0]));
-        (p.vol.clone(), order)
-    };
-    let mut dt_first: Option<f64> = None;
-    let (particles, ghosts) = scheme.counts(&y);
-    let mut summary = RunSummary {
-        particles,
-        ghosts,
-        dt_min: f64::INFINITY,
-        ..Default::default()
-    };
-    (summary.min_rho, summary.min_p) = scheme.min_states(&y);
     let t_end = time.t_end;
     let start = Instant::now();
-    let mut t = 0.0;
-    let mut steady = time.steady.as_ref().map(|_| SteadyInfo {
-        residual: f64::INFINITY,
-        ..Default::default()
-    });
-    while t < t_end {
-        if summary.steps as usize >= time.max_steps {
-            if let Some(s) = steady.as_mut() {
+    let mut loop_state = match ck.resume {
+        None => LoopState::initial(scheme, &y, time),
+        Some(rec) => {
+            let l = LoopState::<D>::load(rec, time).map_err(|e| format!("checkpoint: {e}"))?;
+            y = scheme
+                .restore(rec)
+                .map_err(|e| format!("checkpoint: {e}"))?;
+            let n = scheme.particles(&y).len();
+            if l.vol0.len() != n {
+                return Err(format!(
+                    "checkpoint: {} initial volumes for {n} particles",
+                    l.vol0.len()
+                ));
+            }
+            l
+        }
+    };
+    let mut last_checkpoint = start;
+    let st = &mut loop_state;
+    while st.t < t_end {
+        let t = st.t;
+        if st.summary.steps as usize >= time.max_steps {
+            if let Some(s) = st.steady.as_mut() {
                 s.hit_cap = true;
             } else {
-                summary.hit_step_cap = true;
+                st.summary.hit_step_cap = true;
             }
             break;
         }
-        let step = summary.steps + 1;
+        let step = st.summary.steps + 1;
         let mut dt = match scheme.time_step(&y) {
             Ok(dt) => dt,
             Err(e) => {
-                summary.failure = Some(format!("step {step}, stage 1, t = {t:.6e}: {e}"));
+                st.summary.failure = Some(format!("step {step}, stage 1, t = {t:.6e}: {e}"));
                 break;
             }
         };
         if !(dt.is_finite() && dt > 0.0) {
-            summary.failure = Some(format!(
+            st.summary.failure = Some(format!(
                 "step {step}: t = {t:.6e}: time step is {dt:e} (non-finite or non-positive)"
             ));
             break;
         }
-        let dt0 = *dt_first.get_or_insert(dt);
+        let dt0 = *st.dt_first.get_or_insert(dt);
         if dt < time.dt_floor * dt0 {
             let p = scheme.particles(&y);
             let who = step_limiter(gas, &p)
                 .map(|i| {
                     format!(
                         "; the step is limited by {}",
-                        describe(gas, &p, i, Some(vol0[i]))
+                        describe(gas, &p, i, Some(st.vol0[i]))
                     )
                 })
                 .unwrap_or_default();
-            summary.failure = Some(format!(
+            st.summary.failure = Some(format!(
                 "step {step}, t = {t:.6e}: time step collapsed: dt = {dt:.3e} fell below time.dt_floor = {:e} of the first step's {dt0:.3e}{who}",
                 time.dt_floor
             ));
@@ -529,28 +736,28 @@ pub fn integrate<const D: usize, S: Scheme<D>>(
         }
         // Land exactly on t_end; avoid a sliver step just before it.
         let dt_cfl = dt;
-        if t + dt >= t_end || t + 1.000001 * dt >= t_end {
-            dt = t_end - t;
+        if st.t + dt >= t_end || st.t + 1.000001 * dt >= t_end {
+            dt = t_end - st.t;
         }
         let next = match ssp_rk3_step(scheme, &y, dt) {
             Ok(next) => next,
             Err((at, e)) => {
-                summary.failure = Some(format!(
+                st.summary.failure = Some(format!(
                     "step {step}, {at}, t = {t:.6e}, dt = {dt:.3e}: {e}"
                 ));
                 break;
             }
         };
-        if let Err(e) = stall_check(time, gas, &scheme.particles(&next), &vol0, &order) {
+        if let Err(e) = stall_check(time, gas, &scheme.particles(&next), &st.vol0, &st.order) {
             // The last accepted state stays `y`; the message describes the
             // rejected step's particles.
-            summary.failure = Some(format!(
+            st.summary.failure = Some(format!(
                 "step {step}, end of step, t = {t:.6e}, dt = {dt:.3e}: {e}"
             ));
             break;
         }
         let mut residual = None;
-        if let (Some(s), Some(rule)) = (steady.as_mut(), time.steady.as_ref()) {
+        if let (Some(s), Some(rule)) = (st.steady.as_mut(), time.steady.as_ref()) {
             let (p0, p1) = (scheme.particles(&y), scheme.particles(&next));
             let phi = |u: &Cons<D>| match rule.variable {
                 ResidualVar::Density => u.rho,
@@ -565,7 +772,7 @@ pub fn integrate<const D: usize, S: Scheme<D>>(
                 .fold(0.0, f64::max);
             s.residual = res;
             residual = Some(res);
-            if summary.steps == 0 {
+            if st.summary.steps == 0 {
                 s.initial_residual = res;
             }
             let threshold = if rule.relative {
@@ -573,7 +780,7 @@ pub fn integrate<const D: usize, S: Scheme<D>>(
             } else {
                 rule.tol
             };
-            if summary.steps as usize >= rule.min_steps {
+            if st.summary.steps as usize >= rule.min_steps {
                 if res < threshold {
                     s.converged = true;
                 } else if dt == dt_cfl && res * dt < rule.floor_ulps * f64::EPSILON {
@@ -584,15 +791,15 @@ pub fn integrate<const D: usize, S: Scheme<D>>(
                 }
             }
         }
-        let t_step = t + dt;
+        let t_step = st.t + dt;
         y = next;
-        t = if dt == t_end - t { t_end } else { t_step };
-        summary.steps += 1;
-        summary.dt_min = summary.dt_min.min(dt);
-        summary.dt_max = summary.dt_max.max(dt);
+        st.t = if dt == t_end - st.t { t_end } else { t_step };
+        st.summary.steps += 1;
+        st.summary.dt_min = st.summary.dt_min.min(dt);
+        st.summary.dt_max = st.summary.dt_max.max(dt);
         let (r, pr) = scheme.min_states(&y);
-        summary.min_rho = summary.min_rho.min(r);
-        summary.min_p = summary.min_p.min(pr);
+        st.summary.min_rho = st.summary.min_rho.min(r);
+        st.summary.min_p = st.summary.min_p.min(pr);
         observe(&StepReport {
             step,
             t: t_step,
@@ -600,28 +807,53 @@ pub fn integrate<const D: usize, S: Scheme<D>>(
             t_end,
             residual,
         })?;
-        if steady.is_some_and(|s| s.converged) {
+        if st.steady.is_some_and(|s| s.converged) {
             break;
         }
+        // One clock read per step, and only when checkpoints are timed.
+        let stop = ck.stop.is_some_and(|f| f.load(Ordering::Relaxed))
+            || ck.stop_after.is_some_and(|n| st.summary.steps >= n);
+        let due = stop
+            || ck
+                .every
+                .is_some_and(|every| last_checkpoint.elapsed() >= every);
+        if due && st.t < t_end {
+            let mut rec = Record::default();
+            st.save(&mut rec, st.wall_before + start.elapsed().as_secs_f64());
+            scheme
+                .save(&y, &mut rec)
+                .map_err(|e| format!("checkpoint: {e}"))?;
+            (ck.write)(rec)?;
+            if stop {
+                return Ok(Outcome::Stopped {
+                    step: st.summary.steps,
+                    t: st.t,
+                });
+            }
+            last_checkpoint = Instant::now();
+        }
     }
-    if let Some(s) = steady.as_mut() {
-        if !s.converged && summary.failure.is_none() {
+    if let Some(s) = st.steady.as_mut() {
+        if !s.converged && st.summary.failure.is_none() {
             s.hit_cap = true;
         }
     }
-    summary.wall_s = start.elapsed().as_secs_f64();
-    summary.t_final = t;
-    if summary.steps == 0 {
-        summary.dt_min = 0.0;
+    st.summary.wall_s = st.wall_before + start.elapsed().as_secs_f64();
+    st.summary.t_final = st.t;
+    if st.summary.steps == 0 {
+        st.summary.dt_min = 0.0;
     }
     let particles = scheme.particles(&y).into_owned();
-    summary.work = scheme.work();
-    summary.neighbour_evaluations = summary.work.neighbour_evaluations();
-    summary.phases = scheme.phases();
-    summary.drift = Drift::between(&totals0, &particles.totals());
-    summary.mood = scheme.mood_stats();
-    summary.steady = steady;
-    Ok(RunResult { particles, summary })
+    st.summary.work = scheme.work();
+    st.summary.neighbour_evaluations = st.summary.work.neighbour_evaluations();
+    st.summary.phases = scheme.phases();
+    st.summary.drift = Drift::between(&st.totals0, &particles.totals());
+    st.summary.mood = scheme.mood_stats();
+    st.summary.steady = st.steady;
+    Ok(Outcome::Finished(RunResult {
+        particles,
+        summary: std::mem::take(&mut st.summary),
+    }))
 }
 
 #[cfg(test)]

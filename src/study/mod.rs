@@ -304,6 +304,12 @@ fn case_fingerprint(scene: &Scene, code: &str, keep_profile: bool) -> Result<Str
     Ok(crate::study::store::fingerprint(&[&scene_json, code, tag]))
 }
 
+/// Fingerprint of a scene as run by this code (the scene and the solver
+/// hash): the key of a `study run` checkpoint.
+pub fn run_fingerprint(scene: &Scene) -> Result<String, String> {
+    case_fingerprint(scene, code_hash(scene), false)
+}
+
 fn code_hash(scene: &Scene) -> &'static str {
     if scene.scheme.name == crate::scene::SchemeName::AvSph {
         AV_HASH
@@ -452,10 +458,14 @@ pub fn cached_case_from(
     }
     let fp = case_fingerprint(scene, code_hash(scene), keep_profile)?;
     eprintln!("  {id}: running");
+    // A checkpoint beside the case, keyed by its fingerprint, continued by a
+    // rerun and removed once the case is stored.
+    let checkpoint = crate::study::run::CheckpointFile::new(store.checkpoint_path(id), fp.clone());
     let out = run_case(
         scene,
         &RunOptions {
             progress: true,
+            checkpoint: Some(checkpoint.clone()),
             ..Default::default()
         },
     )?;
@@ -483,6 +493,7 @@ pub fn cached_case_from(
         &case_about(scene, code_hash(scene), keep_profile)?,
         &c,
     )?;
+    checkpoint.remove()?;
     Ok((c, false))
 }
 

@@ -134,6 +134,12 @@ impl CaseStore {
         self.dir.join(file_name_for(case_id))
     }
 
+    /// Path of the checkpoint of the running case `case_id`: beside its entry,
+    /// `<entry stem>.checkpoint` (not a case file: readers and listings skip it).
+    pub fn checkpoint_path(&self, case_id: &str) -> PathBuf {
+        self.path_for(case_id).with_extension("checkpoint")
+    }
+
     /// The stored result of `case_id`, classified: hit (same fingerprint),
     /// missing, stale (other fingerprint) or corrupt (unreadable, not valid
     /// JSON, not a store entry, another case's entry, or a value that does not
@@ -286,7 +292,7 @@ impl CaseStore {
         Ok(())
     }
 
-    /// Remove every stored case and any leftover temporary file (for a
+    /// Remove every stored case, checkpoint and leftover temporary file (for a
     /// `--fresh` rerun); other files in the directory are left alone.
     /// Returns the number of files removed.
     ///
@@ -302,7 +308,9 @@ impl CaseStore {
             })?;
             let name = entry.file_name();
             let Some(name) = name.to_str() else { continue };
-            if (is_case_file(name) || name.starts_with(TEMP_PREFIX))
+            if (is_case_file(name)
+                || name.starts_with(TEMP_PREFIX)
+                || name.ends_with(".checkpoint"))
                 && entry.file_type().is_ok_and(|t| t.is_file())
             {
                 fs::remove_file(entry.path()).map_err(|e| {

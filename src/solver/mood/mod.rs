@@ -10,6 +10,7 @@
 //! candidate that is still not physically admissible is a run failure, reported,
 //! never hidden.
 
+use crate::solver::checkpoint::{self, Record};
 use crate::solver::exec;
 use crate::solver::mood::detectors::{Candidate, MoodLoop, MoodStats, Outcome, admissible};
 use crate::solver::particles::{Lap, Motion, Particles, Phases, Work};
@@ -323,5 +324,30 @@ impl<const D: usize> Scheme<D> for SphAleMood<D> {
 
     fn mood_stats(&self) -> MoodStats {
         self.stats.clone()
+    }
+
+    /// The particles, work counters, MOOD statistics, phase timers and (fixed
+    /// particles) the geometry cache ([`SphAle::save_cache`]).
+    fn save(&self, y: &Particles<D>, rec: &mut Record) -> Result<(), String> {
+        rec.put_text("scheme.name", "sph-ale");
+        checkpoint::put_particles(rec, "scheme.particles", y);
+        checkpoint::put_work(rec, "scheme.work", &self.op.work);
+        rec.put_json("scheme.mood", &self.stats)?;
+        rec.put_json("scheme.phases", &self.op.phases)?;
+        self.op.save_cache(rec);
+        Ok(())
+    }
+
+    fn restore(&mut self, rec: &Record) -> Result<Particles<D>, String> {
+        let name = rec.text("scheme.name")?;
+        if name != "sph-ale" {
+            return Err(format!("written by scheme `{name}`, this run is sph-ale"));
+        }
+        let p = checkpoint::particles::<D>(rec, "scheme.particles")?;
+        self.op.phases = rec.json("scheme.phases")?;
+        self.op.restore_cache(rec, &p)?;
+        self.op.work = checkpoint::work(rec, "scheme.work")?;
+        self.stats = rec.json("scheme.mood")?;
+        Ok(p)
     }
 }
