@@ -2,7 +2,7 @@
 //! from the last accepted particles stored in a case file and reports, for a few
 //! CFL numbers, the smallest pressure after one forward-Euler stage and one
 //! SSP-RK3 step. Usage:
-//! `cargo run --release --example blast_failure -- reports/blast-dmp-rho/cases/<case>.json`
+//! `cargo run --release --example blast_failure -- target/sphmood-store/blast/<case>.json`
 //! (the known failure: BWP1 random cubic with the paper's density-only DMP).
 
 use sphmood::solver::mood::detectors::{DmpVar, MoodStats};

@@ -1,7 +1,10 @@
 //! The cost model of `src/study/cost.rs` against measured work: a few small runs
-//! of different scenes, sizes and degrees; the estimates must order them as their
-//! measured neighbour evaluations do (where those differ by more than 30 %), and
-//! stay within a factor 3 of them.
+//! of different scenes, sizes, motions and degrees; the estimates must order them
+//! as their measured neighbour evaluations do (where those differ by more than
+//! 30 %), and stay within a factor 3 of them. The Sod T1 runs at N = 50 and 100
+//! calibrated the 1D Lagrangian factor and BWP1 (300 generators, degrees 0 and 3)
+//! the 2D one; Sod T2 (two zones), BWP2 and the Ringleb lattices (the MLS and
+//! ghost terms come from the 32²–256² sweep) calibrated nothing.
 
 use sphmood::study::cost::estimate;
 use sphmood::study::run::RunOptions;
@@ -9,7 +12,11 @@ use sphmood::study::{named_scene, run_case};
 
 #[test]
 fn the_cost_model_orders_cases_as_their_measured_work() {
-    let cases: [(&str, &[&str]); 7] = [
+    let cases: [(&str, &[&str]); 11] = [
+        ("sod-t2", &["scheme.degree=0"]),
+        ("bwp1", &["particles.generators=300", "scheme.degree=0"]),
+        ("bwp2", &["particles.generators=300", "scheme.degree=0"]),
+        ("bwp1", &["particles.generators=300", "scheme.degree=3"]),
         ("sod-t1", &["particles.n=50", "scheme.degree=0"]),
         ("sod-t1", &["particles.n=100", "scheme.degree=0"]),
         ("sod-t1", &["particles.n=50", "scheme.degree=3"]),

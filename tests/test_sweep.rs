@@ -183,9 +183,12 @@ fn shards_jobs_and_report_agree_and_leave_the_tree_clean() {
         array.contains("#SBATCH --array=0-7") && array.contains("--case \"$ID\""),
         "{array}"
     );
+    let exec = array.lines().find(|l| l.starts_with("exec ")).unwrap();
     assert!(
-        array.contains("--resolutions 8,12") && !array.contains("--slurm"),
-        "{array}"
+        exec.contains("--resolutions 8,12")
+            && !exec.contains("--slurm")
+            && !exec.contains("--cpus"),
+        "{exec}"
     );
     let submit = std::fs::read_to_string(Path::new(s3).join("slurm/submit.sh")).unwrap();
     assert!(submit.contains("--dependency=afterok:"), "{submit}");

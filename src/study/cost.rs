@@ -16,9 +16,11 @@
 //!   residual needs to fall by its tolerance); capped at `time.max_steps`.
 //! - `n_nb = ω_D (2σ)^D`: lattice neighbours inside the cubic spline's support
 //!   `2h` (`ω_1 = 2`, `ω_2 = π`).
-//! - `f_d` ([`DEGREE_FACTOR`]): neighbour evaluations per particle, step and
-//!   neighbour, by degree — three RK stages over half the pairs for degree 0,
-//!   plus the MLS stencil points (and MOOD re-evaluations) for degrees ≥ 1.
+//! - `f_d`: neighbour evaluations per particle, step and neighbour, by degree —
+//!   the pair fluxes ([`FLUX_FACTOR`]: three RK stages over half the pairs, MOOD
+//!   re-evaluations included) plus, for degrees ≥ 1, the MLS stencil points of
+//!   every particle, ghosts included ([`MLS_FACTOR`] × `(N + ghosts) / N`), times
+//!   [`LAGRANGIAN_FACTOR`] for Lagrangian motion.
 //!
 //! The constants are calibrated on the committed Ringleb sweep (`reports/ringleb/`:
 //! 70–76 evaluations per particle-step for degree 0, 112–133 for degrees 1–3, a
@@ -29,9 +31,23 @@
 use crate::scene::{Initial, Layout, Scene, SchemeName};
 use crate::solver::physics::IdealGas;
 
-/// Neighbour evaluations per particle, step and neighbour for degree 0, 1, 2, 3
-/// (see the module doc).
-pub const DEGREE_FACTOR: [f64; 4] = [1.4, 2.4, 2.5, 2.6];
+/// Pair-flux evaluations per particle, step and neighbour for degree 0, 1, 2, 3
+/// (three RK stages over half the pairs, with the MOOD re-evaluations; Ringleb:
+/// 70–76 per particle-step over 50 neighbours).
+pub const FLUX_FACTOR: [f64; 4] = [1.4, 1.5, 1.5, 1.5];
+
+/// MLS stencil-point evaluations per particle (moving or ghost), step and
+/// neighbour, for degrees ≥ 1 (Ringleb 32²–256²: 33–38 per particle-step).
+pub const MLS_FACTOR: f64 = 0.72;
+
+/// Lagrangian runs, on top of the factors above, by dimension (1D, 2D) and
+/// degree: they rebuild the pairs, the pair geometry and the MLS stencils every
+/// stage, and their shocks raise the signal speed above the initial states'.
+/// 1D: calibrated on Sod T1 at N = 50 and 100 (measured / estimated without it:
+/// 4.8–5.9 for degree 0, 14–16 × 2.6/2.22 for degree 3); 2D: BWP1 with 300
+/// generators, degree 0 (2.63 below the 1D value) and degree 3 (3.9 below).
+/// Degrees 1 and 2 take the cubic value.
+pub const LAGRANGIAN_FACTOR: [[f64; 4]; 2] = [[5.3, 17.6, 17.6, 17.6], [2.0, 4.4, 4.4, 4.4]];
 
 /// AV-SPH: one pair loop per stage of its two-stage update, no MLS.
 pub const AV_FACTOR: f64 = 1.0;
@@ -75,6 +91,17 @@ pub fn particles(scene: &Scene) -> usize {
                     .saturating_sub(1)
             })
             .unwrap_or(0),
+    }
+}
+
+/// Fixed ghost particles of a lattice with a ghost layer: `Π (n_i + 2L) − Π n_i`.
+pub fn ghosts(scene: &Scene) -> usize {
+    match (&scene.boundary, &scene.particles) {
+        (crate::scene::Boundary::Ghost { layers }, Layout::Lattice { n, .. }) => {
+            let per = n.per_axis(scene.dimension);
+            per.iter().map(|k| k + 2 * layers).product::<usize>() - per.iter().product::<usize>()
+        }
+        _ => 0,
     }
 }
 
@@ -174,10 +201,19 @@ pub fn estimate(scene: &Scene) -> Estimate {
         .clamp(1.0, scene.time.max_steps.max(1) as f64);
     let omega = [2.0, std::f64::consts::PI, 4.0 / 3.0 * std::f64::consts::PI][d - 1];
     let neighbours = omega * (2.0 * sigma).powi(d as i32);
-    let factor = if scene.scheme.name == SchemeName::AvSph {
-        AV_FACTOR
+    let deg = scene.scheme.degree.min(3);
+    let lag = if scene.motion == crate::solver::particles::Motion::Lagrangian {
+        LAGRANGIAN_FACTOR[(d - 1).min(1)]
     } else {
-        DEGREE_FACTOR[scene.scheme.degree.min(3)]
+        [1.0; 4]
+    };
+    let factor = if scene.scheme.name == SchemeName::AvSph {
+        AV_FACTOR * lag[0]
+    } else if deg == 0 {
+        FLUX_FACTOR[0] * lag[0]
+    } else {
+        let all = (n + ghosts(scene)) as f64 / n.max(1) as f64;
+        (FLUX_FACTOR[deg] + MLS_FACTOR * all) * lag[deg]
     };
     Estimate {
         particles: n,
@@ -202,10 +238,15 @@ mod tests {
         // s = c_left = sqrt(1.4); h = 2/100; steps = 0.2 s / (0.3 h).
         let want = (0.2 * 1.4f64.sqrt() / (0.3 * 0.02)).ceil();
         assert_eq!(e.steps, want);
-        assert_eq!(e.cost, 100.0 * want * 8.0 * DEGREE_FACTOR[0]);
+        assert_eq!(
+            e.cost,
+            100.0 * want * 8.0 * FLUX_FACTOR[0] * LAGRANGIAN_FACTOR[0][0]
+        );
         let r = crate::study::named_scene("ringleb", &["particles.n=64".into()]).unwrap();
         let e = estimate(&r);
         assert_eq!(e.particles, 64 * 64);
+        // 5 ghost layers: 74² − 64².
+        assert_eq!(ghosts(&r), 74 * 74 - 64 * 64);
         assert!(e.steps > 50.0 && e.steps < 2000.0, "{e:?}");
         let b = crate::study::named_scene("bwp1", &["particles.generators=1000".into()]).unwrap();
         assert_eq!(estimate(&b).particles, 2000);

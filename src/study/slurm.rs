@@ -10,7 +10,6 @@
 //!   `--dependency=afterok:<array job>` (and `--kill-on-invalid-dep=yes`, so a
 //!   failed case ends the report job instead of leaving it pending).
 
-use crate::study::sweep::{Planned, SweepArgs};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -84,12 +83,24 @@ fn absolute(p: &Path) -> Result<PathBuf, String> {
     }
 }
 
-/// Writes the scripts of the module doc and says how to submit them.
-pub fn write(study: &str, cases: &[Planned], a: &SweepArgs) -> Result<(), String> {
-    if cases.is_empty() {
+/// What `--slurm` asks of the scheduler.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    /// `sbatch --partition` (none: the cluster's default).
+    pub partition: Option<String>,
+    /// `sbatch --time` of each job (default `01:00:00`).
+    pub time: Option<String>,
+    /// `sbatch --cpus-per-task`, and the threads of each task (default 1).
+    pub cpus: Option<usize>,
+}
+
+/// Writes the scripts of the module doc for the cases `ids` of `study`, whose
+/// store is `store`, and says how to submit them.
+pub fn write(study: &str, ids: &[&str], store: &Path, a: &Options) -> Result<(), String> {
+    if ids.is_empty() {
         return Err(format!("--slurm: study {study} has no cases to run"));
     }
-    let store = absolute(&crate::study::sweep::store_dir(a.store.as_deref(), study))?;
+    let store = absolute(store)?;
     let dir = store.join("slurm");
     std::fs::create_dir_all(dir.join("logs")).map_err(|e| format!("{}: {e}", dir.display()))?;
     let exe = std::env::current_exe().map_err(|e| format!("the study binary's path: {e}"))?;
@@ -123,7 +134,6 @@ pub fn write(study: &str, cases: &[Planned], a: &SweepArgs) -> Result<(), String
         h.push_str(extra);
         h
     };
-    let ids: Vec<&str> = cases.iter().map(|c| c.id.as_str()).collect();
     let k = ids.len() - 1;
     let logs = dir.join("logs");
     let mut array = header(

@@ -355,7 +355,18 @@ pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Outcome<T>, String> {
         return Ok(Outcome::Done);
     }
     if a.slurm {
-        crate::study::slurm::write(w.study, w.cases, a)?;
+        let ids: Vec<&str> = w.cases.iter().map(|c| c.id.as_str()).collect();
+        let opts = crate::study::slurm::Options {
+            partition: a.partition.clone(),
+            time: a.time.clone(),
+            cpus: a.cpus,
+        };
+        crate::study::slurm::write(
+            w.study,
+            &ids,
+            &store_dir(a.store.as_deref(), w.study),
+            &opts,
+        )?;
         return Ok(Outcome::Done);
     }
     let progress = a.jobs <= 1;
