@@ -529,6 +529,16 @@ impl<const D: usize> MlsOperator<D> {
         (k < self.m).then(|| &self.weights[k * self.n..(k + 1) * self.n])
     }
 
+    /// The same fit with the rows of `L` replaced (`m × n`, row-major), for
+    /// the shape-function derivatives of [`crate::solver::mls_shape`].
+    pub(crate) fn with_weights(&self, weights: Vec<f64>) -> Self {
+        debug_assert_eq!(weights.len(), self.m * self.n);
+        Self {
+            weights,
+            ..self.clone()
+        }
+    }
+
     fn check_values<T>(&self, values: &[T]) -> Result<(), MlsError> {
         if values.len() == self.n {
             Ok(())

@@ -17,6 +17,7 @@ pub mod exec;
 pub mod flux;
 pub mod kernel;
 pub mod mls;
+pub mod mls_shape;
 pub mod mood;
 pub mod neighbors;
 pub mod particles;

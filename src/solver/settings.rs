@@ -11,6 +11,7 @@
 
 use crate::solver::flux::FluxKind;
 use crate::solver::mls::MlsSettings;
+use crate::solver::mls_shape::MlsDerivatives;
 use crate::solver::mood::detectors::{Detector, DetectorChain, DmpVar, MoodLoop};
 use serde::{Deserialize, Serialize};
 
@@ -186,6 +187,11 @@ pub struct SchemeParams {
     /// Smallest accepted reciprocal condition number of a weighted MLS design matrix,
     /// in (0, 1); a worse fit caps the particle's degree.
     pub mls_rcond: f64,
+    /// Which derivatives of the MLS fit eq. 10 uses: the fit's coefficients
+    /// (default) or the shape-function derivatives of eq. 15
+    /// ([`crate::solver::mls_shape`]). Omitted from the stored scene when default.
+    #[serde(skip_serializing_if = "MlsDerivatives::is_default")]
+    pub mls_derivatives: MlsDerivatives,
     /// AV-SPH settings (used when `name` is `av-sph`).
     pub av: AvParams,
 }
@@ -209,6 +215,7 @@ impl Default for SchemeParams {
             mls_radius: 1.0,
             mls_shape: 1.0,
             mls_rcond: MlsSettings::default().rcond_min,
+            mls_derivatives: MlsDerivatives::Fit,
             av: AvParams::default(),
         }
     }

@@ -219,6 +219,7 @@ impl<const D: usize> SphAle<D> {
         self.phases.geometry += clock.lap();
         let dmax = self.params.degree;
         let settings = self.mls;
+        let derivs = self.params.mls_derivatives;
         let fits: Vec<(Vec<Option<MlsOperator<D>>>, usize, u64)> = exec::map(n, |i| {
             if dmax == 0 {
                 return (Vec::new(), 0, 0);
@@ -232,7 +233,7 @@ impl<const D: usize> SphAle<D> {
                 Ok(fit) => {
                     let a = fit.achieved;
                     if a > 0 {
-                        ops[a] = Some(fit.operator);
+                        ops[a] = derivs.apply(&offs, h[i], settings.shape, fit.operator).ok();
                     }
                     a
                 }
@@ -376,6 +377,7 @@ impl<const D: usize> SphAle<D> {
         // neighbour has degree k uses this particle's own degree-k fit).
         let mut clock = Lap::start();
         let settings = self.mls;
+        let derivs = self.params.mls_derivatives;
         let geom = &s.geom;
         let have = &s.have[k];
         let todo: Vec<usize> = (0..n)
@@ -383,7 +385,9 @@ impl<const D: usize> SphAle<D> {
             .collect();
         let missing: Vec<(usize, Option<MlsOperator<D>>)> = exec::map_slice(&todo, |&i| {
             let offs: Vec<Vect<D>> = geom.stencil(i).iter().map(|&j| pos[j] - pos[i]).collect();
-            (i, mls::fit(&offs, geom.h[i], k, &settings).ok())
+            let op = mls::fit(&offs, geom.h[i], k, &settings)
+                .and_then(|op| derivs.apply(&offs, geom.h[i], settings.shape, op));
+            (i, op.ok())
         });
         for (i, op) in missing {
             self.work.stencil_evaluations += s.geom.stencil(i).len() as u64;

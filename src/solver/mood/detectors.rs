@@ -106,6 +106,13 @@ pub enum Detector {
     /// absolute threshold `scheme.plateau_eps` ([`Outcome::Plateau`]). It acts
     /// on the DMP's failures, so it needs a `dmp` before it in the chain.
     Plateau,
+    /// Smooth extremum (opt-in, not in the paper; issue 18): releases a DMP
+    /// failure where the candidate's curvatures at the particle and its DMP
+    /// neighbours have the same sign and comparable magnitude, in the spirit of
+    /// the "u2" criterion of Diot, Clain & Loubère 2012
+    /// ([`crate::solver::mood::smooth`]; [`Outcome::Smooth`]). It acts on the
+    /// DMP's failures, so it needs a `dmp` before it in the chain.
+    Smooth,
 }
 
 /// The ordered detector chain (`scheme.detectors`). Default: the paper's chain
@@ -127,6 +134,8 @@ pub enum Outcome {
     Accepted,
     /// The DMP failed and the plateau detector released it (accepted).
     Plateau,
+    /// The DMP failed and the smooth-extremum detector released it (accepted).
+    Smooth,
     /// PAD rejected it: lower the degree along the cascade.
     Pad,
     /// The region detector rejected it: drop to the parachute (degree 0).
@@ -138,7 +147,7 @@ pub enum Outcome {
 impl Outcome {
     /// True when the candidate stands.
     pub fn accepted(self) -> bool {
-        matches!(self, Outcome::Accepted | Outcome::Plateau)
+        matches!(self, Outcome::Accepted | Outcome::Plateau | Outcome::Smooth)
     }
 }
 
@@ -191,6 +200,12 @@ impl DetectorChain {
                     self.0
                 ));
             }
+            if *d == Detector::Smooth && !self.0[..k].contains(&Detector::Dmp) {
+                return Err(format!(
+                    "`smooth` releases DMP failures and needs `dmp` before it, got {:?}",
+                    self.0
+                ));
+            }
         }
         Ok(())
     }
@@ -199,7 +214,9 @@ impl DetectorChain {
     /// detector that rejects it decides.
     pub fn examine<const D: usize>(&self, c: &Candidate<'_, D>, i: usize) -> Outcome {
         let release = self.0.contains(&Detector::Plateau);
+        let smooth = self.0.contains(&Detector::Smooth);
         let mut released = false;
+        let mut smooth_released = false;
         for det in &self.0 {
             match det {
                 Detector::Pad => {
@@ -239,19 +256,31 @@ impl DetectorChain {
                                     let uj = c.cand.q[j] * (1.0 / c.cand.vol[j]);
                                     (vi - var.of(c.gas, &uj, k)).abs() <= c.plateau_eps
                                 });
-                            if !flat {
+                            if flat {
+                                released = true;
+                            } else if smooth
+                                && crate::solver::mood::smooth::smooth_extremum(
+                                    &c.cand.pos,
+                                    c.dmp,
+                                    &|l| var.of(c.gas, &(c.cand.q[l] * (1.0 / c.cand.vol[l])), k),
+                                    i,
+                                )
+                            {
+                                smooth_released = true;
+                            } else {
                                 return Outcome::Dmp;
                             }
-                            released = true;
                         }
                     }
                 }
-                // Acts through the DMP arm above.
-                Detector::Plateau => {}
+                // Act through the DMP arm above.
+                Detector::Plateau | Detector::Smooth => {}
             }
         }
         if released {
             Outcome::Plateau
+        } else if smooth_released {
+            Outcome::Smooth
         } else {
             Outcome::Accepted
         }
@@ -279,6 +308,10 @@ pub struct MoodStats {
     pub dmp: u64,
     /// Times the plateau detector released a DMP failure.
     pub plateau: u64,
+    /// Times the smooth-extremum detector released a DMP failure (left out
+    /// of the serialised form when 0, so default runs' summaries are unchanged).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub smooth: u64,
     /// Times a candidate position left the region of its DMP neighbours (→ degree 0).
     pub region: u64,
     /// Bounded loop only: candidates of particles at degree > 0 that changed
@@ -288,12 +321,17 @@ pub struct MoodStats {
     pub unchecked: u64,
 }
 
+fn is_zero(v: &u64) -> bool {
+    *v == 0
+}
+
 impl MoodStats {
     /// Counts one detector outcome (accepted candidates count nothing).
     pub fn count(&mut self, o: Outcome) {
         match o {
             Outcome::Accepted => {}
             Outcome::Plateau => self.plateau += 1,
+            Outcome::Smooth => self.smooth += 1,
             Outcome::Pad => self.pad += 1,
             Outcome::Region => self.region += 1,
             Outcome::Dmp => self.dmp += 1,

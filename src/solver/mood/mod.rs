@@ -21,6 +21,7 @@ use rayon::prelude::*;
 use std::borrow::Cow;
 
 pub mod detectors;
+pub mod smooth;
 
 /// A parachute candidate that is not physically admissible.
 #[derive(Clone, Debug, PartialEq)]
@@ -142,7 +143,7 @@ fn mood_loop<const D: usize>(
         for (i, o) in outcomes {
             stats.count(o);
             match o {
-                Outcome::Accepted | Outcome::Plateau => {}
+                Outcome::Accepted | Outcome::Plateau | Outcome::Smooth => {}
                 Outcome::Pad | Outcome::Dmp => {
                     // Schedule rule: a particle failing at detection round p
                     // (1-based) drops at least to the cascade's p-th lower
