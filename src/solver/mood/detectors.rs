@@ -264,6 +264,7 @@ impl DetectorChain {
                                     c.dmp,
                                     &|l| var.of(c.gas, &(c.cand.q[l] * (1.0 / c.cand.vol[l])), k),
                                     i,
+                                    if vi > hi { vi - hi } else { vi - lo },
                                 )
                             {
                                 smooth_released = true;

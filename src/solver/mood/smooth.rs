@@ -23,7 +23,9 @@
 //! curvature is negligible against the others is ignored (a ridge, an
 //! extremum in one direction only); if every curvature is zero the release
 //! does not apply (flat data is the plateau detector's business). The
-//! release needs every axis smooth.
+//! release needs every axis smooth, curvatures at `i` of the sign of the
+//! extremum (negative above the DMP maximum, positive below the minimum) and
+//! a violation no larger than `½ max_a |χ_a(i)| r²` ([`smooth_extremum`]).
 
 use crate::solver::mls::{self, MlsSettings};
 use crate::solver::physics::Vect;
@@ -70,12 +72,18 @@ pub fn curvatures<const D: usize>(
 }
 
 /// True when the scalar `value` (at the candidate positions `pos`) is smooth
-/// around particle `i` by the curvature test of the module docs.
+/// around particle `i` by the curvature test of the module docs, and the DMP
+/// violation is the one a smooth extremum makes: `excess > 0` above the
+/// maximum of the DMP range needs negative curvatures at `i`, `excess < 0`
+/// below the minimum positive ones (a Gibbs overshoot next to a jump has the
+/// wrong sign), and `|excess| ≤ ½ max_a |χ_a(i)| r²`, `r` the distance to the
+/// nearest DMP neighbour (the drop of a parabola of that curvature over `r`).
 pub fn smooth_extremum<const D: usize>(
     pos: &[Vect<D>],
     dmp: &[Vec<usize>],
     value: &dyn Fn(usize) -> f64,
     i: usize,
+    excess: f64,
 ) -> bool {
     let mut chi: Vec<[f64; D]> = Vec::with_capacity(dmp[i].len() + 1);
     for j in std::iter::once(i).chain(dmp[i].iter().copied()) {
@@ -84,7 +92,18 @@ pub fn smooth_extremum<const D: usize>(
             None => return false,
         }
     }
-    smooth_curvatures(&chi)
+    if !smooth_curvatures(&chi) {
+        return false;
+    }
+    let reference = chi[0].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let sign_ok = chi[0]
+        .iter()
+        .all(|&x| x.abs() <= FLAT * reference || x * excess < 0.0);
+    let r2 = dmp[i]
+        .iter()
+        .map(|&j| (pos[j] - pos[i]).norm_squared())
+        .fold(f64::INFINITY, f64::min);
+    sign_ok && excess.abs() <= 0.5 * reference * r2
 }
 
 /// The test of the module docs on the curvatures `chi[j][a]` of the set.
