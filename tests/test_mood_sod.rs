@@ -118,7 +118,7 @@ fn audit(scene: &Scene, max_steps: usize) -> Audit {
     };
     let mut stage = |x: &Particles<1>, dt: f64, out: &mut Audit| -> Option<Particles<1>> {
         let s = scheme.start_stage(x);
-        let dmp = s.geom.dmp.clone();
+        let dmp: Vec<Vec<usize>> = (0..x.len()).map(|i| s.geom.dmp(i).to_vec()).collect();
         scheme.end_stage(s);
         let before = out.stats.clone();
         let cand = match forward_euler(&mut scheme, x, dt, &mut out.stats) {

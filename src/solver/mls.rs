@@ -795,6 +795,11 @@ fn dot(x: &[f64], y: &[f64]) -> f64 {
     (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
 }
 
+thread_local! {
+    /// Work arrays of [`fit_validated`], one per thread.
+    static FIT_WORK: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// The fit proper; all arguments already validated.
 fn fit_validated<const D: usize>(
     offsets: &[SVector<f64, D>],
@@ -811,16 +816,37 @@ fn fit_validated<const D: usize>(
             required: m,
         });
     }
+    // The work arrays live in a per-thread buffer reused from fit to fit (no
+    // allocation, no zeroing): every entry read below is written first.
+    FIT_WORK.with_borrow_mut(|buffer| {
+        let need = n * m + n + m * m;
+        if buffer.len() < need {
+            buffer.resize(need, 0.0);
+        }
+        fit_in(offsets, h, degree, settings, m, &mut buffer[..need])
+    })
+}
+
+/// [`fit_validated`] on the work buffer `buffer` (`n m + n + m²` values).
+fn fit_in<const D: usize>(
+    offsets: &[SVector<f64, D>],
+    h: f64,
+    degree: usize,
+    settings: &MlsSettings,
+    m: usize,
+    buffer: &mut [f64],
+) -> Result<MlsOperator<D>, MlsError> {
+    let n = offsets.len();
     let ill = |rcond: f64| MlsError::IllConditioned {
         degree,
         rcond,
         rcond_min: settings.rcond_min,
     };
+    let (a, rest) = buffer.split_at_mut(n * m);
+    let (sw, r_inv) = rest.split_at_mut(n);
 
     // Step 1. Square roots of the eq. 14 weights, d_m = 2 max_j |δ_j|.
     // `a` is the n × m design matrix √W P, column-major; `sw` holds √w_j.
-    let mut buffer = vec![0.0; n * m + n];
-    let (a, sw) = buffer.split_at_mut(n * m);
     for (s, d) in sw.iter_mut().zip(offsets) {
         *s = d.norm_squared();
     }
@@ -890,9 +916,9 @@ fn fit_validated<const D: usize>(
     // Step 5. R⁻¹ (upper triangular, column by column) and the exact
     // Frobenius-norm reciprocal condition number.
     let r = |i: usize, k: usize| a[k * n + i];
-    // r_inv[j][i] = (R⁻¹)_ij: column j of R⁻¹ solves R x = e_j.
-    let mut r_inv = [[0.0; MAX_BASIS_LEN]; MAX_BASIS_LEN];
-    for (j, x) in r_inv.iter_mut().enumerate().take(m) {
+    // r_inv[j m + i] = (R⁻¹)_ij: column j of R⁻¹ solves R x = e_j (entries
+    // below the diagonal are never read).
+    for (j, x) in r_inv.chunks_exact_mut(m).enumerate() {
         x[j] = 1.0 / r(j, j);
         for i in (0..j).rev() {
             let s: f64 = (i + 1..=j).map(|l| r(i, l) * x[l]).sum();
@@ -905,7 +931,7 @@ fn fit_validated<const D: usize>(
         .sum();
     let r_inv_norm2: f64 = (0..m)
         .flat_map(|k| (0..=k).map(move |i| (i, k)))
-        .map(|(i, k)| r_inv[k][i].powi(2))
+        .map(|(i, k)| r_inv[k * m + i].powi(2))
         .sum();
     let rcond = 1.0 / (r_norm2 * r_inv_norm2).sqrt();
     // An overflowing R⁻¹ gives rcond = 0; NaN cannot occur but is rejected too.
@@ -936,7 +962,7 @@ fn fit_validated<const D: usize>(
     let mut weights = vec![0.0; m * n];
     for (k, row) in weights.chunks_exact_mut(n).enumerate() {
         for l in k..m {
-            let coef = scale[k] * r_inv[l][k];
+            let coef = scale[k] * r_inv[l * m + k];
             row.iter_mut()
                 .zip(&a[l * n..(l + 1) * n])
                 .for_each(|(w, q)| *w += coef * q);

@@ -250,6 +250,174 @@ impl PairList {
     }
 }
 
+/// Verlet-style candidate lists with a skin for moving particles: built once
+/// by a cell search, then reused for as long as no particle can have come
+/// within reach of a particle that is not among its candidates.
+///
+/// Particle `j` is a candidate of `i` (and `i` of `j`) when, at build time,
+/// `|r_i − r_j| ≤ support · max(h_i, h_j) + skin`. That covers the kernel pairs
+/// (`|r_ij| < support · (h_i + h_j)/2`) and the stencil queries of radius
+/// `support · h_i` as long as every particle's drift since the build,
+/// `m_i = |r_i − r_i⁰| + support · max(0, h_i − h_i⁰)`, stays within `skin/2`
+/// (two particles close the gap by at most `m_i + m_j ≤ skin`); [`Verlet::valid`]
+/// checks that. The pairs and stencils taken from the candidates are filtered
+/// by the same distance tests (same arithmetic: `(r_j − r_i)²` against the same
+/// radius) as the cell search, so they are exactly the sets
+/// [`PairList::build`] and [`CellGrid::for_each_within`] give, in the same order.
+#[derive(Clone, Debug, Default)]
+pub struct Verlet {
+    /// CSR offsets of `cand`.
+    start: Vec<usize>,
+    /// Candidates per particle, increasing, the particle itself excluded.
+    cand: Vec<usize>,
+    /// Positions at the build (flattened, `D` per particle).
+    pos0: Vec<f64>,
+    /// Smoothing lengths at the build.
+    h0: Vec<f64>,
+    /// Skin width.
+    skin: f64,
+    /// Kernel support factor.
+    support: f64,
+}
+
+impl Verlet {
+    /// Candidate lists of `pos` with smoothing lengths `h`, kernel support
+    /// factor `support` and skin width `skin ≥ 0`.
+    pub fn build<const D: usize>(pos: &[Vect<D>], h: &[f64], support: f64, skin: f64) -> Self {
+        let n = pos.len();
+        let hmax = h.iter().cloned().fold(0.0, f64::max);
+        let hmin = h.iter().cloned().fold(f64::INFINITY, f64::min).min(hmax);
+        let hcell = if hmax <= 2.0 * hmin {
+            hmax
+        } else {
+            hmin.max(0.25 * hmax)
+        };
+        let grid = CellGrid::new(pos, (support * hcell + skin).max(1e-300));
+        // From each i, the j within support·h_i + skin with h_j ≤ h_i (ties:
+        // both directions); the symmetric closure then covers support·max h.
+        let (found, _, _) = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<(usize, usize)>| {
+            let hi = h[i];
+            grid.for_each_within(pos, &pos[i], support * hi + skin, |j, _| {
+                if j != i && h[j] <= hi {
+                    v.push((i, j));
+                }
+            });
+        });
+        let mut start = vec![0usize; n + 1];
+        for &(i, j) in &found {
+            start[i + 1] += 1;
+            start[j + 1] += 1;
+        }
+        for k in 0..n {
+            start[k + 1] += start[k];
+        }
+        let mut fill = start.clone();
+        let mut cand = vec![0usize; start[n]];
+        for &(i, j) in &found {
+            cand[fill[i]] = j;
+            fill[i] += 1;
+            cand[fill[j]] = i;
+            fill[j] += 1;
+        }
+        // Sort and deduplicate each row (a tie in h is found from both ends).
+        let mut out = Vec::with_capacity(cand.len());
+        let mut ostart = Vec::with_capacity(n + 1);
+        ostart.push(0);
+        for i in 0..n {
+            let row = &mut cand[start[i]..start[i + 1]];
+            row.sort_unstable();
+            let mut last = usize::MAX;
+            for &j in row.iter() {
+                if j != last {
+                    out.push(j);
+                    last = j;
+                }
+            }
+            ostart.push(out.len());
+        }
+        Self {
+            start: ostart,
+            cand: out,
+            pos0: pos.iter().flat_map(|p| p.iter().copied()).collect(),
+            h0: h.to_vec(),
+            skin,
+            support,
+        }
+    }
+
+    /// Whether the lists still cover `pos`, `h` (same particle count, every
+    /// drift `m_i ≤ 0.49 skin`, see the type's docs).
+    pub fn valid<const D: usize>(&self, pos: &[Vect<D>], h: &[f64]) -> bool {
+        if pos.len() != self.h0.len() || self.start.is_empty() {
+            return false;
+        }
+        // A hair below skin/2, so that round-off in the distances cannot matter.
+        let half = 0.49 * self.skin;
+        pos.iter().zip(h).enumerate().all(|(i, (p, &hi))| {
+            let mut d2 = 0.0;
+            for c in 0..D {
+                let e = p[c] - self.pos0[i * D + c];
+                d2 += e * e;
+            }
+            let grow = self.support * (hi - self.h0[i]).max(0.0);
+            d2.sqrt() + grow <= half
+        })
+    }
+
+    /// The candidates of particle `i`, increasing.
+    pub fn of(&self, i: usize) -> &[usize] {
+        &self.cand[self.start[i]..self.start[i + 1]]
+    }
+
+    /// The pair list of [`PairList::build`] (same pairs, same order): the
+    /// candidates `j > i` with `|r_j − r_i|² < (support (h_i + h_j)/2)²`, skipping
+    /// pairs of two inactive particles.
+    pub fn pairs<const D: usize>(&self, pos: &[Vect<D>], h: &[f64], active: &[bool]) -> PairList {
+        let n = pos.len();
+        let support = self.support;
+        let row = |i: usize, v: &mut Vec<Pair>| {
+            let hi = h[i];
+            for &j in self.of(i) {
+                if j > i && (active[i] || active[j]) {
+                    let d2 = (pos[j] - pos[i]).norm_squared();
+                    let r = support * 0.5 * (hi + h[j]);
+                    if d2 < r * r {
+                        v.push(Pair { i, j });
+                    }
+                }
+            }
+        };
+        let pairs = if exec::parallel(n) {
+            exec::flat_map(n, |i, _: &mut (), v: &mut Vec<Pair>| row(i, v)).0
+        } else {
+            // Each pair is listed twice among the candidates: no regrowth.
+            let mut v = Vec::with_capacity(self.cand.len() / 2);
+            (0..n).for_each(|i| row(i, &mut v));
+            v
+        };
+        PairList::from_pairs(pairs, n)
+    }
+
+    /// Calls `f(j, r²)` for every particle `j ≠ i` with `|r_j − r_i|² ≤ radius²`,
+    /// `radius ≤ support · h_i` (the set [`CellGrid::for_each_within`] gives
+    /// around `r_i`, without `i` itself; the order is by index).
+    pub fn for_each_within<const D: usize>(
+        &self,
+        pos: &[Vect<D>],
+        i: usize,
+        radius: f64,
+        mut f: impl FnMut(usize, f64),
+    ) {
+        let r2 = radius * radius;
+        for &j in self.of(i) {
+            let d2 = (pos[j] - pos[i]).norm_squared();
+            if d2 <= r2 {
+                f(j, d2);
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -277,6 +445,63 @@ mod tests {
         let n = pos.len();
         let (list, _) = PairList::build(&pos, &h, 2.0, &vec![true; n]);
         assert_eq!(list.pairs, brute_pairs(&pos, &h));
+    }
+
+    /// The candidate lists give exactly the cell search's pairs and stencil
+    /// neighbours, in the same order, after the particles drifted by up to
+    /// about skin/2, and say they are stale once one drifted further.
+    #[test]
+    fn verlet_lists_match_the_cell_search_until_they_are_stale() {
+        let mut s = 99u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let n = 500;
+        let pos0: Vec<Vect<2>> = (0..n).map(|_| Vect::<2>::new(rnd(), rnd())).collect();
+        let h0: Vec<f64> = (0..n).map(|_| 0.01 + 0.03 * rnd()).collect();
+        let active: Vec<bool> = (0..n).map(|i| i % 7 != 0).collect();
+        let skin = 0.5 * 2.0 * 0.01;
+        let v = Verlet::build(&pos0, &h0, 2.0, skin);
+        let mut checked = 0;
+        for step in 0..6 {
+            // Drift of up to 0.42 skin per particle (position and h together).
+            let a = 0.07 * step as f64 * skin;
+            let pos: Vec<Vect<2>> = pos0
+                .iter()
+                .map(|p| p + Vect::<2>::new(a * (rnd() - 0.5), a * (rnd() - 0.5)))
+                .collect();
+            let h: Vec<f64> = h0.iter().map(|h| h + 0.25 * a * rnd()).collect();
+            assert!(v.valid(&pos, &h), "step {step}");
+            let (cell, grid) = PairList::build(&pos, &h, 2.0, &active);
+            let verlet = v.pairs(&pos, &h, &active);
+            assert_eq!(cell.pairs, verlet.pairs);
+            assert_eq!((cell.start, cell.of), (verlet.start, verlet.of));
+            for i in 0..n {
+                let mut a = Vec::new();
+                grid.for_each_within(&pos, &pos[i], 2.0 * h[i], |j, d2| {
+                    if j != i {
+                        a.push((j, d2));
+                    }
+                });
+                a.sort_by_key(|x| x.0);
+                let mut b = Vec::new();
+                v.for_each_within(&pos, i, 2.0 * h[i], |j, d2| b.push((j, d2)));
+                assert_eq!(a, b);
+                checked += a.len();
+            }
+        }
+        assert!(checked > 10_000, "{checked}");
+        // One particle past half the skin: stale.
+        let mut pos = pos0.clone();
+        pos[3][0] += 0.51 * skin;
+        assert!(!v.valid(&pos, &h0));
+        let mut h = h0.clone();
+        h[5] += 0.26 * skin;
+        assert!(!v.valid(&pos0, &h));
+        assert!(!v.valid(&pos0[1..], &h0[1..]));
     }
 
     /// Every pair within the support `2 h_ij`, by testing all pairs.

@@ -75,6 +75,11 @@ pub struct Work {
     pub stencil_evaluations: u64,
     /// Pair-geometry evaluations (kernel gradients) when building a geometry.
     pub geometry_evaluations: u64,
+    /// Cell searches that (re)built the neighbour candidate lists (once for
+    /// fixed particles; for moving ones whenever a particle drifted past half
+    /// the skin). Not a neighbour evaluation.
+    #[serde(default)]
+    pub neighbour_searches: u64,
 }
 
 impl Work {

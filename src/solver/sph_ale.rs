@@ -21,7 +21,7 @@ use crate::solver::exec;
 use crate::solver::flux::NumericalFlux;
 use crate::solver::kernel::{CubicSpline, Kernel};
 use crate::solver::mls::{self, MlsOperator, MlsSettings};
-use crate::solver::neighbors::PairList;
+use crate::solver::neighbors::{PairList, Verlet};
 use crate::solver::particles::{Lap, Motion, Particles, Phases, Work};
 use crate::solver::physics::{Cons, IdealGas, Vect};
 use crate::solver::settings::{ReconVars, SchemeParams};
@@ -43,12 +43,16 @@ pub struct Geometry<const D: usize> {
     pub w: Vec<f64>,
     /// Smoothing lengths.
     pub h: Vec<f64>,
-    /// MLS stencil per particle (CSR; the particle itself first).
+    /// MLS stencil per particle (CSR; the particle itself first; empty when
+    /// `d_max = 0`, where neither fits nor DMP sets use it).
     pub st_start: Vec<usize>,
     /// Stencil members.
     pub stencil: Vec<usize>,
-    /// DMP neighbour set 𝒱_i: nearest stencil member in each sector (SCHEME.md §4).
-    pub dmp: Vec<Vec<usize>>,
+    /// DMP neighbour sets 𝒱_i (CSR offsets into `dmp`; empty when `d_max = 0`,
+    /// where MOOD is idle).
+    pub dmp_start: Vec<usize>,
+    /// DMP set members: nearest stencil member in each sector (SCHEME.md §4).
+    pub dmp: Vec<usize>,
     /// MLS operators per particle and degree (index = degree; `None` = not yet fitted
     /// or not achievable; empty when `d_max = 0`).
     pub ops: Vec<Vec<Option<MlsOperator<D>>>>,
@@ -58,6 +62,35 @@ pub struct Geometry<const D: usize> {
     pub capped: usize,
     /// Number of particles whose stencil was widened to reach enough points.
     pub extended: usize,
+    /// Fixed (Eulerian) particles with `d_max ≥ 1`: the reconstruction monomials
+    /// at every pair's midpoint (stride `2 (M − 1)`, `M` the basis length of
+    /// `d_max`): `p_k((r_j − r_i)/(2 h_i))` then `p_k((r_i − r_j)/(2 h_j))` for
+    /// `k = 1..M`, at the positions `mono_pos`. Empty for moving particles.
+    pub mono: Vec<f64>,
+    /// The positions `mono` was computed at. The SSP-RK3 combination of fixed
+    /// positions (`x/3 + 2x/3`) can move a particle by an ulp between steps,
+    /// and the reconstruction uses the stage's positions, so the pairs of such
+    /// a particle are recomputed ([`SphAle::start_stage`]); within a step the
+    /// positions do not change.
+    pub mono_pos: Vec<Vect<D>>,
+}
+
+/// The midpoint monomials of pair `pk` at positions `pos` into `out`
+/// (`2 (M − 1)` values, [`Geometry::mono`]): exactly what
+/// `SphAle::reconstruct` evaluates.
+fn pair_monomials<const D: usize>(
+    pos: &[Vect<D>],
+    h: &[f64],
+    pr: crate::solver::neighbors::Pair,
+    mm: usize,
+    out: &mut [f64],
+) {
+    let half = (pos[pr.j] - pos[pr.i]) * 0.5;
+    let mut t = [0.0; mls::MAX_BASIS_LEN];
+    mls::basis_values::<D>(&(half / h[pr.i]), mm, &mut t);
+    out[..mm - 1].copy_from_slice(&t[1..mm]);
+    mls::basis_values::<D>(&(-half / h[pr.j]), mm, &mut t);
+    out[mm - 1..2 * (mm - 1)].copy_from_slice(&t[1..mm]);
 }
 
 impl<const D: usize> Geometry<D> {
@@ -65,7 +98,20 @@ impl<const D: usize> Geometry<D> {
     pub fn stencil(&self, i: usize) -> &[usize] {
         &self.stencil[self.st_start[i]..self.st_start[i + 1]]
     }
+
+    /// The DMP neighbour set 𝒱_i of particle `i` (empty when `d_max = 0`).
+    pub fn dmp(&self, i: usize) -> &[usize] {
+        if self.dmp_start.is_empty() {
+            return &[];
+        }
+        &self.dmp[self.dmp_start[i]..self.dmp_start[i + 1]]
+    }
 }
+
+/// Skin of the moving particles' candidate lists ([`Verlet`]) in units of
+/// `support · h_min`: wider lists are rebuilt less often but filtered at more
+/// cost every stage.
+pub const VERLET_SKIN: f64 = 0.5;
 
 /// The SPH-ALE operator: settings, the gas, and cached geometry for fixed particles.
 #[derive(Clone, Debug)]
@@ -80,6 +126,7 @@ pub struct SphAle<const D: usize> {
     pub cascade: Vec<usize>,
     mls: MlsSettings,
     cached: Option<Geometry<D>>,
+    verlet: Option<Verlet>,
     /// Work done so far.
     pub work: Work,
     /// Wall time per phase so far.
@@ -121,6 +168,7 @@ impl<const D: usize> SphAle<D> {
             motion,
             mls,
             cached: None,
+            verlet: None,
             work: Work::default(),
             phases: Phases::default(),
         })
@@ -139,7 +187,22 @@ impl<const D: usize> SphAle<D> {
         let sigma = self.params.sigma;
         let h: Vec<f64> = (0..n).map(|i| p.h(i, sigma)).collect();
         let active: Vec<bool> = p.fixed.iter().map(|f| !f).collect();
-        let (pairs, grid) = PairList::build(&p.pos, &h, k.support(), &active);
+        // Candidate lists: rebuilt by a cell search only when some particle
+        // may have come within reach of a non-candidate (fixed particles: once).
+        let support = k.support();
+        if !self.verlet.as_ref().is_some_and(|v| v.valid(&p.pos, &h)) {
+            let skin = match self.motion {
+                Motion::Lagrangian => {
+                    let hmin = h.iter().copied().fold(f64::INFINITY, f64::min);
+                    VERLET_SKIN * support * if hmin.is_finite() { hmin } else { 0.0 }
+                }
+                Motion::Eulerian => 0.0,
+            };
+            self.verlet = Some(Verlet::build(&p.pos, &h, support, skin));
+            self.work.neighbour_searches += 1;
+        }
+        let verlet = self.verlet.as_ref().expect("built above");
+        let pairs = verlet.pairs(&p.pos, &h, &active);
         self.phases.neighbours += clock.lap();
         let geo: Vec<(f64, Vect<D>, f64)> = exec::map_slice(&pairs.pairs, |pr| {
             let d = p.pos[pr.j] - p.pos[pr.i];
@@ -171,8 +234,11 @@ impl<const D: usize> SphAle<D> {
         // ("more neighbours", SCHEME.md §3); what still fails is capped by the fit
         // below. Candidates of a moving particle with R ≤ 1 are its pair
         // neighbours (R·h_i ≤ h_i + h_j, so none is missed at the nominal radius);
-        // fixed particles (ghosts have no ghost–ghost pairs) and R > 1 query the grid.
+        // fixed particles (ghosts have no ghost–ghost pairs) and R > 1 query the
+        // candidate lists (the set a cell search within 2 h_i gives). At
+        // d_max = 0 there are no fits and MOOD is idle: no stencils.
         let radius = self.params.mls_radius;
+        let dmax = self.params.degree;
         let want = if self.params.degree > 0 {
             mls::basis_len(D, self.params.degree) + 1
         } else {
@@ -182,12 +248,11 @@ impl<const D: usize> SphAle<D> {
             exec::flat_map(n, |i, cand: &mut Vec<(f64, usize)>, v: &mut Vec<usize>| {
                 let limit = k.support() * h[i];
                 cand.clear();
+                if dmax == 0 {
+                    return false;
+                }
                 if p.fixed[i] || radius > 1.0 {
-                    grid.for_each_within(&p.pos, &p.pos[i], limit, |j, d2| {
-                        if j != i {
-                            cand.push((d2, j));
-                        }
-                    });
+                    verlet.for_each_within(&p.pos, i, limit, |j, d2| cand.push((d2, j)));
                 } else {
                     for &kk in pairs.of(i) {
                         let (j, _) = pairs.other(kk, i);
@@ -215,20 +280,27 @@ impl<const D: usize> SphAle<D> {
             .filter(|(e, f)| **e && !**f)
             .count();
         let stencil_of = |i: usize| &stencil[st_start[i]..st_start[i + 1]];
-        let dmp: Vec<Vec<usize>> = exec::map(n, |i| dmp_set(&p.pos, i, stencil_of(i)));
+        let (dmp, dmp_start, _) = if dmax == 0 {
+            (Vec::new(), Vec::new(), Vec::new())
+        } else {
+            exec::flat_map(n, |i, _: &mut (), v: &mut Vec<usize>| {
+                dmp_set(&p.pos, i, stencil_of(i), v)
+            })
+        };
         self.phases.geometry += clock.lap();
-        let dmax = self.params.degree;
         let settings = self.mls;
-        let fits: Vec<(Vec<Option<MlsOperator<D>>>, usize, u64)> = exec::map(n, |i| {
+        let (_, _, fits) = exec::flat_map(n, |i, offs: &mut Vec<Vect<D>>, _: &mut Vec<()>| {
             if dmax == 0 {
                 return (Vec::new(), 0, 0);
             }
             let mut ops = vec![None; dmax + 1];
-            let offs: Vec<Vect<D>> = stencil_of(i).iter().map(|&j| p.pos[j] - p.pos[i]).collect();
+            offs.clear();
+            offs.extend(stencil_of(i).iter().map(|&j| p.pos[j] - p.pos[i]));
+            let offs = &offs[..];
             // Inputs are validated (finite positions, h > 0), so only a
             // degenerate stencil can lower the degree; an invalid-argument
             // error leaves the particle at degree 0.
-            let achieved = match mls::fit_capped(&offs, h[i], dmax, &settings) {
+            let achieved = match mls::fit_capped(offs, h[i], dmax, &settings) {
                 Ok(fit) => {
                     let a = fit.achieved;
                     if a > 0 {
@@ -252,6 +324,30 @@ impl<const D: usize> SphAle<D> {
             }
         }
         self.phases.mls_fits += clock.lap();
+        // Fixed particles: the midpoint monomials of every pair, once (the
+        // same values `reconstruct` would compute at each flux evaluation).
+        let mono = if self.motion == Motion::Eulerian && dmax > 0 {
+            let mm = mls::basis_len(D, dmax);
+            let stride = 2 * (mm - 1);
+            let mut flat = vec![0.0; pairs.pairs.len() * stride];
+            let fill = |(pk, out): (usize, &mut [f64])| {
+                pair_monomials(&p.pos, &h, pairs.pairs[pk], mm, out);
+            };
+            if exec::parallel(pairs.pairs.len()) {
+                flat.par_chunks_mut(stride).enumerate().for_each(fill);
+            } else {
+                flat.chunks_mut(stride).enumerate().for_each(fill);
+            }
+            self.phases.geometry += clock.lap();
+            flat
+        } else {
+            Vec::new()
+        };
+        let mono_pos = if mono.is_empty() {
+            Vec::new()
+        } else {
+            p.pos.clone()
+        };
         Geometry {
             pairs,
             a,
@@ -261,11 +357,14 @@ impl<const D: usize> SphAle<D> {
             h,
             st_start,
             stencil,
+            dmp_start,
             dmp,
             ops,
             cap,
             capped,
             extended,
+            mono,
+            mono_pos,
         }
     }
 
@@ -273,7 +372,10 @@ impl<const D: usize> SphAle<D> {
     /// the degree-independent parts of the right-hand side.
     pub fn start_stage(&mut self, p: &Particles<D>) -> StageStart<D> {
         let geom = match (self.motion, self.cached.take()) {
-            (Motion::Eulerian, Some(g)) => g,
+            (Motion::Eulerian, Some(mut g)) => {
+                self.refresh_monomials(&mut g, p);
+                g
+            }
             _ => self.build_geometry(p),
         };
         let mut clock = Lap::start();
@@ -340,6 +442,37 @@ impl<const D: usize> SphAle<D> {
             coef: (0..=dmax).map(|_| Vec::new()).collect(),
             have: (0..=dmax).map(|_| vec![false; n]).collect(),
         }
+    }
+
+    /// Recomputes the cached midpoint monomials of the pairs with an end whose
+    /// position differs (bitwise) from the one they were computed at.
+    fn refresh_monomials(&mut self, g: &mut Geometry<D>, p: &Particles<D>) {
+        if g.mono.is_empty() {
+            return;
+        }
+        let mut clock = Lap::start();
+        let bits = |v: &Vect<D>| -> [u64; D] { std::array::from_fn(|c| v[c].to_bits()) };
+        let moved: Vec<bool> = (0..p.len())
+            .map(|i| bits(&p.pos[i]) != bits(&g.mono_pos[i]))
+            .collect();
+        if moved.iter().any(|&m| m) {
+            let mm = mls::basis_len(D, self.params.degree);
+            let stride = 2 * (mm - 1);
+            let (pairs, h) = (&g.pairs, &g.h);
+            let fill = |(pk, out): (usize, &mut [f64])| {
+                let pr = pairs.pairs[pk];
+                if moved[pr.i] || moved[pr.j] {
+                    pair_monomials(&p.pos, h, pr, mm, out);
+                }
+            };
+            if exec::parallel(pairs.pairs.len()) {
+                g.mono.par_chunks_mut(stride).enumerate().for_each(fill);
+            } else {
+                g.mono.chunks_mut(stride).enumerate().for_each(fill);
+            }
+            g.mono_pos.copy_from_slice(&p.pos);
+        }
+        self.phases.geometry += clock.lap();
     }
 
     /// Returns the geometry to the cache when particles are fixed.
@@ -440,6 +573,22 @@ impl<const D: usize> SphAle<D> {
         v
     }
 
+    /// [`Self::reconstruct`] with the monomials `t[k − 1] = p_k(δ/h_i)`,
+    /// `k = 1..M`, given (the cached [`Geometry::mono`] of fixed particles).
+    #[inline]
+    fn reconstruct_with(s: &StageStart<D>, i: usize, k: usize, t: &[f64]) -> Cons<D> {
+        let mut v = s.x[i];
+        if k == 0 || !s.have[k][i] {
+            return v;
+        }
+        let m = mls::basis_len(D, k);
+        let c = &s.coef[k][i * m + 1..(i + 1) * m];
+        for (ck, tk) in c.iter().zip(&t[..m - 1]) {
+            v += *ck * *tk;
+        }
+        v
+    }
+
     /// Computes the fluxes of the listed pairs (`None`: all pairs) with face degree
     /// `min(PPD_i, PPD_j)`.
     pub fn compute_fluxes(
@@ -479,12 +628,28 @@ impl<const D: usize> SphAle<D> {
         let gas = self.gas;
         let recon = self.params.reconstruct;
         let s_ref = &*s;
+        let stride = if s_ref.geom.mono.is_empty() {
+            0
+        } else {
+            2 * (mls::basis_len(D, self.params.degree) - 1)
+        };
         let one = |pk: usize| {
             let pr = s_ref.geom.pairs.pairs[pk];
             let k = ppd[pr.i].min(ppd[pr.j]);
-            let half = (p.pos[pr.j] - p.pos[pr.i]) * 0.5;
-            let xl = Self::reconstruct(s_ref, pr.i, k, &half);
-            let xr = Self::reconstruct(s_ref, pr.j, k, &(-half));
+            let (xl, xr) = if stride > 0 {
+                let t = &s_ref.geom.mono[pk * stride..(pk + 1) * stride];
+                let (tl, tr) = t.split_at(stride / 2);
+                (
+                    Self::reconstruct_with(s_ref, pr.i, k, tl),
+                    Self::reconstruct_with(s_ref, pr.j, k, tr),
+                )
+            } else {
+                let half = (p.pos[pr.j] - p.pos[pr.i]) * 0.5;
+                (
+                    Self::reconstruct(s_ref, pr.i, k, &half),
+                    Self::reconstruct(s_ref, pr.j, k, &(-half)),
+                )
+            };
             let wij = (s_ref.w[pr.i] + s_ref.w[pr.j]) * 0.5;
             fk.flux(
                 &gas,
@@ -571,8 +736,9 @@ fn to_cons<const D: usize>(gas: &IdealGas, recon: ReconVars, x: &Cons<D>) -> Con
 /// one in each quadrant and the set is symmetric; in 3D the octants by sign
 /// (ties to the lower octant). A coordinate of the offset smaller than `1e−9 |δ|`
 /// counts as zero, so round-off in lattice positions does not move a neighbour
-/// across a quadrant boundary. Ties in distance go to the lower index.
-fn dmp_set<const D: usize>(pos: &[Vect<D>], i: usize, stencil: &[usize]) -> Vec<usize> {
+/// across a quadrant boundary. Ties in distance go to the lower index. The set
+/// is appended to `out`.
+fn dmp_set<const D: usize>(pos: &[Vect<D>], i: usize, stencil: &[usize], out: &mut Vec<usize>) {
     assert!(D <= 3, "DMP sectors are defined for D ≤ 3");
     let mut best = [(f64::INFINITY, usize::MAX); 8];
     for &j in stencil {
@@ -605,16 +771,73 @@ fn dmp_set<const D: usize>(pos: &[Vect<D>], i: usize, stencil: &[usize]) -> Vec<
             best[o] = (r2, j);
         }
     }
-    best[..1 << D]
-        .iter()
-        .filter(|b| b.1 != usize::MAX)
-        .map(|b| b.1)
-        .collect()
+    out.extend(
+        best[..1 << D]
+            .iter()
+            .filter(|b| b.1 != usize::MAX)
+            .map(|b| b.1),
+    );
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Fixed particles: the cached midpoint monomials follow a position that
+    /// moved by an ulp (as the SSP-RK3 combination can move one), so the
+    /// reconstruction sees the stage's positions, as without the cache.
+    #[test]
+    fn cached_midpoint_monomials_follow_moved_positions() {
+        let n = 8;
+        let mut p = Particles::<2> {
+            pos: Vec::new(),
+            vol: Vec::new(),
+            q: Vec::new(),
+            fixed: Vec::new(),
+        };
+        for i in 0..n {
+            for j in 0..n {
+                p.pos.push(Vect::<2>::new(
+                    (i as f64 + 0.5) / 7.0,
+                    (j as f64 + 0.5) / 7.0,
+                ));
+                p.vol.push(1.0 / 49.0);
+                p.q.push(Cons {
+                    rho: 1.0 / 49.0,
+                    mom: Vect::<2>::zeros(),
+                    energy: 2.5 / 49.0,
+                });
+                p.fixed.push(false);
+            }
+        }
+        let params = SchemeParams {
+            degree: 2,
+            ..Default::default()
+        };
+        let mut op = SphAle::<2>::new(IdealGas::default(), params, Motion::Eulerian).unwrap();
+        let s = op.start_stage(&p);
+        let mm = mls::basis_len(2, 2);
+        let stride = 2 * (mm - 1);
+        assert_eq!(s.geom.mono.len(), s.geom.pairs.pairs.len() * stride);
+        let before = s.geom.mono.clone();
+        op.end_stage(s);
+        let k = 27;
+        p.pos[k][0] = f64::from_bits(p.pos[k][0].to_bits() + 1);
+        let s = op.start_stage(&p);
+        let mut out = vec![0.0; stride];
+        let mut changed = 0;
+        for (pk, pr) in s.geom.pairs.pairs.iter().enumerate() {
+            pair_monomials(&p.pos, &s.geom.h, *pr, mm, &mut out);
+            let got = &s.geom.mono[pk * stride..(pk + 1) * stride];
+            assert_eq!(got, &out[..], "pair {pk}");
+            if got != &before[pk * stride..(pk + 1) * stride] {
+                changed += 1;
+                assert!(pr.i == k || pr.j == k);
+            }
+        }
+        assert!(changed > 0);
+        assert_eq!(s.geom.mono_pos, p.pos);
+    }
 
     /// The fit's coefficients and the reconstruction's monomials share one basis
     /// order ([`mls::basis_values`]): a cubic density on a disordered 2D cloud is

@@ -1,50 +1,71 @@
-//! `study bench`: throughput of the SPH-ALE / SPH-MOOD-MLS right-hand side and
-//! SSP-RK3 step on 2D uniform lattices, written as a study report
-//! (`reports/bench/report.md` and `results.json`, with the studies' provenance).
+//! `study bench`: cost of the SPH-ALE / SPH-MOOD-MLS steps per case kind,
+//! written as a study report (`reports/bench/report.md` and `results.json`,
+//! with the studies' provenance).
 //!
 //! ```text
-//! cargo run --release --bin study -- bench [--sizes 10000,100000 --steps N --repeats R
-//!     --threads-list 1,2 --degree 0,3 --motion eulerian,lagrangian --field wave
-//!     --out DIR]
+//! cargo run --release --bin study -- bench [--cases sod,lattice,blast --quick
+//!     --sizes 10000,100000 --steps N --repeats R --threads-list 1,2 --degree 0,3
+//!     --motion eulerian,lagrangian --field wave --blast-generators G --out DIR]
 //! ```
 //!
-//! (`cargo run --release --bin bench -- …` is the same command.) Defaults: the
-//! values shown, with `--steps 1 --repeats 3` (about two minutes on a loaded
-//! 2-core machine). A bad argument is an error naming it.
+//! (`cargo run --release --bin bench -- …` is the same command.) A bad argument
+//! is an error naming it. `--quick` keeps N = 10⁴, one repeat and skips the
+//! blast case (about a minute on a loaded 2-core machine; the default takes a
+//! few minutes).
 //!
-//! **Case.** The unit square `[0, 1]²` with `n = ⌈√N⌉` particles per axis
-//! (N = 10⁴ → 100², N = 10⁵ → 317²), free edges, γ = 1.4, σ = 2, CFL 0.3, Rusanov
-//! flux, MOOD on with the default cascade `[d, …, 0]` and DMP on ρ. The particles are
-//! built through a [`Scene`] (`lattice` layout, `uniform` initial state
-//! `(ρ, u, v, p) = (1, 0.5, 0.25, 1)`, [`setup::build`]); the density is then
-//! overlaid with the smooth wave `ρ = 1 + 0.2 sin(2πx) sin(2πy)` (same `u`, `v`,
-//! `p`), so the smooth extrema exercise the MOOD detectors (DMP, plateau) as a
-//! smooth flow does, rather than a uniform state that MOOD accepts at once.
+//! **Cases.**
+//! - `sod`: the 1D Sod tube of issue 14, 640 | 80 equal-mass Lagrangian particles
+//!   on `[−0.5, 0] ∪ [0, 0.5]` (`studies/scenes/sod-t1.json` with that layout and
+//!   the interface at 0), run from t = 0 to t = 0.2 (every step timed, set-up
+//!   excluded), degrees `--degree`.
+//! - `lattice`: the unit square `[0, 1]²` with `n = ⌈√N⌉` particles per axis
+//!   (N = 10⁴ → 100², N = 10⁵ → 317²), free edges, γ = 1.4, σ = 2, CFL 0.3,
+//!   Rusanov flux, MOOD on with the default cascade `[d, …, 0]` and DMP on ρ,
+//!   Eulerian and Lagrangian. The particles are built through a [`Scene`]
+//!   (`lattice` layout, `uniform` initial state `(ρ, u, v, p) = (1, 0.5, 0.25, 1)`,
+//!   [`setup::build`]); the density is then overlaid with the smooth wave
+//!   `ρ = 1 + 0.2 sin(2πx) sin(2πy)` (same `u`, `v`, `p`), so the smooth extrema
+//!   exercise the MOOD detectors (DMP, plateau) as a smooth flow does. One
+//!   untimed warm-up step (for Eulerian particles it also builds the geometry
+//!   and MLS operators that later steps reuse), then `--steps` timed steps.
+//! - `blast`: BWP1 (`studies/scenes/bwp1.json`, cubic, Lagrangian) on the random
+//!   particle set of `--blast-generators` generators (default the paper's 74 651,
+//!   about 148 000 particles), one timed step at the first thread count only:
+//!   its purpose is the peak memory, which set-up (the Delaunay triangulation)
+//!   and the first step (pairs, stencils, MLS operators of every particle)
+//!   reach; later steps rebuild the same structures at about the same size.
 //!
-//! **Measurement.** Per configuration (size × motion × degree × threads): setup
-//! and one warm-up step (SCHEME.md §2: SSP-RK3, [`ssp_rk3_step`]; for Eulerian
-//! particles it also builds the geometry and MLS operators that later steps reuse)
-//! are not timed. Then `repeats` times, from the same post-warm-up state and a
-//! clone of the post-warm-up solver, `steps` steps are timed (each step: the time
-//! step `dt = CFL · min h_i/(c_i + |u_i|)` and three forward-Euler stages with their
-//! MOOD passes). Reported: the median wall time per step, particle-steps per second
-//! `N · steps / t_median`, neighbour evaluations per step (the machine-independent
-//! [`Work`] counters of [`SphAle::work`]: flux + MLS stencil + pair geometry
-//! evaluations), MOOD passes per stage (mean and largest, [`MoodStats`]), and the
-//! speed-up of each thread count against the first one of `--threads-list`. Each
-//! configuration runs inside its own `rayon` pool of the given size.
+//! **Measurement.** Per configuration `repeats` times, from the same state and a
+//! clone of the same solver: wall time (monotonic clock) and CPU time (user +
+//! system of the whole process, all threads, `getrusage(RUSAGE_SELF)`) of the
+//! timed steps. Reported: medians per particle-step (moving particles × steps),
+//! CPU nanoseconds per neighbour evaluation (the machine-independent [`Work`]
+//! counters: flux + MLS stencil + pair geometry evaluations), the per-phase
+//! split of the operator's wall time ([`Phases`]), neighbour searches (cell
+//! searches that rebuilt the candidate lists) per step, MOOD passes per stage
+//! (mean and largest, [`MoodStats`]), the peak resident memory of the case
+//! (`VmHWM` of `/proc/self/status`, reset through `/proc/self/clear_refs`
+//! before the case's set-up; the reset sets the peak to the resident set of the
+//! moment, which includes memory the allocator kept from earlier cases, so the
+//! figure is an upper bound and a small case after a large one reads high;
+//! where the reset is refused, the process peak so far, marked), and the wall-time speed-up of each thread count against the
+//! first of `--threads-list`. Each configuration runs inside its own `rayon`
+//! pool of the given size.
 //!
-//! Figures are wall-clock times: on a shared machine they depend on the load
-//! (the header records the load average). The work counters do not: they are
-//! checked to be identical across repeats and thread counts.
+//! **Load.** The 1-minute load average is read before and after each
+//! configuration. A speed-up is called meaningful only when neither reading
+//! exceeds the number of cores: on a busier machine the second thread competes
+//! for a core with other work, and the report says "not meaningful" instead.
+//! The work counters do not depend on the load: they are checked to be
+//! identical across repeats and thread counts.
 
-use crate::scene::Scene;
 use crate::scene::setup;
+use crate::scene::{Scene, scenes_dir};
 use crate::solver::mood::SphAleMood;
 use crate::solver::mood::detectors::MoodStats;
-use crate::solver::particles::{Motion, Particles, Work};
+use crate::solver::particles::{Motion, Particles, Phases, Work};
 use crate::solver::physics::{IdealGas, Prim, Vect};
-use crate::solver::time::{Scheme, ssp_rk3_step};
+use crate::solver::time::{Scheme, integrate, ssp_rk3_step};
 use crate::study::analysis::median;
 use crate::study::provenance::{Provenance, load_average};
 use serde::Serialize;
@@ -57,14 +78,23 @@ use std::time::Instant;
 const MAX_SIZE: usize = 10_000_000;
 /// Largest accepted thread count.
 const MAX_THREADS: usize = 1024;
+/// The paper's generator count of the blast particle sets (§4.3).
+pub const PAPER_GENERATORS: usize = 74_651;
 
 /// Command line of `study bench`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Particle counts N (comma-separated); each is run on a ⌈√N⌉² lattice. Range 16..=10000000.
+    /// Case kinds (comma-separated): sod (1D, 640 | 80 Lagrangian), lattice
+    /// (2D Eulerian and Lagrangian lattices), blast (BWP1, peak memory).
+    #[arg(long, value_name = "K,...", value_delimiter = ',', default_value = "sod,lattice,blast", value_parser = parse_kind)]
+    cases: Vec<Kind>,
+    /// Quick run: lattice sizes 10⁴ only, one repeat, no blast case.
+    #[arg(long)]
+    quick: bool,
+    /// Lattice particle counts N (comma-separated); each is run on a ⌈√N⌉² lattice. Range 16..=10000000.
     #[arg(long, value_name = "N,...", value_delimiter = ',', default_value = "10000,100000", value_parser = parse_size)]
     sizes: Vec<usize>,
-    /// Timed SSP-RK3 steps per repeat (after one untimed warm-up step). Range 1..=100000.
+    /// Timed SSP-RK3 steps per repeat on the lattices (after one untimed warm-up step). Range 1..=100000.
     #[arg(long, value_name = "N", default_value_t = 1, value_parser = parse_steps)]
     steps: usize,
     /// Repeats per configuration; the median is reported. Range 1..=1000.
@@ -76,13 +106,16 @@ pub struct Args {
     /// Reconstruction degrees (comma-separated), each 0..=3; MOOD is on for degree ≥ 1.
     #[arg(long, value_name = "D,...", value_delimiter = ',', default_value = "0,3", value_parser = parse_degree)]
     degree: Vec<usize>,
-    /// Particle motions (comma-separated): eulerian, lagrangian.
+    /// Lattice particle motions (comma-separated): eulerian, lagrangian.
     #[arg(long, value_name = "M,...", value_delimiter = ',', default_value = "eulerian,lagrangian", value_parser = parse_motion)]
     motion: Vec<Motion>,
-    /// Initial field: `wave` (the smooth density wave of the module docs) or
+    /// Lattice initial field: `wave` (the smooth density wave of the module docs) or
     /// `uniform` (the constant state, which MOOD should accept at once).
     #[arg(long, value_name = "F", default_value = "wave", value_parser = parse_field)]
     field: Field,
+    /// Generators of the blast case's random particle set (default the paper's 74651). Range 3..=10000000.
+    #[arg(long, value_name = "G", default_value_t = PAPER_GENERATORS, value_parser = parse_generators)]
+    blast_generators: usize,
     /// Report directory (default reports/bench): report.md and results.json.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
@@ -119,6 +152,10 @@ fn parse_degree(s: &str) -> Result<usize, String> {
     parse_count(s, 0, 3)
 }
 
+fn parse_generators(s: &str) -> Result<usize, String> {
+    parse_count(s, 3, MAX_SIZE)
+}
+
 fn parse_motion(s: &str) -> Result<Motion, String> {
     match s.trim() {
         "eulerian" => Ok(Motion::Eulerian),
@@ -127,7 +164,28 @@ fn parse_motion(s: &str) -> Result<Motion, String> {
     }
 }
 
-/// Initial field of the benchmark (`--field`).
+/// A case kind of `--cases`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Kind {
+    /// The 1D Sod tube, 640 | 80 Lagrangian particles, to t = 0.2.
+    Sod,
+    /// 2D lattices, Eulerian and Lagrangian.
+    Lattice,
+    /// BWP1 at `--blast-generators`, one step: peak memory.
+    Blast,
+}
+
+fn parse_kind(s: &str) -> Result<Kind, String> {
+    match s.trim() {
+        "sod" => Ok(Kind::Sod),
+        "lattice" => Ok(Kind::Lattice),
+        "blast" => Ok(Kind::Blast),
+        _ => Err(format!("expected `sod`, `lattice` or `blast`, got `{s}`")),
+    }
+}
+
+/// Initial field of the lattice cases (`--field`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 enum Field {
@@ -159,8 +217,8 @@ fn per_axis(n: usize) -> usize {
     if k * k == n { k } else { r.ceil() as usize }
 }
 
-/// The benchmark scene (module docs) as a [`Scene`].
-fn scene(n_axis: usize, motion: Motion, degree: usize) -> Result<Scene, String> {
+/// The lattice scene (module docs) as a [`Scene`].
+fn lattice_scene(n_axis: usize, motion: Motion, degree: usize) -> Result<Scene, String> {
     let doc = json!({
         "name": "bench-lattice",
         "description": "Throughput benchmark: [0,1]^2 lattice, uniform (1, 0.5, 0.25, 1) overlaid by bench with rho = 1 + 0.2 sin(2 pi x) sin(2 pi y); free edges.",
@@ -174,6 +232,26 @@ fn scene(n_axis: usize, motion: Motion, degree: usize) -> Result<Scene, String> 
         "time": {"t_end": 1.0}
     });
     Scene::from_value(doc).map_err(|e| format!("benchmark scene: {e}"))
+}
+
+/// The overrides that turn `sod-t1` into the 640 | 80 layout of issue 14.
+pub const SOD_LAYOUT: [&str; 2] = [
+    r#"particles={"layout":"zones","zones":[{"min":[-0.5],"max":[0.0],"n":640},{"min":[0.0],"max":[0.5],"n":80}]}"#,
+    "initial.interface=0.0",
+];
+
+fn sod_scene(degree: usize) -> Result<Scene, String> {
+    let mut sets: Vec<String> = SOD_LAYOUT.iter().map(|s| s.to_string()).collect();
+    sets.push(format!("scheme.degree={degree}"));
+    Scene::load(&scenes_dir().join("sod-t1.json"), &sets)
+}
+
+fn blast_scene(generators: usize) -> Result<Scene, String> {
+    let sets = [
+        format!("particles.generators={generators}"),
+        "particles.set=random".to_string(),
+    ];
+    Scene::load(&scenes_dir().join("bwp1.json"), &sets)
 }
 
 /// Replaces the density by `1 + 0.2 sin(2πx) sin(2πy)`, keeping `u`, `v`, `p`.
@@ -192,25 +270,125 @@ fn overlay_density(p: &mut Particles<2>, gas: &IdealGas) {
     }
 }
 
+/// User + system CPU seconds of the whole process (all threads), from
+/// `getrusage(RUSAGE_SELF)`; `None` if the call fails.
+pub fn cpu_seconds() -> Option<f64> {
+    let mut ru = std::mem::MaybeUninit::<libc::rusage>::zeroed();
+    // SAFETY: `ru` is a properly aligned, writable `rusage` owned by this frame;
+    // getrusage only writes that struct and RUSAGE_SELF is a valid `who`.
+    let rc = unsafe { libc::getrusage(libc::RUSAGE_SELF, ru.as_mut_ptr()) };
+    if rc != 0 {
+        return None;
+    }
+    // SAFETY: the value was zero-initialised (a valid `rusage`: plain integers)
+    // and getrusage succeeded, filling it in.
+    let ru = unsafe { ru.assume_init() };
+    let t = |tv: libc::timeval| tv.tv_sec as f64 + 1e-6 * tv.tv_usec as f64;
+    Some(t(ru.ru_utime) + t(ru.ru_stime))
+}
+
+/// Resets the process's peak resident set (`VmHWM`) to the current one by
+/// writing 5 to `/proc/self/clear_refs` (Linux); false if refused.
+fn reset_peak_memory() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
+
+/// Peak resident set of the process in MiB (`VmHWM` of `/proc/self/status`).
+pub fn peak_memory_mib() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+/// How many steps a repeat times.
+#[derive(Clone, Copy, Debug)]
+enum Steps {
+    /// This many SSP-RK3 steps.
+    Count(usize),
+    /// The scene's whole run, to `time.t_end` (the time loop of the studies).
+    ToEnd,
+}
+
+/// Shares of the operator's wall time per phase (sum 1).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+struct PhaseShare {
+    neighbours: f64,
+    geometry: f64,
+    mls_fits: f64,
+    flux: f64,
+    mood: f64,
+    rates: f64,
+    time_step: f64,
+}
+
+impl PhaseShare {
+    fn of(p: &Phases) -> Self {
+        let t = p.total();
+        if t <= 0.0 {
+            return Self::default();
+        }
+        PhaseShare {
+            neighbours: p.neighbours / t,
+            geometry: p.geometry / t,
+            mls_fits: p.mls_fits / t,
+            flux: p.flux / t,
+            mood: p.mood / t,
+            rates: p.rates / t,
+            time_step: p.time_step / t,
+        }
+    }
+
+    fn text(&self) -> String {
+        let pc = |x: f64| format!("{:.0}", 100.0 * x);
+        format!(
+            "{} / {} / {} / {} / {} / {} / {}",
+            pc(self.neighbours),
+            pc(self.geometry),
+            pc(self.mls_fits),
+            pc(self.flux),
+            pc(self.mood),
+            pc(self.rates),
+            pc(self.time_step)
+        )
+    }
+}
+
 /// One measured configuration.
 #[derive(Clone, Debug, Serialize)]
 struct Measurement {
+    kind: Kind,
+    /// Human-readable case.
+    case: String,
+    /// Moving particles.
     particles: usize,
-    n_axis: usize,
+    /// Lattice particles per axis (lattice cases).
+    n_axis: Option<usize>,
     motion: &'static str,
     degree: usize,
     mood: bool,
     threads: usize,
-    steps: usize,
+    /// Timed steps per repeat.
+    steps: u64,
     repeats: usize,
-    /// Wall time of each repeat (all `steps` steps), seconds.
+    /// Wall time of each repeat (all its steps), seconds.
     repeat_s: Vec<f64>,
+    /// CPU time (user + system, all threads) of each repeat, seconds.
+    repeat_cpu_s: Vec<f64>,
     /// Median wall time per step, seconds.
     step_s_median: f64,
+    /// Median wall time per particle-step, µs.
+    wall_us_per_particle_step: f64,
+    /// Median CPU time per particle-step, µs.
+    cpu_us_per_particle_step: Option<f64>,
+    /// Median CPU time per neighbour evaluation, ns.
+    cpu_ns_per_neighbour_evaluation: Option<f64>,
     /// `particles · steps / median repeat time`.
     particle_steps_per_s: f64,
     /// Work per step (the repeats' counters, identical across repeats).
     work_per_step: WorkPerStep,
+    /// Split of the operator's wall time (first repeat).
+    phases: PhaseShare,
     /// Mean MOOD passes per forward-Euler stage (1 = every candidate accepted at once).
     mood_passes_mean: f64,
     /// Largest MOOD passes in one stage.
@@ -221,8 +399,17 @@ struct Measurement {
     capped_max: u64,
     /// Detector firings per step: PAD, region (→ parachute), DMP, plateau release.
     detectors_per_step: [f64; 4],
-    /// Speed-up against the first thread count of the same size, motion, degree.
+    /// Peak resident memory of the case (set-up included), MiB.
+    peak_mib: Option<f64>,
+    /// The peak could not be reset: `peak_mib` is the process's peak so far.
+    peak_is_process: bool,
+    /// 1-minute load average before and after the configuration.
+    load_1min: [Option<f64>; 2],
+    /// Speed-up against the first thread count of the same case.
     speedup: Option<f64>,
+    /// Whether the speed-up is meaningful: no load reading of either
+    /// configuration above the core count.
+    speedup_meaningful: Option<bool>,
 }
 
 /// [`Work`] divided by the number of steps.
@@ -232,26 +419,28 @@ struct WorkPerStep {
     stencil: f64,
     geometry: f64,
     total: f64,
+    neighbour_searches: f64,
 }
 
 impl WorkPerStep {
-    fn of(w: &Work, steps: usize) -> Self {
-        let s = steps as f64;
+    fn of(w: &Work, steps: u64) -> Self {
+        let s = steps.max(1) as f64;
         WorkPerStep {
             flux: w.flux_evaluations as f64 / s,
             stencil: w.stencil_evaluations as f64 / s,
             geometry: w.geometry_evaluations as f64 / s,
             total: w.neighbour_evaluations() as f64 / s,
+            neighbour_searches: w.neighbour_searches as f64 / s,
         }
     }
 }
 
 /// Steps `p` by `steps` SSP-RK3 steps of the CFL time step.
-fn advance(
-    scheme: &mut SphAleMood<2>,
-    p: &Particles<2>,
+fn advance<const D: usize>(
+    scheme: &mut SphAleMood<D>,
+    p: &Particles<D>,
     steps: usize,
-) -> Result<Particles<2>, String> {
+) -> Result<Particles<D>, String> {
     let mut q = p.clone();
     for k in 0..steps {
         let dt = scheme.time_step(&q)?;
@@ -264,38 +453,65 @@ fn advance(
     Ok(q)
 }
 
-/// Sets up, warms up and times one configuration in the current rayon pool.
-fn measure(
-    n_axis: usize,
-    motion: Motion,
-    degree: usize,
-    field: Field,
-    steps: usize,
+/// What [`measure`] needs of a case.
+struct CaseSetup<const D: usize> {
+    kind: Kind,
+    case: String,
+    scene: Scene,
+    particles: Particles<D>,
+    warmup: usize,
+    steps: Steps,
     repeats: usize,
+    n_axis: Option<usize>,
+}
+
+/// Warms up and times one configuration in the current rayon pool; the
+/// peak memory counts from `peak_reset` (before the case's set-up).
+fn measure<const D: usize>(
+    c: CaseSetup<D>,
+    peak_reset: bool,
 ) -> Result<(Measurement, Work), String> {
-    let sc = scene(n_axis, motion, degree)?;
+    let load0 = load_average().map(|l| l[0]);
+    let sc = &c.scene;
     let gas = IdealGas::new(sc.gamma)?;
-    let mut p = setup::build::<2>(&sc, None)?;
-    if field == Field::Wave {
-        overlay_density(&mut p, &gas);
-    }
-    let mut scheme = SphAleMood::<2>::new(gas, sc.scheme.clone(), sc.motion)?;
-    let p0 = advance(&mut scheme, &p, 1).map_err(|e| format!("warm-up: {e}"))?;
+    let mut scheme = SphAleMood::<D>::new(gas, sc.scheme.clone(), sc.motion)?;
+    let p0 = if c.warmup > 0 {
+        advance(&mut scheme, &c.particles, c.warmup).map_err(|e| format!("warm-up: {e}"))?
+    } else {
+        c.particles.clone()
+    };
     scheme.op.work = Work::default();
+    scheme.op.phases = Phases::default();
     scheme.stats = MoodStats::default();
-    let mut times = Vec::with_capacity(repeats);
-    let mut first: Option<(Work, MoodStats)> = None;
-    for r in 0..repeats {
+    let mut times = Vec::with_capacity(c.repeats);
+    let mut cpus = Vec::with_capacity(c.repeats);
+    let mut first: Option<(Work, MoodStats, Phases, u64)> = None;
+    for r in 0..c.repeats {
         let mut s = scheme.clone();
+        let cpu0 = cpu_seconds();
         let start = Instant::now();
-        let end = advance(&mut s, &p0, steps)?;
-        let stats = s.stats.clone();
+        let steps = match c.steps {
+            Steps::Count(k) => {
+                drop(advance(&mut s, &p0, k)?);
+                k as u64
+            }
+            Steps::ToEnd => {
+                let res = integrate(&mut s, p0.clone(), &gas, &sc.time, &mut |_| Ok(()))?;
+                if let Some(f) = res.summary.failure {
+                    return Err(format!("run failed: {f}"));
+                }
+                res.summary.steps
+            }
+        };
         times.push(start.elapsed().as_secs_f64());
-        drop(end);
+        if let (Some(a), Some(b)) = (cpu0, cpu_seconds()) {
+            cpus.push(b - a);
+        }
+        let stats = s.stats.clone();
         match &first {
-            None => first = Some((s.op.work, stats)),
-            Some((w, st)) => {
-                if *w != s.op.work || *st != stats {
+            None => first = Some((s.op.work, stats, s.op.phases, steps)),
+            Some((w, st, _, k)) => {
+                if *w != s.op.work || *st != stats || *k != steps {
                     return Err(format!(
                         "repeat {}: work counters or MOOD statistics differ from repeat 1 ({:?} vs {:?}); the step is not deterministic",
                         r + 1,
@@ -306,44 +522,70 @@ fn measure(
             }
         }
     }
-    let (work, stats) = first.ok_or("no repeats")?;
+    let (work, stats, phases, steps) = first.ok_or("no repeats")?;
     let t = median(&times);
-    let particles = p.fixed.iter().filter(|f| !**f).count();
+    let particles = c.particles.fixed.iter().filter(|f| !**f).count();
+    let ps = (particles as u64 * steps).max(1) as f64;
+    let cpu = (cpus.len() == times.len()).then(|| median(&cpus));
+    let evals = work.neighbour_evaluations().max(1) as f64;
+    let load1 = load_average().map(|l| l[0]);
     Ok((
         Measurement {
+            kind: c.kind,
+            case: c.case,
             particles,
-            n_axis,
-            motion: motion_name(motion),
-            degree,
+            n_axis: c.n_axis,
+            motion: motion_name(sc.motion),
+            degree: sc.scheme.degree,
             mood: sc.scheme.mood,
             threads: rayon::current_num_threads(),
             steps,
-            repeats,
+            repeats: c.repeats,
             repeat_s: times,
-            step_s_median: t / steps as f64,
-            particle_steps_per_s: (particles * steps) as f64 / t,
+            repeat_cpu_s: cpus,
+            step_s_median: t / steps.max(1) as f64,
+            wall_us_per_particle_step: 1e6 * t / ps,
+            cpu_us_per_particle_step: cpu.map(|x| 1e6 * x / ps),
+            cpu_ns_per_neighbour_evaluation: cpu.map(|x| 1e9 * x / evals),
+            particle_steps_per_s: ps / t,
             work_per_step: WorkPerStep::of(&work, steps),
+            phases: PhaseShare::of(&phases),
             mood_passes_mean: stats.passes_mean(),
             mood_passes_max: stats.passes_max,
             degree_share: stats.degree_share(),
             capped_max: stats.capped_max,
             detectors_per_step: [stats.pad, stats.region, stats.dmp, stats.plateau]
-                .map(|c| c as f64 / steps as f64),
+                .map(|x| x as f64 / steps.max(1) as f64),
+            peak_mib: peak_memory_mib(),
+            peak_is_process: !peak_reset,
+            load_1min: [load0, load1],
             speedup: None,
+            speedup_meaningful: None,
         },
         work,
     ))
 }
 
+/// Whether a speed-up measured under these load readings means anything: every
+/// reading known and none above the core count.
+fn speedup_meaningful(loads: &[Option<f64>], cores: Option<usize>) -> bool {
+    match cores {
+        Some(c) => loads.iter().all(|l| l.is_some_and(|x| x <= c as f64)),
+        None => false,
+    }
+}
+
 /// `results.json` of `--out`.
 #[derive(Serialize)]
 struct Report {
-    /// What was measured (module docs of `src/bin/bench.rs`).
-    case: String,
-    /// Initial field.
+    /// What was measured (module docs of `src/study/bench.rs`).
+    cases: Vec<Kind>,
+    /// Lattice initial field.
     field: Field,
     /// 1-, 5- and 15-minute load averages at start (`/proc/loadavg`).
     load_average: Option<[f64; 3]>,
+    /// 1-, 5- and 15-minute load averages at the end.
+    load_average_end: Option<[f64; 3]>,
     /// Total wall time of the benchmark, seconds.
     total_wall_s: f64,
     measurements: Vec<Measurement>,
@@ -355,12 +597,126 @@ fn fmt_count(x: f64) -> String {
         format!("{:.2}e6", x / 1e6)
     } else if x >= 1e3 {
         format!("{:.1}e3", x / 1e3)
-    } else {
+    } else if x >= 10.0 || x == 0.0 {
         format!("{x:.0}")
+    } else {
+        format!("{x:.2}")
     }
 }
 
-/// One-line description of the measured case.
+fn opt(x: Option<f64>, digits: usize) -> String {
+    x.map(|v| format!("{v:.digits$}"))
+        .unwrap_or_else(|| "—".into())
+}
+
+fn markdown(
+    cli: &Args,
+    ms: &[Measurement],
+    prov: &Provenance,
+    load: Option<[f64; 3]>,
+    load_end: Option<[f64; 3]>,
+) -> String {
+    let mut m = String::new();
+    let lt = |l: Option<[f64; 3]>| {
+        l.map(|l| format!("{:.2} / {:.2} / {:.2}", l[0], l[1], l[2]))
+            .unwrap_or_else(|| "unknown".into())
+    };
+    let cores = prov
+        .cores
+        .map(|c| c.to_string())
+        .unwrap_or_else(|| "?".into());
+    let _ = writeln!(m, "# sphmood step cost (`bench`)\n");
+    let _ = writeln!(
+        m,
+        "Command: `{}` · machine: {} cores (`nproc`), {} · date: {} · commit {} · load average (1/5/15 min) at start {}, at end {} · **times depend on the load of a shared machine**; the work counters are machine-independent.\n",
+        prov.command_line.join(" "),
+        cores,
+        prov.cpu_model,
+        prov.date_utc,
+        prov.code_id(),
+        lt(load),
+        lt(load_end)
+    );
+    let _ = writeln!(
+        m,
+        "Cases (module docs of `src/study/bench.rs`): **sod** — 1D Sod, 640 | 80 equal-mass Lagrangian particles, the whole run to t = 0.2; **lattice** — {}, σ = 2, CFL 0.3, Rusanov, MOOD on (ρ-DMP, default cascade), one untimed warm-up step then {} timed step(s); **blast** — BWP1 cubic on the random set of {} generators, one step, for the peak memory. Median of the repeats. CPU = user + system of the process (all threads). Neighbour evaluations = flux + MLS stencil + pair-geometry evaluations (`Work`). Phases: share of the operator's wall time in neighbour search / geometry / MLS fits / flux / MOOD / rates / time step (%). Peak: resident memory of the case, set-up included. Speed-up: median wall time at {} thread(s) over that at k threads, called meaningful only when the 1-minute load stayed at or below the core count ({cores}).\n",
+        case_text(cli.field),
+        cli.steps,
+        cli.blast_generators,
+        cli.threads_list[0]
+    );
+    let _ = writeln!(
+        m,
+        "| case | N | motion | degree | threads | steps | CPU µs / particle-step | wall µs / particle-step | CPU ns / neighbour eval | neighbour evals/step (flux + stencil + geometry) | searches/step | phases % | MOOD passes/stage (mean, max) | peak MiB | speed-up |"
+    );
+    let _ = writeln!(
+        m,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for x in ms {
+        let w = &x.work_per_step;
+        let speed = match (x.speedup, x.speedup_meaningful) {
+            (Some(s), Some(true)) => format!("{s:.2}×"),
+            (Some(s), _) => format!("{s:.2}× (not meaningful: load {} > {cores} cores)", {
+                let l = x.load_1min.iter().flatten().fold(0.0f64, |a, &b| a.max(b));
+                format!("{l:.1}")
+            }),
+            (None, _) => "—".into(),
+        };
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {} | {} | {} | {} | {:.3} | {} | {} ({} + {} + {}) | {} | {} | {:.2}, {} | {}{} | {} |",
+            x.case,
+            x.particles,
+            x.motion,
+            x.degree,
+            x.threads,
+            x.steps,
+            opt(x.cpu_us_per_particle_step, 3),
+            x.wall_us_per_particle_step,
+            opt(x.cpu_ns_per_neighbour_evaluation, 1),
+            fmt_count(w.total),
+            fmt_count(w.flux),
+            fmt_count(w.stencil),
+            fmt_count(w.geometry),
+            fmt_count(w.neighbour_searches),
+            x.phases.text(),
+            x.mood_passes_mean,
+            x.mood_passes_max,
+            opt(x.peak_mib, 0),
+            if x.peak_is_process { " (process)" } else { "" },
+            speed,
+        );
+    }
+    let _ = writeln!(
+        m,
+        "\nMOOD detector firings per step (machine-independent; the same at every thread count):\n"
+    );
+    let _ = writeln!(
+        m,
+        "| case | motion | degree | PAD | region (→ degree 0) | DMP | plateau release | at degree d_max | MLS fits capped below d_max |"
+    );
+    let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|");
+    for x in ms.iter().filter(|x| x.threads == cli.threads_list[0]) {
+        let d = &x.detectors_per_step;
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {} | {} | {} | {} | {:.1} % | {} |",
+            x.case,
+            x.motion,
+            x.degree,
+            fmt_count(d[0]),
+            fmt_count(d[1]),
+            fmt_count(d[2]),
+            fmt_count(d[3]),
+            100.0 * x.degree_share[x.degree.min(3)],
+            x.capped_max
+        );
+    }
+    m
+}
+
+/// One-line description of the lattice case.
 fn case_text(field: Field) -> &'static str {
     match field {
         Field::Wave => {
@@ -372,93 +728,127 @@ fn case_text(field: Field) -> &'static str {
     }
 }
 
-fn markdown(cli: &Args, ms: &[Measurement], prov: &Provenance, load: Option<[f64; 3]>) -> String {
-    let mut m = String::new();
-    let load_txt = load
-        .map(|l| format!("{:.2} / {:.2} / {:.2}", l[0], l[1], l[2]))
-        .unwrap_or_else(|| "unknown".into());
-    let _ = writeln!(m, "# sphmood step throughput (`bench`)\n");
-    let _ = writeln!(
-        m,
-        "Command: `{}` · machine: {} cores (`nproc`), {} · date: {} · commit {} · load average at start (1/5/15 min): {} · **figures are wall-clock times on a shared machine**; the work counters are machine-independent.\n",
-        prov.command_line.join(" "),
-        prov.cores
-            .map(|c| c.to_string())
-            .unwrap_or_else(|| "?".into()),
-        prov.cpu_model,
-        prov.date_utc,
-        prov.code_id(),
-        load_txt
-    );
-    let _ = writeln!(
-        m,
-        "Case: {}, σ = 2, CFL 0.3, Rusanov, MOOD on (ρ-DMP, default cascade). One untimed warm-up SSP-RK3 step, then {} timed steps, median of {} repeats. Neighbour evaluations = flux + MLS stencil + pair-geometry evaluations per step (`Work`). Speed-up: median time at {} thread(s) over median time at k threads.\n",
-        case_text(cli.field),
-        cli.steps,
-        cli.repeats,
-        cli.threads_list[0]
-    );
-    let _ = writeln!(
-        m,
-        "| N | motion | degree | threads | ms/step | particle-steps/s | neighbour evals/step (flux + stencil + geometry) | MOOD passes/stage (mean, max) | at degree d_max | speed-up |"
-    );
-    let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|---|");
-    for x in ms {
-        let w = &x.work_per_step;
-        let _ = writeln!(
-            m,
-            "| {} ({}²) | {} | {} | {} | {:.1} | {} | {} ({} + {} + {}) | {:.3}, {} | {:.1} % | {} |",
-            x.particles,
-            x.n_axis,
-            x.motion,
-            x.degree,
-            x.threads,
-            1e3 * x.step_s_median,
-            fmt_count(x.particle_steps_per_s),
-            fmt_count(w.total),
-            fmt_count(w.flux),
-            fmt_count(w.stencil),
-            fmt_count(w.geometry),
-            x.mood_passes_mean,
-            x.mood_passes_max,
-            100.0 * x.degree_share[x.degree.min(3)],
-            x.speedup
-                .map(|s| format!("{s:.2}×"))
-                .unwrap_or_else(|| "—".into()),
-        );
-    }
-    let _ = writeln!(
-        m,
-        "\nMOOD detector firings per step (machine-independent; the same at every thread count):\n"
-    );
-    let _ = writeln!(
-        m,
-        "| N | motion | degree | PAD | region (→ degree 0) | DMP | plateau release | MLS fits capped below d_max |"
-    );
-    let _ = writeln!(m, "|---|---|---|---|---|---|---|---|");
-    for x in ms.iter().filter(|x| x.threads == cli.threads_list[0]) {
-        let d = &x.detectors_per_step;
-        let _ = writeln!(
-            m,
-            "| {} | {} | {} | {} | {} | {} | {} | {} |",
-            x.particles,
-            x.motion,
-            x.degree,
-            fmt_count(d[0]),
-            fmt_count(d[1]),
-            fmt_count(d[2]),
-            fmt_count(d[3]),
-            x.capped_max
-        );
-    }
-    m
-}
-
 /// Default report directory.
 pub fn default_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("reports")
         .join("bench")
+}
+
+/// One configuration of the plan: builds its particles inside the pool.
+#[derive(Clone, Copy, Debug)]
+enum Config {
+    Sod(usize),
+    Lattice(usize, Motion, usize),
+    Blast,
+}
+
+impl Config {
+    fn label(&self, cli: &Args) -> String {
+        match *self {
+            Config::Sod(d) => format!("sod 640|80, degree {d}"),
+            Config::Lattice(n, m, d) => format!("lattice {n}², {}, degree {d}", motion_name(m)),
+            Config::Blast => format!("blast BWP1, {} generators", cli.blast_generators),
+        }
+    }
+
+    fn run(&self, cli: &Args, repeats: usize) -> Result<(Measurement, Work), String> {
+        let reset = reset_peak_memory();
+        match *self {
+            Config::Sod(d) => {
+                let scene = sod_scene(d)?;
+                let particles = setup::build::<1>(&scene, None)?;
+                measure(
+                    CaseSetup {
+                        kind: Kind::Sod,
+                        case: "sod 640|80".into(),
+                        scene,
+                        particles,
+                        warmup: 0,
+                        steps: Steps::ToEnd,
+                        repeats,
+                        n_axis: None,
+                    },
+                    reset,
+                )
+            }
+            Config::Lattice(n, motion, d) => {
+                let scene = lattice_scene(n, motion, d)?;
+                let gas = IdealGas::new(scene.gamma)?;
+                let mut particles = setup::build::<2>(&scene, None)?;
+                if cli.field == Field::Wave {
+                    overlay_density(&mut particles, &gas);
+                }
+                measure(
+                    CaseSetup {
+                        kind: Kind::Lattice,
+                        case: format!("lattice {n}²"),
+                        scene,
+                        particles,
+                        warmup: 1,
+                        steps: Steps::Count(cli.steps),
+                        repeats,
+                        n_axis: Some(n),
+                    },
+                    reset,
+                )
+            }
+            Config::Blast => {
+                let scene = blast_scene(cli.blast_generators)?;
+                let particles = setup::build::<2>(&scene, None)?;
+                measure(
+                    CaseSetup {
+                        kind: Kind::Blast,
+                        case: format!("blast BWP1 random, {} gen.", cli.blast_generators),
+                        scene,
+                        particles,
+                        warmup: 0,
+                        steps: Steps::Count(1),
+                        repeats: 1,
+                        n_axis: None,
+                    },
+                    reset,
+                )
+            }
+        }
+    }
+}
+
+/// The configurations `cli` asks for, each with its thread counts.
+fn plan(cli: &Args) -> Vec<(Config, Vec<usize>)> {
+    let mut out = Vec::new();
+    for kind in &cli.cases {
+        match kind {
+            Kind::Sod => {
+                for &d in &cli.degree {
+                    out.push((Config::Sod(d), cli.threads_list.clone()));
+                }
+            }
+            Kind::Lattice => {
+                let sizes: Vec<usize> = if cli.quick {
+                    cli.sizes.iter().copied().filter(|&n| n <= 10_000).collect()
+                } else {
+                    cli.sizes.clone()
+                };
+                for &n in &sizes {
+                    for &motion in &cli.motion {
+                        for &d in &cli.degree {
+                            out.push((
+                                Config::Lattice(per_axis(n), motion, d),
+                                cli.threads_list.clone(),
+                            ));
+                        }
+                    }
+                }
+            }
+            Kind::Blast => {
+                if !cli.quick {
+                    out.push((Config::Blast, vec![cli.threads_list[0]]));
+                }
+            }
+        }
+    }
+    out
 }
 
 /// Runs the benchmark and writes `report.md` and `results.json` to the report
@@ -468,71 +858,63 @@ pub fn run(cli: &Args) -> Result<(), String> {
     // Refuse an unwritable report directory before spending minutes measuring.
     std::fs::create_dir_all(&dir).map_err(|e| format!("--out {}: {e}", dir.display()))?;
     let load = load_average();
+    let cores = std::thread::available_parallelism().ok().map(|n| n.get());
+    let repeats = if cli.quick { 1 } else { cli.repeats };
     let start = Instant::now();
     let mut ms: Vec<Measurement> = Vec::new();
-    for &n in &cli.sizes {
-        let n_axis = per_axis(n);
-        for &motion in &cli.motion {
-            for &degree in &cli.degree {
-                let mut base: Option<(f64, Work)> = None;
-                for &k in &cli.threads_list {
-                    let pool = rayon::ThreadPoolBuilder::new()
-                        .num_threads(k)
-                        .build()
-                        .map_err(|e| format!("--threads-list: cannot build a pool of {k}: {e}"))?;
-                    eprintln!(
-                        "bench: N = {}² {} degree {degree}, {k} thread(s) …",
-                        n_axis,
-                        motion_name(motion)
-                    );
-                    let (mut x, work) = pool
-                        .install(|| {
-                            measure(n_axis, motion, degree, cli.field, cli.steps, cli.repeats)
-                        })
-                        .map_err(|e| {
-                            format!(
-                                "N = {}² {} degree {degree}, {k} threads: {e}",
-                                n_axis,
-                                motion_name(motion)
-                            )
-                        })?;
-                    match base {
-                        None => base = Some((x.step_s_median, work)),
-                        Some((t1, w1)) => {
-                            if w1 != work {
-                                return Err(format!(
-                                    "N = {}² {} degree {degree}: work counters at {k} threads ({work:?}) differ from {} thread(s) ({w1:?}); results must not depend on the thread count",
-                                    n_axis,
-                                    motion_name(motion),
-                                    cli.threads_list[0]
-                                ));
-                            }
-                            x.speedup = Some(t1 / x.step_s_median);
-                        }
+    for (config, threads) in plan(cli) {
+        let label = config.label(cli);
+        let mut base: Option<(f64, Work, [Option<f64>; 2])> = None;
+        for &k in &threads {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(k)
+                .build()
+                .map_err(|e| format!("--threads-list: cannot build a pool of {k}: {e}"))?;
+            eprintln!("bench: {label}, {k} thread(s) …");
+            let (mut x, work) = pool
+                .install(|| config.run(cli, repeats))
+                .map_err(|e| format!("{label}, {k} threads: {e}"))?;
+            match base {
+                None => base = Some((x.step_s_median, work, x.load_1min)),
+                Some((t1, w1, l1)) => {
+                    if w1 != work {
+                        return Err(format!(
+                            "{label}: work counters at {k} threads ({work:?}) differ from {} thread(s) ({w1:?}); results must not depend on the thread count",
+                            threads[0]
+                        ));
                     }
-                    eprintln!(
-                        "  {:.1} ms/step, {} particle-steps/s",
-                        1e3 * x.step_s_median,
-                        fmt_count(x.particle_steps_per_s)
-                    );
-                    ms.push(x);
+                    x.speedup = Some(t1 / x.step_s_median);
+                    let loads = [l1[0], l1[1], x.load_1min[0], x.load_1min[1]];
+                    x.speedup_meaningful = Some(speedup_meaningful(&loads, cores));
                 }
             }
+            eprintln!(
+                "  {} µs CPU, {:.3} µs wall per particle-step; peak {} MiB",
+                opt(x.cpu_us_per_particle_step, 3),
+                x.wall_us_per_particle_step,
+                opt(x.peak_mib, 0)
+            );
+            ms.push(x);
         }
     }
     let prov = Provenance::collect(*cli.threads_list.iter().max().unwrap_or(&1));
     let total = start.elapsed().as_secs_f64();
-    let mut md = markdown(cli, &ms, &prov, load);
+    let load_end = load_average();
+    let mut md = markdown(cli, &ms, &prov, load, load_end);
+    if cli.quick {
+        let _ = writeln!(
+            md,
+            "\n`--quick`: lattice sizes ≤ 10⁴, one repeat, no blast case (peak memory at the paper's resolution not measured)."
+        );
+    }
     let _ = writeln!(md, "\nTotal wall time: {total:.1} s.\n");
     md.push_str(&prov.to_markdown());
     print!("{md}");
     let rep = Report {
-        case: format!(
-            "{}; SSP-RK3, sigma 2, CFL 0.3, Rusanov, MOOD on (rho-DMP, default cascade)",
-            case_text(cli.field)
-        ),
+        cases: cli.cases.clone(),
         field: cli.field,
         load_average: load,
+        load_average_end: load_end,
         total_wall_s: total,
         measurements: ms,
         provenance: prov,
@@ -590,7 +972,23 @@ mod tests {
                 .num_threads(k)
                 .build()
                 .unwrap()
-                .install(|| measure(12, Motion::Lagrangian, 3, Field::Wave, 1, 2))
+                .install(|| {
+                    let scene = lattice_scene(12, Motion::Lagrangian, 3).unwrap();
+                    let gas = IdealGas::new(scene.gamma).unwrap();
+                    let mut particles = setup::build::<2>(&scene, None).unwrap();
+                    overlay_density(&mut particles, &gas);
+                    let c = CaseSetup {
+                        kind: Kind::Lattice,
+                        case: "lattice 12²".into(),
+                        scene,
+                        particles,
+                        warmup: 1,
+                        steps: Steps::Count(1),
+                        repeats: 2,
+                        n_axis: Some(12),
+                    };
+                    measure(c, false)
+                })
                 .unwrap()
         };
         let (a, wa) = run(1);
@@ -600,5 +998,56 @@ mod tests {
         // 144 particles, every step three stages each with at least one flux per pair.
         assert!(a.work_per_step.flux > 0.0 && a.work_per_step.geometry > 0.0);
         assert!(a.mood_passes_mean >= 1.0);
+        // CPU time and peak memory are read (Linux) and positive.
+        assert!(a.cpu_us_per_particle_step.is_some_and(|x| x > 0.0));
+        assert!(a.peak_mib.is_some_and(|x| x > 0.0));
+        let share = a.phases;
+        let sum = share.neighbours
+            + share.geometry
+            + share.mls_fits
+            + share.flux
+            + share.mood
+            + share.rates
+            + share.time_step;
+        assert!((sum - 1.0).abs() < 1e-9, "phase shares sum to {sum}");
+    }
+
+    #[test]
+    fn a_speedup_under_load_is_not_meaningful() {
+        assert!(speedup_meaningful(&[Some(1.2), Some(1.9)], Some(2)));
+        assert!(!speedup_meaningful(&[Some(1.2), Some(2.5)], Some(2)));
+        assert!(!speedup_meaningful(&[None, Some(0.5)], Some(2)));
+        assert!(!speedup_meaningful(&[Some(0.5)], None));
+    }
+
+    #[test]
+    fn cpu_time_advances_with_work() {
+        let a = cpu_seconds().unwrap();
+        let mut x = 0.0f64;
+        for k in 0..20_000_000u64 {
+            x += (k as f64).sqrt();
+        }
+        std::hint::black_box(x);
+        let b = cpu_seconds().unwrap();
+        assert!(b > a, "{a} -> {b}");
+    }
+
+    #[test]
+    fn the_plan_follows_the_arguments() {
+        let c = Cli::try_parse_from(["bench", "--quick", "--cases", "sod,lattice,blast"]).unwrap();
+        let p = plan(&c.args);
+        // quick: Sod at degrees 0 and 3, the 10⁴ lattices (2 motions × 2 degrees), no blast.
+        assert_eq!(p.len(), 2 + 4);
+        assert!(
+            p.iter()
+                .all(|(c, t)| !matches!(c, Config::Blast) && t == &vec![1, 2])
+        );
+        let c =
+            Cli::try_parse_from(["bench", "--cases", "blast", "--threads-list", "2,1"]).unwrap();
+        let p = plan(&c.args);
+        assert_eq!(p.len(), 1);
+        assert_eq!(p[0].1, vec![2]);
+        assert!(Cli::try_parse_from(["bench", "--cases", "tube"]).is_err());
+        assert!(Cli::try_parse_from(["bench", "--blast-generators", "2"]).is_err());
     }
 }

@@ -153,14 +153,27 @@ pub struct Candidate<'a, const D: usize> {
     pub start_pos: &'a [Vect<D>],
     /// The candidate particles.
     pub cand: &'a Particles<D>,
-    /// DMP neighbour set 𝒱_i of each particle.
-    pub dmp: &'a [Vec<usize>],
+    /// DMP neighbour sets 𝒱_i (CSR offsets into `dmp`, `n + 1` of them; empty
+    /// when no particle has a set).
+    pub dmp_start: &'a [usize],
+    /// DMP set members.
+    pub dmp: &'a [usize],
     /// Particles move (the region detector applies).
     pub lagrangian: bool,
     /// Variables of the DMP.
     pub dmp_vars: &'a [DmpVar],
     /// Plateau threshold ε_P.
     pub plateau_eps: f64,
+}
+
+impl<const D: usize> Candidate<'_, D> {
+    /// The DMP neighbour set 𝒱_i of particle `i`.
+    pub fn dmp_set(&self, i: usize) -> &[usize] {
+        if self.dmp_start.is_empty() {
+            return &[];
+        }
+        &self.dmp[self.dmp_start[i]..self.dmp_start[i + 1]]
+    }
 }
 
 impl DetectorChain {
@@ -209,16 +222,20 @@ impl DetectorChain {
                 }
                 Detector::Region => {
                     if c.lagrangian {
-                        let mut pts: Vec<Vect<D>> =
-                            c.dmp[i].iter().map(|&j| c.start_pos[j]).collect();
-                        pts.push(c.start_pos[i]);
-                        if !inside_hull(&c.cand.pos[i], &pts) {
+                        // At most 2^D sector neighbours and the particle itself.
+                        let set = c.dmp_set(i);
+                        let mut pts = [Vect::<D>::zeros(); 9];
+                        for (q, &j) in pts.iter_mut().zip(set) {
+                            *q = c.start_pos[j];
+                        }
+                        pts[set.len()] = c.start_pos[i];
+                        if !inside_hull(&c.cand.pos[i], &pts[..=set.len()]) {
                             return Outcome::Region;
                         }
                     }
                 }
                 Detector::Dmp => {
-                    let set = &c.dmp[i];
+                    let set = c.dmp_set(i);
                     let ui = c.cand.q[i] * (1.0 / c.cand.vol[i]);
                     for (var, k) in c
                         .dmp_vars

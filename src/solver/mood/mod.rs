@@ -122,6 +122,7 @@ fn mood_loop<const D: usize>(
             start_u: &s.u,
             start_pos: &p.pos,
             cand: &cand,
+            dmp_start: &s.geom.dmp_start,
             dmp: &s.geom.dmp,
             lagrangian,
             dmp_vars: &dmp_vars,
