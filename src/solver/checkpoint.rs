@@ -283,17 +283,19 @@ pub fn put_work(rec: &mut Record, name: &str, w: &Work) {
             w.flux_evaluations,
             w.stencil_evaluations,
             w.geometry_evaluations,
+            w.neighbour_searches,
         ],
     );
 }
 
 /// The work counters stored by [`put_work`] under `name`.
 pub fn work(rec: &Record, name: &str) -> Result<Work, String> {
-    let w = rec.u64s_len(name, 3)?;
+    let w = rec.u64s_len(name, 4)?;
     Ok(Work {
         flux_evaluations: w[0],
         stencil_evaluations: w[1],
         geometry_evaluations: w[2],
+        neighbour_searches: w[3],
     })
 }
 

@@ -33,22 +33,48 @@ use crate::solver::physics::Vect;
 /// Smallest accepted ratio `min(|χ⁻|, |χ⁺|) / max(|χ⁻|, |χ⁺|)` (u2: ½).
 pub const RATIO: f64 = 0.5;
 
+/// The DMP neighbour sets 𝒱_i, indexed by particle.
+pub trait NeighbourSets {
+    /// The set of particle `i`.
+    fn set(&self, i: usize) -> &[usize];
+}
+
+impl NeighbourSets for [Vec<usize>] {
+    fn set(&self, i: usize) -> &[usize] {
+        &self[i]
+    }
+}
+
+/// Neighbour sets in compressed rows: the set of `i` is `flat[start[i]..start[i + 1]]`.
+pub struct Csr<'a> {
+    /// Row offsets, `n + 1` of them.
+    pub start: &'a [usize],
+    /// The sets, one after the other.
+    pub flat: &'a [usize],
+}
+
+impl NeighbourSets for Csr<'_> {
+    fn set(&self, i: usize) -> &[usize] {
+        &self.flat[self.start[i]..self.start[i + 1]]
+    }
+}
+
 /// Relative size below which an axis' curvatures count as flat.
 pub const FLAT: f64 = 1e-2;
 
 /// The pure second derivatives at particle `j` (module docs) of the scalar
 /// `value(l)` given at the positions `pos` (the candidate's), with the DMP
 /// neighbour sets `dmp`; `None` if the quadratic fit fails.
-pub fn curvatures<const D: usize>(
+pub fn curvatures<const D: usize, S: NeighbourSets + ?Sized>(
     pos: &[Vect<D>],
-    dmp: &[Vec<usize>],
+    dmp: &S,
     value: &dyn Fn(usize) -> f64,
     j: usize,
 ) -> Option<[f64; D]> {
     let mut pts = vec![j];
-    for &l in &dmp[j] {
+    for &l in dmp.set(j) {
         pts.push(l);
-        pts.extend(dmp[l].iter().copied());
+        pts.extend(dmp.set(l).iter().copied());
     }
     pts[1..].sort_unstable();
     pts.dedup();
@@ -78,15 +104,15 @@ pub fn curvatures<const D: usize>(
 /// below the minimum positive ones (a Gibbs overshoot next to a jump has the
 /// wrong sign), and `|excess| ≤ ½ max_a |χ_a(i)| r²`, `r` the distance to the
 /// nearest DMP neighbour (the drop of a parabola of that curvature over `r`).
-pub fn smooth_extremum<const D: usize>(
+pub fn smooth_extremum<const D: usize, S: NeighbourSets + ?Sized>(
     pos: &[Vect<D>],
-    dmp: &[Vec<usize>],
+    dmp: &S,
     value: &dyn Fn(usize) -> f64,
     i: usize,
     excess: f64,
 ) -> bool {
-    let mut chi: Vec<[f64; D]> = Vec::with_capacity(dmp[i].len() + 1);
-    for j in std::iter::once(i).chain(dmp[i].iter().copied()) {
+    let mut chi: Vec<[f64; D]> = Vec::with_capacity(dmp.set(i).len() + 1);
+    for j in std::iter::once(i).chain(dmp.set(i).iter().copied()) {
         match curvatures(pos, dmp, value, j) {
             Some(x) => chi.push(x),
             None => return false,
@@ -99,7 +125,8 @@ pub fn smooth_extremum<const D: usize>(
     let sign_ok = chi[0]
         .iter()
         .all(|&x| x.abs() <= FLAT * reference || x * excess < 0.0);
-    let r2 = dmp[i]
+    let r2 = dmp
+        .set(i)
         .iter()
         .map(|&j| (pos[j] - pos[i]).norm_squared())
         .fold(f64::INFINITY, f64::min);
@@ -167,7 +194,7 @@ mod tests {
             let x = pos[l];
             3.0 * x[0] * x[0] - 0.5 * x[1] * x[1] + x[0] * x[1] + x[0]
         };
-        let chi = curvatures(&pos, &dmp, &f, 3 * n + 3).unwrap();
+        let chi = curvatures(&pos, dmp.as_slice(), &f, 3 * n + 3).unwrap();
         assert!(
             (chi[0] - 6.0).abs() < 1e-9 && (chi[1] + 1.0).abs() < 1e-9,
             "{chi:?}"
