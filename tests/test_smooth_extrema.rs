@@ -60,12 +60,19 @@ fn outcome(
     gas: &IdealGas,
     i: usize,
 ) -> Outcome {
+    // The sets in the compressed rows the candidate carries.
+    let mut dmp_start = vec![0];
+    for set in dmp {
+        dmp_start.push(dmp_start.last().unwrap() + set.len());
+    }
+    let flat: Vec<usize> = dmp.concat();
     let c = Candidate {
         gas,
         start_u: start,
         start_pos: &cand.pos,
         cand,
-        dmp,
+        dmp_start: &dmp_start,
+        dmp: &flat,
         lagrangian: false,
         dmp_vars: &[DmpVar::Rho],
         plateau_eps: 1e-15,

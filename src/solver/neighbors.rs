@@ -281,6 +281,42 @@ pub struct Verlet {
 }
 
 impl Verlet {
+    /// The lists as numbers, for a checkpoint: `(start ++ cand, pos0 ++ h0 ++ [skin, support])`
+    /// with the lengths `[n + 1, cand.len()]` first in the integers.
+    pub fn to_words(&self) -> (Vec<u64>, Vec<f64>) {
+        let mut ints = vec![self.start.len() as u64, self.cand.len() as u64];
+        ints.extend(self.start.iter().map(|&x| x as u64));
+        ints.extend(self.cand.iter().map(|&x| x as u64));
+        let mut reals = self.pos0.clone();
+        reals.extend(&self.h0);
+        reals.extend([self.skin, self.support]);
+        (ints, reals)
+    }
+
+    /// The lists written by [`Verlet::to_words`] for `n` particles in `d`
+    /// dimensions; `None` if the numbers do not fit together.
+    pub fn from_words(ints: &[u64], reals: &[f64], n: usize, d: usize) -> Option<Self> {
+        let (&ns, &nc) = (ints.first()?, ints.get(1)?);
+        let (ns, nc) = (ns as usize, nc as usize);
+        if ns != n + 1 || ints.len() != 2 + ns + nc || reals.len() != n * d + n + 2 {
+            return None;
+        }
+        let start: Vec<usize> = ints[2..2 + ns].iter().map(|&x| x as usize).collect();
+        let cand: Vec<usize> = ints[2 + ns..].iter().map(|&x| x as usize).collect();
+        let ok = start[0] == 0
+            && start.windows(2).all(|w| w[0] <= w[1])
+            && start[n] == nc
+            && cand.iter().all(|&j| j < n);
+        ok.then(|| Verlet {
+            start,
+            cand,
+            pos0: reals[..n * d].to_vec(),
+            h0: reals[n * d..n * d + n].to_vec(),
+            skin: reals[n * d + n],
+            support: reals[n * d + n + 1],
+        })
+    }
+
     /// Candidate lists of `pos` with smoothing lengths `h`, kernel support
     /// factor `support` and skin width `skin ≥ 0`.
     pub fn build<const D: usize>(pos: &[Vect<D>], h: &[f64], support: f64, skin: f64) -> Self {

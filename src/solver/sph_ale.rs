@@ -491,13 +491,21 @@ impl<const D: usize> SphAle<D> {
         }
     }
 
-    /// Writes the geometry cache of fixed (Eulerian) particles into `rec`, if
-    /// there is one: the positions and volumes it was built from (the stage
+    /// Writes the Verlet candidate lists of moving particles and the geometry
+    /// cache of fixed (Eulerian) particles into `rec`, if there are any. The cache: the positions and volumes it was built from (the stage
     /// states drift from them by round-off in the SSP-RK3 combinations, so
     /// the current particles would not give the same geometry) and the MLS
     /// operators fitted lazily since (from the positions of their stage), so
     /// that a continued run neither fits nor counts them again.
     pub fn save_cache(&self, rec: &mut Record) {
+        // Moving particles: the Verlet candidate lists, so that a continued run
+        // rebuilds them at the same steps (the pairs do not depend on it, the
+        // neighbour-search counter does).
+        if let Some(v) = &self.verlet {
+            let (ints, reals) = v.to_words();
+            rec.put_u64("scheme.verlet.ints", ints);
+            rec.put_f64("scheme.verlet.reals", reals);
+        }
         let (Some(g), Some((pos, vol))) = (&self.cached, &self.cache_source) else {
             return;
         };
@@ -522,6 +530,15 @@ impl<const D: usize> SphAle<D> {
     /// if none was saved) for the particles `p` of a continued run. The work
     /// counters are left as they were: the uninterrupted run did this work once.
     pub fn restore_cache(&mut self, rec: &Record, p: &Particles<D>) -> Result<(), String> {
+        if let (Ok(ints), Ok(reals)) = (
+            rec.u64s("scheme.verlet.ints"),
+            rec.f64s("scheme.verlet.reals"),
+        ) {
+            self.verlet = Some(
+                Verlet::from_words(ints, reals, p.len(), D)
+                    .ok_or("scheme.verlet: damaged candidate lists")?,
+            );
+        }
         let Ok(vol) = rec.f64s("scheme.cache.vol") else {
             return Ok(());
         };
