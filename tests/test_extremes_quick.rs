@@ -88,3 +88,50 @@ fn timing_protocol_excludes_warmup_and_reports_spread() {
     assert!(p.wall_max > 0.0 && p.cost > 0);
     assert!(p.error.is_some_and(|e| e.is_finite() && e > 0.0));
 }
+
+/// Issue 15: the robust preset on the colliding shocks (Toro Table 4.1 test 4,
+/// on the widened particle domain of the suite) at N = 50 and 100 finishes,
+/// stays positive and its L1 errors of ρ, u and p fall with N — the case's
+/// verdict in `study extremes`.
+#[test]
+fn robust_preset_converges_on_the_colliding_shocks_in_quick_form() {
+    use sphmood::study::extremes::{Row, SchemeKind, data_minimum, scene_of, suite, verdict};
+    let cases = suite(true);
+    let (k, case) = cases
+        .iter()
+        .enumerate()
+        .find(|(_, c)| c.key == "toro41-4")
+        .expect("the suite has the colliding shocks");
+    let mut rows: Vec<Row> = Vec::new();
+    for &n in &case.sizes {
+        let scene = scene_of(case, SchemeKind::Robust, n, 20_000).unwrap();
+        let out = run_case(&scene, &RunOptions::default()).unwrap();
+        let data = StoredCase {
+            summary: out.summary,
+            errors: out.errors,
+            profile: None,
+        };
+        let l1 = [data.l1("rho"), data.l1("u"), data.l1("p")];
+        rows.push(Row {
+            case: k,
+            scheme: SchemeKind::Robust,
+            n,
+            particles: data.summary.particles,
+            l1: l1
+                .iter()
+                .all(|x| x.is_some())
+                .then(|| l1.map(|x| x.unwrap())),
+            data_min: data_minimum(&scene),
+            data,
+        });
+    }
+    assert!(
+        rows[0].data.summary.mood.shock > 0,
+        "the shock sensor acted"
+    );
+    for (i, r) in rows.iter().enumerate() {
+        let prev = if i > 0 { Some(&rows[i - 1]) } else { None };
+        verdict(r, prev).unwrap_or_else(|e| panic!("N = {}: {e}", r.n));
+        assert!(r.data.summary.min_p >= r.data_min.1 * (1.0 - 1e-9));
+    }
+}

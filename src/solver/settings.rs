@@ -36,8 +36,10 @@ pub enum Preset {
     #[default]
     Paper,
     /// The robust chain: the DMP detector bounds [`ROBUST_DMP_VARS`] as well as
-    /// the variables of `dmp_vars` (SCHEME.md §4; docs/studies.md, § no silent
-    /// stall, for why and what it costs). Needs `dmp` in the detector chain.
+    /// the variables of `dmp_vars`, and the shock sensor (`Detector::Shock`,
+    /// relative jump `shock_jump`) runs first in the chain, sending particles at
+    /// a compressive pressure jump to degree 0 (docs/studies.md, § the presets,
+    /// for why and what it costs). Needs `dmp` in the detector chain.
     Robust,
 }
 
@@ -50,6 +52,13 @@ impl Preset {
 
 /// Variables the `robust` preset adds to the DMP detector.
 pub const ROBUST_DMP_VARS: [DmpVar; 2] = [DmpVar::Rho, DmpVar::P];
+
+/// Default relative pressure jump of the shock sensor (`scheme.shock_jump`).
+pub const SHOCK_JUMP: f64 = 0.1;
+
+fn is_default_shock_jump(x: &f64) -> bool {
+    *x == SHOCK_JUMP
+}
 
 /// Which variables the MLS reconstruction acts on (SCHEME.md §3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -167,12 +176,18 @@ pub struct SchemeParams {
     /// Variables bounded by the DMP detector (default `[rho]`, paper eq. 16).
     pub dmp_vars: Vec<DmpVar>,
     /// Named configuration (default `paper`; `robust` adds
-    /// [`ROBUST_DMP_VARS`] to the DMP). Omitted from the stored scene when default.
+    /// [`ROBUST_DMP_VARS`] to the DMP and the shock sensor to the chain). Omitted from the stored scene when default.
     #[serde(skip_serializing_if = "Preset::is_default")]
     pub preset: Preset,
     /// Plateau threshold ε_P of the plateau detector, an **absolute** difference
     /// (paper: 1e−15); ≥ 0.
     pub plateau_eps: f64,
+    /// Relative pressure jump κ of the shock sensor (`shock` detector; the
+    /// `robust` preset adds it): a compressive jump `|p_j − p_i| > κ min(p_i, p_j)`
+    /// between a particle and a DMP neighbour sends it to degree 0. Default
+    /// [`SHOCK_JUMP`], range (0, 1e6]. Omitted from the stored scene when default.
+    #[serde(skip_serializing_if = "is_default_shock_jump")]
+    pub shock_jump: f64,
     /// The MOOD detector chain, in order (default: the paper's
     /// `["pad", "region", "dmp", "plateau"]`).
     #[serde(skip_serializing_if = "DetectorChain::is_default")]
@@ -204,6 +219,7 @@ impl Default for SchemeParams {
             dmp_vars: vec![DmpVar::Rho],
             preset: Preset::Paper,
             plateau_eps: 1e-15,
+            shock_jump: SHOCK_JUMP,
             detectors: DetectorChain::default(),
             reconstruct: ReconVars::Conservative,
             mls_radius: 1.0,
@@ -229,6 +245,7 @@ impl SchemeParams {
         range("cfl", self.cfl, 0.0, 10.0)?;
         range("mls_radius", self.mls_radius, 0.0, 2.0)?;
         range("mls_shape", self.mls_shape, 0.0, 10.0)?;
+        range("shock_jump", self.shock_jump, 0.0, 1e6)?;
         if self.degree > 3 {
             return Err(format!(
                 "scheme.degree: must be 0, 1, 2 or 3, got {}",
@@ -281,6 +298,16 @@ impl SchemeParams {
         v
     }
 
+    /// The detector chain MOOD runs: `detectors`, with the shock sensor put in
+    /// front for the `robust` preset when it is not already in the chain.
+    pub fn effective_chain(&self) -> DetectorChain {
+        let mut c = self.detectors.clone();
+        if self.preset == Preset::Robust && !c.0.contains(&Detector::Shock) {
+            c.0.insert(0, Detector::Shock);
+        }
+        c
+    }
+
     /// The MOOD degree cascade: the setting, or `[degree, …, 1, 0]` when absent.
     pub fn cascade(&self) -> Vec<usize> {
         self.cascade
@@ -307,6 +334,24 @@ mod tests {
         // Defaults added later stay out of the serialised table.
         let text = serde_json::to_string(&SchemeParams::default()).unwrap();
         assert!(!text.contains("mood_loop") && !text.contains("detectors"));
+    }
+
+    #[test]
+    fn the_robust_preset_puts_the_shock_sensor_first() {
+        let p: SchemeParams = serde_json::from_value(json!({"preset": "robust"})).unwrap();
+        assert_eq!(p.effective_chain().0[0], Detector::Shock);
+        assert_eq!(&p.effective_chain().0[1..], &DetectorChain::paper().0[..]);
+        assert_eq!(
+            SchemeParams::default().effective_chain(),
+            DetectorChain::paper()
+        );
+        let s = serde_json::to_string(&SchemeParams::default()).unwrap();
+        assert!(!s.contains("shock_jump"), "{s}");
+        let e = serde_json::from_value::<SchemeParams>(json!({"shock_jump": 0.0}))
+            .unwrap()
+            .validate()
+            .unwrap_err();
+        assert!(e.starts_with("scheme.shock_jump:"), "{e}");
     }
 
     #[test]

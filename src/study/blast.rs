@@ -250,7 +250,8 @@ fn binned_spread(r: &[f64], w: &[f64], val: &[f64], width: f64) -> f64 {
     if bins == 0 { 0.0 } else { tot / bins as f64 }
 }
 
-fn measures(c: &StoredCase, reference: &RadialSolution) -> Result<Measures, String> {
+/// The measures of a stored 2D run (its particles kept) against a radial reference.
+pub(crate) fn measures(c: &StoredCase, reference: &RadialSolution) -> Result<Measures, String> {
     let Some([r, _, _, vol, rho, speed, p]) = particle_columns(c) else {
         return Err("no particles stored".into());
     };

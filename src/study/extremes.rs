@@ -1,16 +1,27 @@
-//! Numerical stability at the extremes (issue 8): strong shocks, near-vacuum,
-//! colliding shocks, a LeBlanc tube, a strong 2D point blast, disordered particles
-//! and a CFL sweep past the point of failure, each with the base scheme and with
-//! SPH-MOOD-MLS cubic.
+//! Numerical stability at the extremes (issues 8 and 15): Toro's tests of his
+//! Tables 4.1 and 6.2 (strong shocks, near-vacuum, colliding shocks, a shock
+//! seen from a moving frame), Sod, Lax, a LeBlanc tube, Sod on disordered
+//! particles, a strong 2D point blast and the cylindrical blasts BWP1/BWP2, each
+//! swept over resolution for three schemes: the base scheme (degree 0), the
+//! paper's SPH-MOOD-MLS cubic (`scheme.preset = "paper"`) and the robust preset
+//! (`scheme.preset = "robust"`, docs/studies.md). A CFL sweep of Sod T1 at
+//! N = 200 follows.
 //!
-//! A case passes when the run reaches its final time with every accepted state
-//! finite and `ρ, p, V > 0` (the runner stops at the first inadmissible parachute
-//! candidate and names it). A run that has not reached `t_end` within the step
-//! cap (a collapsing time step) fails too, with the step count and the last `dt`.
+//! A run passes at a resolution when it reaches its final time with every
+//! accepted state finite and `ρ, p, V > 0` (the runner stops at the first
+//! inadmissible parachute candidate, a collapsing step, a collapsing volume or a
+//! change of particle order, and names it) and, for every resolution after the
+//! first, its L1 errors of `ρ`, `u` and `p` against the exact (or reference)
+//! solution are below those of the previous resolution. A case passes for a
+//! scheme when every resolution passes.
 
 use super::{StoredCase, cached_case, named_scene, reports_dir, sci};
+use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save};
+use crate::scene::{Initial, Scene};
+use crate::study::blast::measures;
 use crate::study::provenance::Provenance;
 use crate::study::store::CaseStore;
+use sphmood_reference::radial::{RadialProblem, RadialSolution};
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -21,51 +32,240 @@ pub struct Args {
     #[arg(long)]
     pub fresh: bool,
     /// Step cap of each run (a run that needs more fails: its time step collapsed).
-    #[arg(long, default_value_t = 20_000)]
+    #[arg(long, default_value_t = 40_000)]
     pub max_steps: usize,
-    /// Output directory (default reports/extremes).
+    /// Reduced sizes (1D N = 50, 100; 2D two small sizes), for tests.
+    #[arg(long)]
+    pub quick: bool,
+    /// Run only the first L sizes of each 1D case and the first L − 2 (at
+    /// least 1) of each 2D case (default: all), for a partial sweep on a busy
+    /// machine; the cases are stored, so a later full run reuses them.
+    #[arg(long)]
+    pub levels: Option<usize>,
+    /// Output directory (default reports/extremes, or reports/extremes-quick with --quick).
     #[arg(long)]
     pub out: Option<PathBuf>,
 }
 
-/// One extreme case: a scene and the overrides that make it.
+/// The three schemes of the sweep.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SchemeKind {
+    /// Vila's base scheme (degree 0).
+    Base,
+    /// SPH-MOOD-MLS cubic with the paper's detector chain (DMP on ρ, eq. 16).
+    Paper,
+    /// SPH-MOOD-MLS cubic with the robust preset.
+    Robust,
+}
+
+/// The schemes in report order.
+pub const SCHEMES: [SchemeKind; 3] = [SchemeKind::Base, SchemeKind::Paper, SchemeKind::Robust];
+
+impl SchemeKind {
+    /// Short name (report, ids).
+    pub fn name(self) -> &'static str {
+        match self {
+            SchemeKind::Base => "base",
+            SchemeKind::Paper => "paper",
+            SchemeKind::Robust => "robust",
+        }
+    }
+
+    /// The overrides that select the scheme.
+    pub fn sets(self) -> Vec<String> {
+        match self {
+            SchemeKind::Base => vec!["scheme.degree=0".into()],
+            SchemeKind::Paper => vec!["scheme.degree=3".into(), "scheme.preset=\"paper\"".into()],
+            SchemeKind::Robust => vec!["scheme.degree=3".into(), "scheme.preset=\"robust\"".into()],
+        }
+    }
+}
+
+/// What the errors of a case are measured against.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reference {
+    /// The exact solution of the 1D Riemann problem.
+    Riemann,
+    /// The 1D radial reference of a cylindrical blast (`bwp1` or `bwp2`).
+    Radial(&'static str),
+    /// None (the point blast): only finishing and positivity are checked.
+    None,
+}
+
+/// One extreme case: a scene, the overrides that make it, and its resolutions.
 #[derive(Clone, Debug)]
 pub struct ExtremeCase {
+    /// Short key (ids, csv).
+    pub key: &'static str,
     /// Row label.
-    pub label: String,
+    pub label: &'static str,
     /// Scene name in `studies/scenes/`.
     pub scene: &'static str,
     /// Extra overrides.
     pub sets: Vec<String>,
+    /// Spatial dimension.
+    pub dim: usize,
+    /// The override that sets the size (`particles.n` or `particles.generators`).
+    pub size_key: &'static str,
+    /// Sizes, increasing (1D: particles per unit length).
+    pub sizes: Vec<usize>,
+    /// Particles per size unit (1D: the length of the particle domain, which is
+    /// widened where a wave would otherwise leave the Lagrangian particles
+    /// before `t_end`).
+    pub scale: usize,
+    /// The reference solution.
+    pub reference: Reference,
 }
 
-/// The suite: Toro 2–5, LeBlanc, a Sedov-like point blast, Sod on disordered
-/// particles, and a CFL sweep of Sod T1.
-pub fn suite() -> Vec<ExtremeCase> {
-    let mut v: Vec<ExtremeCase> = [
-        ("Toro 2 (123, near-vacuum)", "toro2"),
-        ("Toro 3 (strong shock, p ratio 1e5)", "toro3"),
-        ("Toro 4 (strong shock, p ratio 1e4)", "toro4"),
-        ("Toro 5 (colliding shocks)", "toro5"),
-        ("LeBlanc (rho ratio 1e3, p ratio 1e9, gamma 5/3)", "leblanc"),
-        ("2D point blast (Sedov-like)", "sedov"),
-        (
+fn riemann(left: [f64; 3], right: [f64; 3], x0: f64, t: f64) -> Vec<String> {
+    let v = |s: [f64; 3]| format!("[{},{},{}]", s[0], s[1], s[2]);
+    vec![
+        format!("initial.left={}", v(left)),
+        format!("initial.right={}", v(right)),
+        format!("initial.interface={x0}"),
+        format!("time.t_end={t}"),
+    ]
+}
+
+/// The suite. 1D cases at N = 100, 200, 400, 800 (quick: 50, 100); the point
+/// blast on 40² and 100² lattices (quick: 20², 30²; deposit radius 0.05); BWP1 and BWP2 on the polar
+/// disk of 2 000 and 10 000 generators (quick: 400, 800). Toro's two tables
+/// (E. F. Toro, *Riemann Solvers and Numerical Methods for Fluid Dynamics*,
+/// Table 4.1, and Table 6.2 for the tests where it differs) and the scene each
+/// uses are named in the label.
+pub fn suite(quick: bool) -> Vec<ExtremeCase> {
+    let n1: Vec<usize> = if quick {
+        vec![50, 100]
+    } else {
+        vec![100, 200, 400, 800]
+    };
+    let one = |key, label, scene, sets: Vec<String>| ExtremeCase {
+        key,
+        label,
+        scene,
+        sets,
+        dim: 1,
+        size_key: "particles.n",
+        sizes: n1.clone(),
+        scale: 1,
+        reference: Reference::Riemann,
+    };
+    // On [0, 1] both colliding shocks and the moving-frame shock leave the
+    // Lagrangian particles through a free edge before t_end (docs/studies.md,
+    // § the colliding shocks); on [−0.5, 1.5] no wave reaches an edge.
+    let wide = |mut c: ExtremeCase| {
+        c.sets
+            .extend(["particles.min=[-0.5]".into(), "particles.max=[1.5]".into()]);
+        c.scale = 2;
+        c
+    };
+    let collide_l = [5.99924, 19.5975, 460.894];
+    let collide_r = [5.99242, -6.19633, 46.095];
+    let mut v = vec![
+        one(
+            "toro41-1",
+            "Toro 4.1 test 1 (modified Sod, x0 0.3, t 0.2)",
+            "sod-t1",
+            riemann([1.0, 0.75, 1.0], [0.125, 0.0, 0.1], 0.3, 0.2),
+        ),
+        one(
+            "sod",
+            "Sod T1 (paper; Toro 6.2 test 1 at t 0.2)",
+            "sod-t1",
+            vec![],
+        ),
+        one(
+            "toro62-1",
+            "Toro 6.2 test 1 (Sod, t 0.25)",
+            "sod-t1",
+            vec!["time.t_end=0.25".into()],
+        ),
+        one(
+            "toro2",
+            "Toro 4.1/6.2 test 2 (123, near-vacuum; scene toro2)",
+            "toro2",
+            vec![],
+        ),
+        one(
+            "toro3",
+            "Toro 4.1/6.2 test 3 (strong shock, p ratio 1e5; scene toro3)",
+            "toro3",
+            vec![],
+        ),
+        one(
+            "toro62-4",
+            "Toro 6.2 test 4 (strong shock, p ratio 1e4; scene toro4)",
+            "toro4",
+            vec![],
+        ),
+        wide(one(
+            "toro41-4",
+            "Toro 4.1 test 4 (colliding shocks, x0 0.4; scene toro5 on [-0.5, 1.5])",
+            "toro5",
+            riemann(collide_l, collide_r, 0.4, 0.035),
+        )),
+        wide(one(
+            "toro62-5",
+            "Toro 6.2 test 5 (colliding shocks, x0 0.5; scene toro5 on [-0.5, 1.5])",
+            "toro5",
+            vec![],
+        )),
+        wide(one(
+            "toro41-5",
+            "Toro 4.1 test 5 (test 3 from a moving frame, x0 0.8; on [-0.5, 1.5])",
+            "sod-t1",
+            riemann([1.0, -19.59745, 1000.0], [1.0, -19.59745, 0.01], 0.8, 0.012),
+        )),
+        one(
+            "lax",
+            "Lax (x0 0.5, t 0.14)",
+            "sod-t1",
+            riemann([0.445, 0.698, 3.528], [0.5, 0.0, 0.571], 0.5, 0.14),
+        ),
+        one(
+            "leblanc",
+            "LeBlanc (rho ratio 1e3, p ratio 1e9, gamma 5/3, t 6)",
+            "leblanc",
+            vec![],
+        ),
+        one(
+            "sod-disordered",
             "Sod on disordered particles (0.45 spacing)",
             "sod-disordered",
+            vec![],
         ),
-    ]
-    .into_iter()
-    .map(|(l, s)| ExtremeCase {
-        label: l.into(),
-        scene: s,
-        sets: vec![],
-    })
-    .collect();
-    for cfl in CFL_SWEEP {
+    ];
+    v.push(ExtremeCase {
+        key: "sedov",
+        label: "2D point blast (Sedov-like; lattice n x n)",
+        scene: "sedov",
+        // The same deposit radius at every size (0.025 holds no particle on
+        // coarse lattices).
+        sets: vec!["initial.radius=0.05".into()],
+        dim: 2,
+        size_key: "particles.n",
+        sizes: if quick { vec![20, 30] } else { vec![40, 100] },
+        scale: 1,
+        reference: Reference::None,
+    });
+    for (key, label) in [
+        ("bwp1", "BWP1 (polar disk; generators)"),
+        ("bwp2", "BWP2 (polar disk; generators)"),
+    ] {
         v.push(ExtremeCase {
-            label: format!("Sod T1, CFL {cfl}"),
-            scene: "sod-t1",
-            sets: vec![format!("scheme.cfl={cfl}")],
+            key,
+            label,
+            scene: key,
+            sets: vec!["particles.set=\"polar\"".into()],
+            dim: 2,
+            size_key: "particles.generators",
+            sizes: if quick {
+                vec![400, 800]
+            } else {
+                vec![2000, 10000]
+            },
+            scale: 1,
+            reference: Reference::Radial(key),
         });
     }
     v
@@ -74,7 +274,10 @@ pub fn suite() -> Vec<ExtremeCase> {
 /// CFL numbers of the sweep (measured against h = 2 × spacing).
 pub const CFL_SWEEP: [f64; 9] = [0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.6, 2.4, 3.2];
 
-/// Did a stored case pass?
+/// Cells of the radial reference of BWP1/BWP2 in this suite.
+pub const RADIAL_CELLS: usize = 4000;
+
+/// Did a stored case finish with positive states?
 pub fn passed(c: &StoredCase) -> bool {
     let s = &c.summary;
     s.failure.is_none()
@@ -85,7 +288,7 @@ pub fn passed(c: &StoredCase) -> bool {
         && s.min_p.is_finite()
 }
 
-/// Why a stored case failed ("" if it passed).
+/// Why a stored case failed to finish ("" if it finished with positive states).
 pub fn failure_reason(c: &StoredCase) -> String {
     let s = &c.summary;
     if let Some(f) = &s.failure {
@@ -106,105 +309,452 @@ pub fn failure_reason(c: &StoredCase) -> String {
     String::new()
 }
 
-/// Runs the suite and writes `reports/extremes/`.
-pub fn run(args: &Args) -> Result<(), String> {
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| reports_dir().join("extremes"));
+/// The smallest density and pressure of a scene's initial data.
+pub fn data_minimum(scene: &Scene) -> (f64, f64) {
+    let pick = |s: &[f64]| (s[0], s[s.len() - 1]);
+    let states: Vec<(f64, f64)> = match &scene.initial {
+        Initial::Riemann { left, right, .. } => vec![pick(left), pick(right)],
+        Initial::Radial {
+            inside, outside, ..
+        } => vec![pick(inside), pick(outside)],
+        Initial::Uniform { state } => vec![pick(state)],
+        Initial::PointBlast { ambient, .. } => vec![pick(ambient)],
+        Initial::Exact { .. } => vec![],
+    };
+    states.iter().fold((f64::INFINITY, f64::INFINITY), |a, s| {
+        (a.0.min(s.0), a.1.min(s.1))
+    })
+}
+
+/// One run of the sweep with its measures.
+#[derive(Clone, Debug)]
+pub struct Row {
+    /// Case index in the suite.
+    pub case: usize,
+    /// Scheme.
+    pub scheme: SchemeKind,
+    /// Size (particles per side in 1D and on the lattice; generators on the disk).
+    pub n: usize,
+    /// Moving particles.
+    pub particles: usize,
+    /// The stored run.
+    pub data: StoredCase,
+    /// L1 errors of ρ, u (|v| in 2D) and p, when measured.
+    pub l1: Option<[f64; 3]>,
+    /// Smallest ρ and p of the initial data.
+    pub data_min: (f64, f64),
+}
+
+impl Row {
+    /// Finished with positive states.
+    pub fn finished(&self) -> bool {
+        passed(&self.data)
+    }
+}
+
+/// The observed order between two resolutions, `log(e0/e1) / log(h0/h1)` with
+/// `h ∝ particles^(−1/D)`.
+pub fn observed_order(e0: f64, e1: f64, n0: usize, n1: usize, dim: usize) -> f64 {
+    (e0 / e1).ln() / ((n1 as f64 / n0 as f64).ln() / dim as f64)
+}
+
+/// The verdict of one row given the previous resolution's row of the same case
+/// and scheme: `Ok(())`, or the reason it fails.
+pub fn verdict(row: &Row, prev: Option<&Row>) -> Result<(), String> {
+    if !row.finished() {
+        return Err(failure_reason(&row.data));
+    }
+    if let (Some(e), Some(p)) = (row.l1, prev) {
+        let Some(e0) = p.l1.filter(|_| p.finished()) else {
+            return Err(format!(
+                "no L1 at the previous size N = {} to compare with",
+                p.n
+            ));
+        };
+        let names = ["rho", "u", "p"];
+        let up: Vec<String> = (0..3)
+            .filter(|&k| e[k] >= e0[k])
+            .map(|k| {
+                format!(
+                    "L1 {} {} -> {}",
+                    names[k],
+                    sci(Some(e0[k])),
+                    sci(Some(e[k]))
+                )
+            })
+            .collect();
+        if !up.is_empty() {
+            return Err(format!(
+                "L1 does not fall from N = {}: {}",
+                p.n,
+                up.join(", ")
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The scene of a case for a scheme at size `n` with a step cap.
+pub fn scene_of(
+    case: &ExtremeCase,
+    scheme: SchemeKind,
+    n: usize,
+    max_steps: usize,
+) -> Result<Scene, String> {
+    let mut sets = case.sets.clone();
+    sets.extend(scheme.sets());
+    sets.push(format!("{}={}", case.size_key, n * case.scale));
+    sets.push(format!("time.max_steps={max_steps}"));
+    named_scene(case.scene, &sets)
+}
+
+fn radial_l1(data: &StoredCase, reference: &RadialSolution) -> Result<[f64; 3], String> {
+    let m = measures(data, reference)?;
+    Ok([m.l1_rho, m.l1_v, m.l1_p])
+}
+
+/// Runs every case of the suite (reusing stored ones) and returns the rows in
+/// suite, scheme, size order, and the CFL sweep's rows.
+pub fn sweep(args: &Args) -> Result<(Vec<Row>, Vec<(f64, SchemeKind, StoredCase)>), String> {
+    let out = out_dir(args);
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let store = CaseStore::open(&out.join("cases"))?;
     if args.fresh {
         store.clear()?;
     }
-    let mut rows = Vec::new();
-    for (k, case) in suite().into_iter().enumerate() {
-        for (scheme, degree) in [("base", 0), ("sph-mood-mls-cubic", 3)] {
-            let mut sets = case.sets.clone();
-            sets.push(format!("scheme.degree={degree}"));
-            sets.push(format!("time.max_steps={}", args.max_steps));
-            let scene = named_scene(case.scene, &sets)?;
-            let id = format!("x{k:02}-{}-{scheme}", case.scene);
-            let c = cached_case(&store, &id, &scene, false, args.fresh)?;
-            rows.push((case.clone(), scheme, c));
+    let cases = suite_for(args);
+    let mut refs: Vec<(&str, RadialSolution)> = Vec::new();
+    for c in &cases {
+        if let Reference::Radial(name) = c.reference {
+            if refs.iter().any(|(n, _)| *n == name) {
+                continue;
+            }
+            let prob = if name == "bwp1" {
+                RadialProblem::bwp1(RADIAL_CELLS)
+            } else {
+                RadialProblem::bwp2(RADIAL_CELLS)
+            };
+            eprintln!("  reference {name}: {RADIAL_CELLS} cells");
+            refs.push((
+                name,
+                prob.solve()
+                    .map_err(|e| format!("radial reference {name}: {e}"))?,
+            ));
         }
     }
-    let mut csv =
-        String::from("case,scheme,passed,min_rho,min_p,mass_drift,energy_drift,l1_rho,wall_s\n");
-    for (case, scheme, c) in &rows {
-        let s = &c.summary;
-        let f = |x: f64| {
-            if x.is_finite() {
-                format!("{x:.6e}")
-            } else {
-                "n/a".into()
+    let mut rows = Vec::new();
+    for (k, case) in cases.iter().enumerate() {
+        for scheme in SCHEMES {
+            for &n in &case.sizes {
+                let scene = scene_of(case, scheme, n, args.max_steps)?;
+                let id = format!("{}-{}-n{n}", case.key, scheme.name());
+                let keep = matches!(case.reference, Reference::Radial(_));
+                let t0 = std::time::Instant::now();
+                let data = cached_case(&store, &id, &scene, keep, args.fresh)?;
+                eprintln!(
+                    "  {id}: {} ({:.1} s)",
+                    if passed(&data) { "finished" } else { "FAILED" },
+                    t0.elapsed().as_secs_f64()
+                );
+                let l1 = if !passed(&data) {
+                    None
+                } else {
+                    match case.reference {
+                        Reference::Riemann => match (data.l1("rho"), data.l1("u"), data.l1("p")) {
+                            (Some(a), Some(b), Some(c)) => Some([a, b, c]),
+                            _ => None,
+                        },
+                        Reference::Radial(name) => {
+                            let r = &refs.iter().find(|(n, _)| *n == name).unwrap().1;
+                            Some(radial_l1(&data, r)?)
+                        }
+                        Reference::None => None,
+                    }
+                };
+                rows.push(Row {
+                    case: k,
+                    scheme,
+                    n,
+                    particles: data.summary.particles,
+                    data_min: data_minimum(&scene),
+                    l1,
+                    data,
+                });
             }
-        };
+        }
+    }
+    let mut cfl = Vec::new();
+    for c in CFL_SWEEP {
+        for scheme in SCHEMES {
+            let mut sets = scheme.sets();
+            sets.push(format!("scheme.cfl={c}"));
+            sets.push(format!("time.max_steps={}", args.max_steps));
+            let scene = named_scene("sod-t1", &sets)?;
+            let id = format!("cfl{c}-{}", scheme.name());
+            cfl.push((
+                c,
+                scheme,
+                cached_case(&store, &id, &scene, false, args.fresh)?,
+            ));
+        }
+    }
+    Ok((rows, cfl))
+}
+
+/// The suite with the sizes `--levels` keeps.
+pub fn suite_for(args: &Args) -> Vec<ExtremeCase> {
+    let mut v = suite(args.quick);
+    if let Some(l) = args.levels {
+        for c in &mut v {
+            let keep = if c.dim == 1 { l } else { l.saturating_sub(2) };
+            c.sizes.truncate(keep.max(1));
+        }
+    }
+    v
+}
+
+fn out_dir(args: &Args) -> PathBuf {
+    args.out.clone().unwrap_or_else(|| {
+        reports_dir().join(if args.quick {
+            "extremes-quick"
+        } else {
+            "extremes"
+        })
+    })
+}
+
+/// The previous-size row of the same case and scheme.
+pub fn previous<'a>(rows: &'a [Row], r: &Row) -> Option<&'a Row> {
+    rows.iter()
+        .filter(|q| q.case == r.case && q.scheme == r.scheme && q.n < r.n)
+        .max_by_key(|q| q.n)
+}
+
+/// Does a case pass for a scheme (every size passes)?
+pub fn case_passes(rows: &[Row], case: usize, scheme: SchemeKind) -> Result<(), String> {
+    for r in rows.iter().filter(|r| r.case == case && r.scheme == scheme) {
+        verdict(r, previous(rows, r)).map_err(|e| format!("N = {}: {e}", r.n))?;
+    }
+    Ok(())
+}
+
+/// Runs the suite and writes `report.md`, `results.csv` and the convergence
+/// figures to `reports/extremes/` (or `--out`).
+pub fn run(args: &Args) -> Result<(), String> {
+    let start = std::time::Instant::now();
+    let out = out_dir(args);
+    let (rows, cfl) = sweep(args)?;
+    let cases = suite_for(args);
+    let f = |x: f64| {
+        if x.is_finite() {
+            format!("{x:.6e}")
+        } else {
+            "n/a".into()
+        }
+    };
+    let mut csv = String::from(
+        "case,scheme,n,particles,finished,pass,l1_rho,l1_u,l1_p,order_rho,order_u,order_p,min_rho,min_p,data_min_rho,data_min_p,mass_drift,energy_drift,steps,wall_s,reason\n",
+    );
+    for r in &rows {
+        let s = &r.data.summary;
+        let prev = previous(&rows, r);
+        let v = verdict(r, prev);
+        let ord = order_of(&cases, r, prev);
+        let e = r.l1.unwrap_or([f64::NAN; 3]);
         let _ = writeln!(
             csv,
-            "\"{}\",{},{},{},{},{},{},{},{:.3}",
-            case.label,
-            scheme,
-            passed(c),
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},\"{}\"",
+            cases[r.case].key,
+            r.scheme.name(),
+            r.n,
+            r.particles,
+            r.finished(),
+            v.is_ok(),
+            f(e[0]),
+            f(e[1]),
+            f(e[2]),
+            f(ord[0]),
+            f(ord[1]),
+            f(ord[2]),
             f(s.min_rho),
             f(s.min_p),
+            f(r.data_min.0),
+            f(r.data_min.1),
             f(s.drift.mass),
             f(s.drift.energy),
-            c.l1("rho")
-                .filter(|_| passed(c))
-                .map(|x| format!("{x:.6e}"))
-                .unwrap_or_else(|| "n/a".into()),
-            s.wall_s
+            s.steps,
+            s.wall_s,
+            v.err().unwrap_or_default().replace('"', "'")
         );
     }
     std::fs::write(out.join("results.csv"), csv).map_err(|e| e.to_string())?;
+    figures(&out, &cases, &rows)?;
+    let m = report(args, &cases, &rows, &cfl, start.elapsed().as_secs_f64());
+    std::fs::write(out.join("report.md"), m).map_err(|e| e.to_string())?;
+    eprintln!("wrote {}", out.join("report.md").display());
+    Ok(())
+}
+
+fn order_of(cases: &[ExtremeCase], r: &Row, prev: Option<&Row>) -> [f64; 3] {
+    let mut o = [f64::NAN; 3];
+    if let (Some(e1), Some(p)) = (r.l1, prev) {
+        if let Some(e0) = p.l1 {
+            let (n0, n1) = if cases[r.case].dim == 1 {
+                (p.n, r.n)
+            } else {
+                (p.particles, r.particles)
+            };
+            for k in 0..3 {
+                o[k] = observed_order(e0[k], e1[k], n0, n1, cases[r.case].dim);
+            }
+        }
+    }
+    o
+}
+
+fn report(
+    args: &Args,
+    cases: &[ExtremeCase],
+    rows: &[Row],
+    cfl: &[(f64, SchemeKind, StoredCase)],
+    wall: f64,
+) -> String {
     let mut m = String::new();
     let _ = writeln!(m, "# Numerical stability at the extremes\n");
     let _ = writeln!(
         m,
-        "Generated by `cargo run --release --bin study -- extremes`. Do not edit: rerun the study.\n"
+        "Generated by `cargo run --release --bin study -- extremes{}{}`. Do not edit: rerun the study.\n",
+        if args.quick { " --quick" } else { "" },
+        args.levels
+            .map(|l| format!(" --levels {l}"))
+            .unwrap_or_default()
+    );
+    if args.levels.is_some() {
+        let _ = writeln!(
+            m,
+            "**Partial sweep** (`--levels`): only the sizes listed below were run; the default invocation runs 1D N = 100, 200, 400, 800 and both 2D sizes.\n"
+        );
+    }
+    let _ = writeln!(
+        m,
+        "Three schemes: **base** (Vila, degree 0), **paper** (SPH-MOOD-MLS cubic, cascade 3→2→1→0, the paper's detector chain PAD → region → DMP on ρ → plateau, `scheme.preset = \"paper\"`) and **robust** (`scheme.preset = \"robust\"`; docs/studies.md, § the presets). \
+A run **finishes** when it reaches t_end with every accepted state finite and ρ, p, V > 0; the runner stops at the first inadmissible parachute candidate, a time step below `time.dt_floor` of the first, a volume below `time.volume_floor` of its initial one, or (1D) two particles changing order, and names step, time, particle and state; a run still short of t_end after {} steps fails too. \
+A row **passes** when its run finishes and, after the first size, its L1 errors of ρ, u and p are each below those of the previous size. A case passes for a scheme when every size passes. \
+L1: volume-weighted, against the exact Riemann solution (1D) or the 1D radial reference of BWP1/BWP2 ({} cells, |v| against |u_ref|); the point blast has no exact solution and is checked for finishing and positivity only. Observed order between successive sizes: log(e₀/e₁)/log(h₀/h₁), h ∝ (particles)^(−1/D). \
+Drift: relative change of total mass and energy (free edges: the flux-difference form is not exactly conservative there). min ρ, min p: over particles and steps, against the smallest value of the initial data. Scenes: `studies/scenes/<name>.json` with the overrides of `src/study/extremes.rs`. Toro's tests: E. F. Toro, *Riemann Solvers and Numerical Methods for Fluid Dynamics*, Table 4.1 and Table 6.2 (tests 1, 4 and 5 differ between them; the scenes `toro2` … `toro5` are Table 6.2's tests 2–5).\n",
+        args.max_steps, RADIAL_CELLS
+    );
+    let _ = writeln!(m, "## Pass / fail per case and scheme\n");
+    let _ = writeln!(m, "| case | base | paper | robust |");
+    let _ = writeln!(m, "|---|---|---|---|");
+    for (k, c) in cases.iter().enumerate() {
+        let cell = |s: SchemeKind| match case_passes(rows, k, s) {
+            Ok(()) => "PASS".to_string(),
+            Err(e) => format!("FAIL ({})", e.split(':').next().unwrap_or_default().trim()),
+        };
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {} |",
+            c.label,
+            cell(SchemeKind::Base),
+            cell(SchemeKind::Paper),
+            cell(SchemeKind::Robust)
+        );
+    }
+    let _ = writeln!(m, "\n## Robust against base at the finest size\n");
+    let _ = writeln!(
+        m,
+        "Ratios L1(robust)/L1(base) of ρ and p at the largest size of each case with a measured L1 (target: ≤ 1.10 everywhere, < 1 on Toro 4.1 test 1, Lax and Sod).\n"
+    );
+    let _ = writeln!(m, "| case | N | L1 ρ robust / base | L1 p robust / base |");
+    let _ = writeln!(m, "|---|---|---|---|");
+    for (k, c) in cases.iter().enumerate() {
+        let Some(&n) = c.sizes.last() else { continue };
+        let find = |s: SchemeKind| {
+            rows.iter()
+                .find(|r| r.case == k && r.scheme == s && r.n == n)
+                .and_then(|r| r.l1)
+        };
+        let ratio = |a: Option<[f64; 3]>, b: Option<[f64; 3]>, i: usize| match (a, b) {
+            (Some(a), Some(b)) => format!("{:.3}", a[i] / b[i]),
+            _ => "n/a".into(),
+        };
+        if c.reference == Reference::None {
+            continue;
+        }
+        let (r, b) = (find(SchemeKind::Robust), find(SchemeKind::Base));
+        let _ = writeln!(
+            m,
+            "| {} | {n} | {} | {} |",
+            c.label,
+            ratio(r, b, 0),
+            ratio(r, b, 2)
+        );
+    }
+    let _ = writeln!(m, "\n## Every run\n");
+    let _ = writeln!(
+        m,
+        "| case | scheme | N | pass | L1 ρ | L1 u | L1 p | order ρ / u / p | min ρ (data) | min p (data) | mass drift | energy drift | steps | share at degree 0 / 3 | wall s |"
     );
     let _ = writeln!(
         m,
-        "Each case runs with the base scheme (Vila, degree 0) and with SPH-MOOD-MLS cubic (MOOD cascade 3→2→1→0). **Pass** = the run reached t_end with every accepted state finite and ρ, p, V > 0 (the runner stops at the first inadmissible parachute candidate and names step, time, particle and state); a run still short of t_end after {} steps fails (its time step collapsed). Drift: relative change of total mass and energy over the run (free edges: the flux-difference form is not exactly conservative there). L1(ρ): volume-weighted, against the exact Riemann solution where one exists. Scenes: `studies/scenes/<name>.json`.\n",
-        args.max_steps
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
-    let _ = writeln!(
-        m,
-        "| case | scheme | pass | min ρ | min p | mass drift | energy drift | L1(ρ) | steps | MOOD passes mean / max | share at degree 0/1/2/3 | PAD fired | wall s |"
-    );
-    let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for (case, scheme, c) in &rows {
-        let s = &c.summary;
+    for r in rows {
+        let s = &r.data.summary;
+        let prev = previous(rows, r);
+        let ord = order_of(cases, r, prev);
+        let e = r.l1;
+        let g = |i: usize| sci(e.map(|e| e[i]));
+        let o = |x: f64| {
+            if x.is_finite() {
+                format!("{x:.2}")
+            } else {
+                "–".into()
+            }
+        };
         let sh = s.mood.degree_share();
         let _ = writeln!(
             m,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.2} / {} | {:.3} / {:.3} / {:.3} / {:.3} | {} | {:.2} |",
-            case.label,
-            scheme,
-            if passed(c) { "PASS" } else { "FAIL" },
+            "| {} | {} | {} | {} | {} | {} | {} | {} / {} / {} | {} ({}) | {} ({}) | {} | {} | {} | {:.3} / {:.3} | {:.2} |",
+            cases[r.case].key,
+            r.scheme.name(),
+            r.n,
+            if verdict(r, prev).is_ok() {
+                "PASS"
+            } else {
+                "FAIL"
+            },
+            g(0),
+            g(1),
+            g(2),
+            o(ord[0]),
+            o(ord[1]),
+            o(ord[2]),
             sci(Some(s.min_rho)),
+            sci(Some(r.data_min.0)),
             sci(Some(s.min_p)),
+            sci(Some(r.data_min.1)),
             sci(Some(s.drift.mass)),
             sci(Some(s.drift.energy)),
-            sci(c.l1("rho").filter(|_| passed(c))),
             s.steps,
-            s.mood.passes_mean(),
-            s.mood.passes_max,
             sh[0],
-            sh[1],
-            sh[2],
             sh[3],
-            s.mood.pad,
             s.wall_s
         );
     }
     let _ = writeln!(m, "\n## Failures\n");
     let mut any = false;
-    for (case, scheme, c) in &rows {
-        if !passed(c) {
+    for r in rows {
+        if let Err(e) = verdict(r, previous(rows, r)) {
             any = true;
-            let _ = writeln!(m, "- {} / {scheme}: {}", case.label, failure_reason(c));
+            let _ = writeln!(
+                m,
+                "- {} / {} / N = {}: {e}",
+                cases[r.case].key,
+                r.scheme.name(),
+                r.n
+            );
         }
     }
     if !any {
@@ -213,29 +763,107 @@ pub fn run(args: &Args) -> Result<(), String> {
     let _ = writeln!(m, "\n## CFL sweep (Sod T1, N = 200)\n");
     let _ = writeln!(
         m,
-        "The CFL number is measured against h = σ V = 2 × the particle spacing. The largest CFL of the sweep at which each scheme still passes:\n"
+        "The CFL number is measured against h = σ V = 2 × the particle spacing.\n"
     );
-    for scheme in ["base", "sph-mood-mls-cubic"] {
-        let best = rows
-            .iter()
-            .filter(|(c, s, _)| *s == scheme && c.scene == "sod-t1")
-            .take_while(|(_, _, c)| passed(c))
-            .filter_map(|(c, _, _)| {
-                c.sets
-                    .first()
-                    .and_then(|s| s.strip_prefix("scheme.cfl="))
-                    .map(str::to_string)
-            })
-            .last();
-        let _ = writeln!(m, "- {scheme}: {}", best.unwrap_or_else(|| "none".into()));
+    let _ = writeln!(m, "| CFL | base | paper | robust |");
+    let _ = writeln!(m, "|---|---|---|---|");
+    for c in CFL_SWEEP {
+        let cell = |s: SchemeKind| {
+            cfl.iter()
+                .find(|(x, k, _)| *x == c && *k == s)
+                .map(|(_, _, d)| {
+                    if passed(d) {
+                        format!("finished, L1 ρ {}", sci(d.l1("rho")))
+                    } else {
+                        "FAIL".into()
+                    }
+                })
+                .unwrap_or_default()
+        };
+        let _ = writeln!(
+            m,
+            "| {c} | {} | {} | {} |",
+            cell(SchemeKind::Base),
+            cell(SchemeKind::Paper),
+            cell(SchemeKind::Robust)
+        );
+    }
+    let _ = writeln!(m);
+    for (c, s, d) in cfl {
+        if !passed(d) {
+            let _ = writeln!(m, "- CFL {c} / {}: {}", s.name(), failure_reason(d));
+        }
     }
     let _ = writeln!(
         m,
-        "\n## Provenance\n\n{}- solver hash: {}\n",
+        "\n## Figures\n\n`convergence_rho.png`, `convergence_p.png`: L1 against N per case and scheme (a run that failed has no point).\n"
+    );
+    let _ = writeln!(
+        m,
+        "Wall time of this invocation (reused cases cost nothing): {wall:.0} s.\n"
+    );
+    let _ = writeln!(
+        m,
+        "## Provenance\n\n{}- solver hash: {}\n",
         Provenance::collect(rayon::current_num_threads()).to_markdown(),
         super::SOLVER_HASH
     );
-    std::fs::write(out.join("report.md"), m).map_err(|e| e.to_string())?;
-    eprintln!("wrote {}", out.join("report.md").display());
+    m
+}
+
+fn figures(out: &std::path::Path, cases: &[ExtremeCase], rows: &[Row]) -> Result<(), String> {
+    for (var, k, stem) in [("ρ", 0, "convergence_rho"), ("p", 2, "convergence_p")] {
+        let mut panels = Vec::new();
+        for (ci, c) in cases.iter().enumerate() {
+            if c.reference == Reference::None {
+                continue;
+            }
+            let mut series = Vec::new();
+            for (si, s) in SCHEMES.into_iter().enumerate() {
+                let pts: Vec<(f64, f64)> = rows
+                    .iter()
+                    .filter(|r| r.case == ci && r.scheme == s)
+                    .filter_map(|r| r.l1.map(|e| (r.n as f64, e[k])))
+                    .filter(|p| p.1 > 0.0)
+                    .collect();
+                if pts.is_empty() {
+                    continue;
+                }
+                let marker = [Marker::Square, Marker::Triangle, Marker::Circle][si];
+                series.push(
+                    Series::new(
+                        s.name(),
+                        pts.iter().map(|p| p.0).collect(),
+                        pts.iter().map(|p| p.1).collect(),
+                        Style::LineMarkers(marker),
+                    )
+                    .with_color(si),
+                );
+            }
+            if series.is_empty() {
+                continue;
+            }
+            panels.push(Panel::Xy {
+                axes: Axes::new(
+                    c.key,
+                    if c.dim == 1 { "N" } else { "size" },
+                    format!("L1 {var}"),
+                )
+                .log_log(),
+                series,
+                legend: true,
+                guides: vec![],
+            });
+        }
+        if panels.is_empty() {
+            continue;
+        }
+        let cols = 4.min(panels.len());
+        let mut fig = Figure::new(panels, cols);
+        fig.panel_width = 420;
+        fig.panel_height = 320;
+        fig.title = Some(format!("L1 {var} against resolution"));
+        save(&fig, &out.join(stem)).map_err(|e| e.to_string())?;
+    }
     Ok(())
 }

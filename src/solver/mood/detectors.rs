@@ -106,6 +106,14 @@ pub enum Detector {
     /// absolute threshold `scheme.plateau_eps` ([`Outcome::Plateau`]). It acts
     /// on the DMP's failures, so it needs a `dmp` before it in the chain.
     Plateau,
+    /// Shock sensor (a robustness addition, not in the paper; issue 15): the
+    /// particle drops straight to the parachute ([`Outcome::Shock`]) when the
+    /// stage-start data show a compressive pressure jump between it and a
+    /// member `j` of 𝒱_i: `(u_j − u_i)·(r_j − r_i) < 0` and
+    /// `|p_j − p_i| > κ min(p_i, p_j)` with `κ = scheme.shock_jump`. It reads
+    /// only stage-start data, so it acts as an a priori limiter at shocks:
+    /// Vila's first-order flux there, the high-order one elsewhere.
+    Shock,
 }
 
 /// The ordered detector chain (`scheme.detectors`). Default: the paper's chain
@@ -133,6 +141,8 @@ pub enum Outcome {
     Region,
     /// The DMP rejected it: lower the degree along the cascade.
     Dmp,
+    /// The shock sensor flagged it: drop to the parachute (degree 0).
+    Shock,
 }
 
 impl Outcome {
@@ -161,6 +171,8 @@ pub struct Candidate<'a, const D: usize> {
     pub dmp_vars: &'a [DmpVar],
     /// Plateau threshold ε_P.
     pub plateau_eps: f64,
+    /// Relative pressure jump κ of the shock sensor.
+    pub shock_jump: f64,
 }
 
 impl DetectorChain {
@@ -248,6 +260,11 @@ impl DetectorChain {
                 }
                 // Acts through the DMP arm above.
                 Detector::Plateau => {}
+                Detector::Shock => {
+                    if shocked(c, i) {
+                        return Outcome::Shock;
+                    }
+                }
             }
         }
         if released {
@@ -256,6 +273,21 @@ impl DetectorChain {
             Outcome::Accepted
         }
     }
+}
+
+/// The shock sensor's criterion ([`Detector::Shock`]) on the stage-start data
+/// of particle `i` and its DMP neighbours.
+fn shocked<const D: usize>(c: &Candidate<'_, D>, i: usize) -> bool {
+    let ui = &c.start_u[i];
+    let pi = c.gas.pressure(ui);
+    let vi = ui.mom * (1.0 / ui.rho);
+    c.dmp[i].iter().any(|&j| {
+        let uj = &c.start_u[j];
+        let pj = c.gas.pressure(uj);
+        let dv = uj.mom * (1.0 / uj.rho) - vi;
+        let dx = c.start_pos[j] - c.start_pos[i];
+        dv.dot(&dx) < 0.0 && (pj - pi).abs() > c.shock_jump * pi.min(pj)
+    })
 }
 
 /// MOOD and reconstruction statistics accumulated over a run.
@@ -286,6 +318,9 @@ pub struct MoodStats {
     /// without a new one (counted once per pass in which that happened).
     #[serde(default)]
     pub unchecked: u64,
+    /// Times the shock sensor sent a particle to the parachute.
+    #[serde(default)]
+    pub shock: u64,
 }
 
 impl MoodStats {
@@ -297,6 +332,7 @@ impl MoodStats {
             Outcome::Pad => self.pad += 1,
             Outcome::Region => self.region += 1,
             Outcome::Dmp => self.dmp += 1,
+            Outcome::Shock => self.shock += 1,
         }
     }
 
@@ -389,6 +425,63 @@ fn inside_hull<const D: usize>(x: &Vect<D>, pts: &[Vect<D>]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_shock_sensor_flags_compressive_pressure_jumps_only() {
+        use crate::solver::physics::Prim;
+        let gas = IdealGas::new(1.4).unwrap();
+        // Three particles at x = 0, 1, 2; states (ρ, u, p) per unit volume.
+        let cons = |rho: f64, u: f64, p: f64| {
+            gas.to_cons(&Prim {
+                rho,
+                vel: Vect::<1>::new(u),
+                p,
+            })
+        };
+        let pos = vec![
+            Vect::<1>::new(0.0),
+            Vect::<1>::new(1.0),
+            Vect::<1>::new(2.0),
+        ];
+        let dmp = vec![vec![1], vec![0, 2], vec![1]];
+        let run = |u: [f64; 3], p: [f64; 3]| {
+            let start: Vec<Cons<1>> = (0..3).map(|k| cons(1.0, u[k], p[k])).collect();
+            let cand = Particles::<1> {
+                pos: pos.clone(),
+                vol: vec![1.0; 3],
+                q: start.clone(),
+                fixed: vec![false; 3],
+            };
+            let c = Candidate {
+                gas: &gas,
+                start_u: &start,
+                start_pos: &pos,
+                cand: &cand,
+                dmp: &dmp,
+                lagrangian: true,
+                dmp_vars: &[DmpVar::Rho],
+                plateau_eps: 1e-15,
+                shock_jump: 0.1,
+            };
+            let chain = DetectorChain(vec![Detector::Shock]);
+            (0..3).map(|i| chain.examine(&c, i)).collect::<Vec<_>>()
+        };
+        // Converging flow across a jump of 2 in p: particles 1 and 2 flagged, 0 not.
+        assert_eq!(
+            run([0.0, 1.0, -1.0], [1.0, 1.0, 2.0]),
+            vec![Outcome::Accepted, Outcome::Shock, Outcome::Shock]
+        );
+        // The same jump in an expanding flow (a rarefaction): nothing flagged.
+        assert_eq!(
+            run([0.0, -1.0, 1.0], [1.0, 1.0, 2.0]),
+            vec![Outcome::Accepted; 3]
+        );
+        // Compression with a jump below κ = 0.1: nothing flagged.
+        assert_eq!(
+            run([0.0, 1.0, -1.0], [1.0, 1.0, 1.05]),
+            vec![Outcome::Accepted; 3]
+        );
+    }
 
     #[test]
     fn hull_membership() {

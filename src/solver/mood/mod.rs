@@ -114,9 +114,10 @@ fn mood_loop<const D: usize>(
     let mut check: Vec<usize> = fluid.clone();
     let lagrangian = scheme.motion == Motion::Lagrangian;
     let dmp_vars = scheme.params.effective_dmp_vars();
+    let chain = scheme.params.effective_chain();
     while use_mood {
         let mut clock = Lap::start();
-        let chain = &scheme.params.detectors;
+        let chain = &chain;
         let view = Candidate {
             gas: &gas,
             start_u: &s.u,
@@ -126,6 +127,7 @@ fn mood_loop<const D: usize>(
             lagrangian,
             dmp_vars: &dmp_vars,
             plateau_eps: scheme.params.plateau_eps,
+            shock_jump: scheme.params.shock_jump,
         };
         let examine = |&i: &usize| (ppd[i] > 0).then(|| (i, chain.examine(&view, i)));
         let rejected = |x: &(usize, Outcome)| x.1 != Outcome::Accepted;
@@ -153,7 +155,7 @@ fn mood_loop<const D: usize>(
                     ppd[i] = scheme.lower(ppd[i]).min(floor);
                     failed.push(i);
                 }
-                Outcome::Region => {
+                Outcome::Region | Outcome::Shock => {
                     ppd[i] = 0;
                     failed.push(i);
                 }
