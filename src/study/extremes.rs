@@ -596,20 +596,19 @@ pub fn run(args: &Args) -> Result<(), String> {
 }
 
 fn order_of(cases: &[ExtremeCase], r: &Row, prev: Option<&Row>) -> [f64; 3] {
-    let mut o = [f64::NAN; 3];
-    if let (Some(e1), Some(p)) = (r.l1, prev) {
-        if let Some(e0) = p.l1 {
-            let (n0, n1) = if cases[r.case].dim == 1 {
-                (p.n, r.n)
-            } else {
-                (p.particles, r.particles)
-            };
-            for k in 0..3 {
-                o[k] = observed_order(e0[k], e1[k], n0, n1, cases[r.case].dim);
-            }
-        }
-    }
-    o
+    let (Some(e1), Some(p)) = (r.l1, prev) else {
+        return [f64::NAN; 3];
+    };
+    let Some(e0) = p.l1 else {
+        return [f64::NAN; 3];
+    };
+    let dim = cases[r.case].dim;
+    let (n0, n1) = if dim == 1 {
+        (p.n, r.n)
+    } else {
+        (p.particles, r.particles)
+    };
+    std::array::from_fn(|k| observed_order(e0[k], e1[k], n0, n1, dim))
 }
 
 fn report(
@@ -866,4 +865,60 @@ fn figures(out: &std::path::Path, cases: &[ExtremeCase], rows: &[Row]) -> Result
         save(&fig, &out.join(stem)).map_err(|e| e.to_string())?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::solver::time::RunSummary;
+
+    fn row(n: usize, l1: [f64; 3], failure: Option<&str>) -> Row {
+        let summary = RunSummary {
+            min_rho: 1.0,
+            min_p: 1.0,
+            failure: failure.map(str::to_string),
+            ..RunSummary::default()
+        };
+        Row {
+            case: 0,
+            scheme: SchemeKind::Robust,
+            n,
+            particles: n,
+            data: StoredCase {
+                summary,
+                errors: Default::default(),
+                profile: None,
+            },
+            l1: failure.is_none().then_some(l1),
+            data_min: (1.0, 1.0),
+        }
+    }
+
+    #[test]
+    fn observed_order_of_a_second_order_error() {
+        assert!((observed_order(4.0, 1.0, 100, 200, 1) - 2.0).abs() < 1e-12);
+        // 2D: four times the particles halve h.
+        assert!((observed_order(4.0, 1.0, 100, 400, 2) - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_row_passes_only_when_it_finishes_and_every_l1_falls() {
+        let a = row(100, [1.0, 1.0, 1.0], None);
+        assert!(verdict(&a, None).is_ok());
+        assert!(verdict(&row(200, [0.5, 0.5, 0.5], None), Some(&a)).is_ok());
+        let e = verdict(&row(200, [0.5, 1.2, 0.5], None), Some(&a)).unwrap_err();
+        assert!(e.contains("L1 u") && !e.contains("L1 rho"), "{e}");
+        let e = verdict(
+            &row(200, [0.5; 3], Some("particles 3 and 4 changed order")),
+            Some(&a),
+        )
+        .unwrap_err();
+        assert!(e.contains("changed order"), "{e}");
+        let e = verdict(
+            &row(400, [0.1; 3], None),
+            Some(&row(200, [0.5; 3], Some("x"))),
+        )
+        .unwrap_err();
+        assert!(e.contains("no L1 at the previous size"), "{e}");
+    }
 }
