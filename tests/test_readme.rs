@@ -16,9 +16,10 @@ use std::process::{Command, Output};
 /// `study` subcommands whose README commands take minutes to hours: checked
 /// with `--help` appended, not run (the quick gate, `ringleb --quick`, runs in
 /// [`readme_quick_gate_runs`]).
-const LONG_STUDIES: [&str; 6] = [
+const LONG_STUDIES: [&str; 7] = [
     "sod",
     "ringleb",
+    "vortex",
     "blast",
     "extremes",
     "work-precision",

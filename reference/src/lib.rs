@@ -8,6 +8,8 @@
 //!   Numerical Methods for Fluid Dynamics*, 3rd ed., ch. 4), including vacuum.
 //! - [`ringleb`]: Ringleb's hodograph solution of steady subsonic/transonic flow
 //!   (γ = 1.4), used for the paper's Table 1.
+//! - [`vortex`]: Shu's isentropic vortex, an exact unsteady solution (advected
+//!   by a uniform background flow).
 //! - [`radial`]: a second-order finite-volume solver of the radially symmetric
 //!   Euler equations (planar, cylindrical, spherical), the converged reference
 //!   for the blast waves BWP1 and BWP2.
@@ -18,6 +20,7 @@ pub mod published;
 pub mod radial;
 pub mod riemann;
 pub mod ringleb;
+pub mod vortex;
 
 use std::fmt;
 

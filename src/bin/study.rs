@@ -6,8 +6,8 @@
 //!
 //! | code | meaning |
 //! |---|---|
-//! | 0 | finished: `run` reached `t_end` (or its steady state); a study completed (and `ringleb --gate` passed) |
-//! | 1 | failed: `run` stopped on an inadmissible state; `ringleb --gate` found a failed gate |
+//! | 0 | finished: `run` reached `t_end` (or its steady state); a study completed (and `ringleb --gate` / `vortex --gate` passed) |
+//! | 1 | failed: `run` stopped on an inadmissible state; `ringleb --gate` / `vortex --gate` found a failed gate |
 //! | 2 | error: a bad command line (clap's usage errors use 2 too), scene, override or study file, or an I/O error; nothing was computed, or the outputs could not be written |
 //! | 3 | `run` stopped at a cap before finishing: `time.max_steps` before `t_end`, or a steady run's step or time cap before its steady state |
 
@@ -55,6 +55,8 @@ enum Cmd {
     },
     /// Ringleb convergence study (paper Table 1, Fig. 5): reports/ringleb/.
     Ringleb(study::ringleb::Args),
+    /// Isentropic vortex, Eulerian (advected) and Lagrangian (at rest): reports/vortex/.
+    Vortex(study::vortex::Args),
     /// Cylindrical blast waves BWP1, BWP2 (paper Figs. 9-13): reports/blast/ (reports/blast-gN/ with --particles N).
     Blast(study::blast::Args),
     /// Strong shocks, near-vacuum, disorder and a CFL sweep: reports/extremes/.
@@ -112,6 +114,7 @@ fn main() -> ExitCode {
         } => run_one(&scene, &out, &sets, residual_log),
         Cmd::Sod { fresh } => study::sod::run(fresh).map(|()| true).map_err(Stop::from),
         Cmd::Ringleb(args) => study::ringleb::run(&args).map_err(Stop::from),
+        Cmd::Vortex(args) => study::vortex::run(&args).map_err(Stop::from),
         Cmd::Blast(args) => study::blast::run(&args).map(|()| true).map_err(Stop::from),
         Cmd::Extremes(args) => study::extremes::run(&args)
             .map(|()| true)

@@ -155,11 +155,38 @@ pub enum Initial {
         /// Ambient state.
         ambient: Vec<f64>,
     },
-    /// A named exact solution (`ringleb`).
+    /// A named exact solution: `ringleb` (steady), or `isentropic-vortex`
+    /// (Shu's vortex on the background `ρ = p = 1`, exact at every time; needs
+    /// `vortex`). A ghost layer holds the exact solution; for a vortex that moves
+    /// (non-zero `vortex.velocity`) it is set to the solution at each stage's time.
     Exact {
         /// Name of the solution.
         name: String,
+        /// Parameters of `isentropic-vortex` (omitted for other solutions).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        vortex: Option<VortexSpec>,
     },
+}
+
+/// Parameters of Shu's isentropic vortex (`initial.vortex`): with
+/// `r² = |x − center − velocity·t|²`, `(δu, δv) = β/(2π) e^((1−r²)/2) (−ȳ, x̄)`,
+/// `T = 1 − (γ−1)β²/(8γπ²) e^(1−r²)`, `ρ = T^(1/(γ−1))`, `p = ρT`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VortexSpec {
+    /// Strength `β` (≥ 0; Shu's is 5).
+    pub strength: f64,
+    /// Centre at `t = 0`.
+    pub center: Vec<f64>,
+    /// Background velocity `(u∞, v∞)` that carries the vortex.
+    pub velocity: Vec<f64>,
+}
+
+impl VortexSpec {
+    /// The vortex moves (the exact solution depends on time).
+    pub fn moves(&self) -> bool {
+        self.velocity.iter().any(|v| *v != 0.0)
+    }
 }
 
 /// Boundary treatment (`boundary.type`).
@@ -517,14 +544,39 @@ impl Scene {
                 }
                 check_state("initial.ambient", ambient)?;
             }
-            Initial::Exact { name } => {
-                if name != "ringleb" {
+            Initial::Exact { name, vortex } => {
+                if name != "ringleb" && name != "isentropic-vortex" {
                     return Err(format!(
-                        "field `initial.name`: known exact solutions: ringleb; got `{name}`"
+                        "field `initial.name`: known exact solutions: ringleb, isentropic-vortex; got `{name}`"
                     ));
                 }
                 if d != 2 {
-                    return Err("field `initial.name`: ringleb needs dimension 2".into());
+                    return Err(format!("field `initial.name`: {name} needs dimension 2"));
+                }
+                match (name.as_str(), vortex) {
+                    ("isentropic-vortex", None) => {
+                        return Err("field `initial.vortex`: isentropic-vortex needs its parameters {strength, center, velocity}".into());
+                    }
+                    ("isentropic-vortex", Some(v)) => {
+                        check_vec("initial.vortex.center", &v.center, 2)?;
+                        check_vec("initial.vortex.velocity", &v.velocity, 2)?;
+                        let t0 = 1.0
+                            - (self.gamma - 1.0) * v.strength * v.strength
+                                / (8.0 * self.gamma * std::f64::consts::PI.powi(2))
+                                * 1f64.exp();
+                        if !(v.strength.is_finite() && v.strength >= 0.0 && t0 > 0.0) {
+                            return Err(format!(
+                                "field `initial.vortex.strength`: must be >= 0 with a positive centre temperature 1 - (gamma-1) strength^2 e/(8 gamma pi^2), got {}",
+                                v.strength
+                            ));
+                        }
+                    }
+                    (_, Some(_)) => {
+                        return Err(format!(
+                            "field `initial.vortex`: only isentropic-vortex takes parameters, not {name}"
+                        ));
+                    }
+                    _ => {}
                 }
             }
         }

@@ -250,7 +250,7 @@ pub fn build<const D: usize>(
             }
             Initial::Uniform { state } => state.clone(),
             Initial::PointBlast { ambient, .. } => ambient.clone(),
-            Initial::Exact { name } => {
+            Initial::Exact { name, .. } => {
                 let f = exact
                     .ok_or_else(|| format!("initial.name `{name}`: no exact solution supplied"))?;
                 let xs: Vec<f64> = p.iter().copied().collect();

@@ -47,3 +47,47 @@ impl Riemann {
         (s.p_star, s.u_star)
     }
 }
+
+/// Shu's isentropic vortex of a scene's `initial.vortex` with ratio `gamma`:
+/// `state(x, t)` is `[ρ, u, v, p]` at `x = [x, y]` and time `t`.
+pub struct Vortex {
+    v: sphmood_reference::vortex::IsentropicVortex,
+}
+
+impl Vortex {
+    /// The vortex of strength `strength` centred at `center` at `t = 0`,
+    /// carried by `velocity`.
+    pub fn new(
+        gamma: f64,
+        strength: f64,
+        center: &[f64],
+        velocity: &[f64],
+    ) -> Result<Self, String> {
+        if center.len() != 2 || velocity.len() != 2 {
+            return Err("isentropic-vortex: center and velocity need 2 numbers each".into());
+        }
+        let v = sphmood_reference::vortex::IsentropicVortex::new(
+            gamma,
+            strength,
+            [center[0], center[1]],
+            [velocity[0], velocity[1]],
+        )
+        .map_err(|e| format!("isentropic-vortex: {e}"))?;
+        Ok(Self { v })
+    }
+
+    /// `[ρ, u, v, p]` at `x = [x, y]` and time `t`.
+    pub fn state(&self, x: &[f64], t: f64) -> Result<Vec<f64>, String> {
+        if x.len() != 2 {
+            return Err(format!(
+                "isentropic-vortex: needs a 2D point, got {} coordinates",
+                x.len()
+            ));
+        }
+        let s = self
+            .v
+            .state_at(x[0], x[1], t)
+            .map_err(|e| format!("isentropic-vortex: {e}"))?;
+        Ok(s.to_vec())
+    }
+}

@@ -13,20 +13,24 @@ pub mod bench;
 pub mod blast;
 pub mod extremes;
 pub mod ringleb;
+pub mod ringleb_disorder;
 pub mod sod;
+pub mod vortex;
 pub mod work_precision;
 
 use crate::scene::setup::build;
-use crate::scene::{Initial, Scene};
+use crate::scene::{Boundary, Initial, Scene};
+use crate::solver::mood::GhostState;
 use crate::solver::particles::Particles;
-use crate::solver::physics::IdealGas;
+use crate::solver::physics::{IdealGas, Prim, Vect};
 use crate::solver::time::RunSummary;
 use crate::study::analysis::{Norms, weighted_norms};
 use crate::study::provenance::Provenance;
-use crate::study::run::{RunOptions, run};
+use crate::study::run::{RunOptions, run, run_with_ghosts};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// Particles of either dimension.
 #[derive(Clone, Debug)]
@@ -53,18 +57,37 @@ pub struct CaseOutput {
     pub particles: DynParticles,
 }
 
-/// Reference data for a scene, if it has an exact solution.
-fn exact_fn(scene: &Scene) -> Option<fn(&[f64]) -> Result<Vec<f64>, String>> {
+/// A pointwise exact solution `(x, t) ↦ [ρ, u, v, p]`.
+type ExactAt = Arc<dyn Fn(&[f64], f64) -> Result<Vec<f64>, String> + Send + Sync>;
+
+/// Reference data for a scene, if it has an exact solution, and whether it
+/// depends on time.
+fn exact_fn(scene: &Scene) -> Result<Option<(ExactAt, bool)>, String> {
     match &scene.initial {
-        Initial::Exact { name } if name == "ringleb" => Some(exact::ringleb),
-        _ => None,
+        Initial::Exact { name, .. } if name == "ringleb" => Ok(Some((
+            Arc::new(|x: &[f64], _t: f64| exact::ringleb(x)),
+            false,
+        ))),
+        Initial::Exact {
+            name,
+            vortex: Some(v),
+        } if name == "isentropic-vortex" => {
+            let vx = exact::Vortex::new(scene.gamma, v.strength, &v.center, &v.velocity)?;
+            Ok(Some((
+                Arc::new(move |x: &[f64], t: f64| vx.state(x, t)),
+                v.moves(),
+            )))
+        }
+        _ => Ok(None),
     }
 }
 
-/// Builds, runs and measures a scene.
+/// Builds, runs and measures a scene. A ghost layer holds the exact solution;
+/// when that depends on time, at each stage's time.
 pub fn run_case(scene: &Scene, opts: &RunOptions) -> Result<CaseOutput, String> {
-    let ex = exact_fn(scene);
-    let exd: Option<&(dyn Fn(&[f64]) -> Result<Vec<f64>, String> + Sync)> = ex
+    let ex = exact_fn(scene)?;
+    let at0 = ex.clone().map(|(f, _)| move |x: &[f64]| f(x, 0.0));
+    let exd: Option<&(dyn Fn(&[f64]) -> Result<Vec<f64>, String> + Sync)> = at0
         .as_ref()
         .map(|f| f as &(dyn Fn(&[f64]) -> Result<Vec<f64>, String> + Sync));
     match scene.dimension {
@@ -84,9 +107,23 @@ pub fn run_case(scene: &Scene, opts: &RunOptions) -> Result<CaseOutput, String> 
         }
         2 => {
             let p = build::<2>(scene, exd)?;
-            let r = run(scene, p, opts)?;
+            let ghost: Option<GhostState<2>> = match &ex {
+                Some((f, true)) if matches!(scene.boundary, Boundary::Ghost { .. }) => {
+                    let f = f.clone();
+                    Some(Arc::new(move |r: &Vect<2>, t: f64| {
+                        let s = f(&[r[0], r[1]], t)?;
+                        Ok(Prim {
+                            rho: s[0],
+                            vel: Vect::<2>::new(s[1], s[2]),
+                            p: s[3],
+                        })
+                    }))
+                }
+                _ => None,
+            };
+            let r = run_with_ghosts(scene, p, opts, ghost)?;
             let errors = if r.summary.failure.is_none() {
-                errors_2d(scene, &r.particles)?
+                errors_2d(scene, &r.particles, r.summary.t_final)?
             } else {
                 Errors::new()
             };
@@ -134,10 +171,10 @@ pub fn errors_1d(scene: &Scene, p: &Particles<1>, t: f64) -> Result<Errors, Stri
     norms_of(&e, &w)
 }
 
-/// Errors of a 2D scene with a pointwise exact solution (Ringleb), including the
-/// entropy error of eq. 17.
-pub fn errors_2d(scene: &Scene, p: &Particles<2>) -> Result<Errors, String> {
-    let Some(f) = exact_fn(scene) else {
+/// Errors of a 2D scene with a pointwise exact solution (Ringleb; the isentropic
+/// vortex at time `t`), including the entropy error of eq. 17.
+pub fn errors_2d(scene: &Scene, p: &Particles<2>, t: f64) -> Result<Errors, String> {
+    let Some((f, _)) = exact_fn(scene)? else {
         return Ok(Errors::new());
     };
     let gas = IdealGas::new(scene.gamma)?;
@@ -145,7 +182,7 @@ pub fn errors_2d(scene: &Scene, p: &Particles<2>) -> Result<Errors, String> {
     let mut w = Vec::new();
     for i in (0..p.len()).filter(|&i| !p.fixed[i]) {
         let s = gas.to_prim(&p.u(i));
-        let x = f(&[p.pos[i][0], p.pos[i][1]])?;
+        let x = f(&[p.pos[i][0], p.pos[i][1]], t)?;
         w.push(p.vol[i]);
         let s_ex = gas.entropy(x[0], x[3]);
         e.entry("entropy".into())

@@ -44,6 +44,22 @@ pub struct Args {
     /// Extra scene overrides applied to every case, e.g. --set scheme.mls_radius=1.5.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub sets: Vec<String>,
+    /// Disordered particles: every degree on the `perturbed` layout for each of
+    /// --amplitudes and --seeds, beside the lattice; report in reports/ringleb-disorder/.
+    #[arg(long)]
+    pub disorder: bool,
+    /// With --disorder: offset amplitudes in spacings, each in (0, 0.5).
+    #[arg(long, value_delimiter = ',', default_value = "0.1,0.25")]
+    pub amplitudes: Vec<f64>,
+    /// With --disorder: seeds of the offsets.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
+    pub seeds: Vec<u64>,
+    /// With --disorder: only these degrees (default: the study file's).
+    #[arg(long, value_delimiter = ',')]
+    pub degrees: Option<Vec<usize>>,
+    /// With --disorder: the lattices (per axis) unless --resolutions or --quick says otherwise.
+    #[arg(long, value_delimiter = ',', default_value = "32,48,64,96,128")]
+    pub disorder_resolutions: Vec<usize>,
 }
 
 /// Gate thresholds (in the study file).
@@ -221,11 +237,17 @@ pub fn run(args: &Args) -> Result<bool, String> {
     let study = StudyFile::load(&study_path)?;
     for s in &args.sets {
         let key = s.split('=').next().unwrap_or("");
-        if ["particles.n", "scheme.degree", "scheme.mood", "particles"].contains(&key) {
+        let swept = ["particles.n", "scheme.degree", "scheme.mood", "particles"].contains(&key)
+            || (args.disorder
+                && ["particles.layout", "particles.amplitude", "particles.seed"].contains(&key));
+        if swept {
             return Err(format!(
                 "--set {s}: `{key}` is what the study sweeps; change it in the study file instead"
             ));
         }
+    }
+    if args.disorder {
+        return super::ringleb_disorder::run(args, &study);
     }
     let out = args.out.clone().unwrap_or_else(|| {
         reports_dir().join(if args.quick {

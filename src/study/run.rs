@@ -7,7 +7,7 @@
 use crate::scene::setup::layout_box;
 use crate::scene::{Scene, SchemeName};
 use crate::solver::av_sph::AvSph;
-use crate::solver::mood::SphAleMood;
+use crate::solver::mood::{GhostState, SphAleMood};
 use crate::solver::particles::{Motion, Particles};
 use crate::solver::physics::IdealGas;
 /// What a run returns, defined by the solver's time loop.
@@ -46,6 +46,17 @@ pub fn run<const D: usize>(
     initial: Particles<D>,
     opts: &RunOptions,
 ) -> Result<RunResult<D>, String> {
+    run_with_ghosts(scene, initial, opts, None)
+}
+
+/// As [`run`], with the fixed (ghost) particles of an SPH-ALE run set to
+/// `ghost(r_i, t)` at each stage's time (an unsteady exact boundary state).
+pub fn run_with_ghosts<const D: usize>(
+    scene: &Scene,
+    initial: Particles<D>,
+    opts: &RunOptions,
+    ghost: Option<GhostState<D>>,
+) -> Result<RunResult<D>, String> {
     if scene.dimension != D {
         return Err(format!(
             "dimension: scene has {} but the particles are {D}D",
@@ -56,9 +67,18 @@ pub fn run<const D: usize>(
         SchemeName::SphAle => {
             let gas = IdealGas::new(scene.gamma)?;
             let mut scheme = SphAleMood::<D>::new(gas, scene.scheme.clone(), scene.motion)?;
+            if let Some(g) = ghost {
+                scheme = scheme.with_ghost_state(g);
+            }
             drive(&mut scheme, initial, &gas, scene, opts)
         }
         SchemeName::AvSph => {
+            if ghost.is_some() {
+                return Err(
+                    "boundary: av-sph has no ghost layer that follows an unsteady exact solution"
+                        .into(),
+                );
+            }
             if scene.motion != Motion::Lagrangian {
                 return Err(
                     "motion: av-sph moves particles with the fluid; only `lagrangian` is supported"

@@ -13,12 +13,13 @@
 use crate::solver::exec;
 use crate::solver::mood::detectors::{Candidate, MoodLoop, MoodStats, Outcome, admissible};
 use crate::solver::particles::{Lap, Motion, Particles, Phases, Work};
-use crate::solver::physics::{Cons, IdealGas};
+use crate::solver::physics::{Cons, IdealGas, Prim, Vect};
 use crate::solver::settings::SchemeParams;
 use crate::solver::sph_ale::{SphAle, StageStart};
 use crate::solver::time::Scheme;
 use rayon::prelude::*;
 use std::borrow::Cow;
+use std::sync::Arc;
 
 pub mod detectors;
 
@@ -238,15 +239,37 @@ fn mood_loop<const D: usize>(
     Ok(cand)
 }
 
+/// A time-dependent state of the fixed (ghost) particles, `(r_i, t) ↦ (ρ, u, p)`:
+/// a boundary that holds an unsteady exact solution (the advected isentropic
+/// vortex, docs/studies.md).
+pub type GhostState<const D: usize> =
+    Arc<dyn Fn(&Vect<D>, f64) -> Result<Prim<D>, String> + Send + Sync>;
+
 /// SPH-ALE with its a posteriori MOOD pass on every stage: the scheme the time
 /// loop ([`crate::solver::time::integrate`]) drives for `scheme.name = sph-ale`
 /// (degree 0: Vila's base scheme, on which the pass is idle).
-#[derive(Clone, Debug)]
+#[derive(Clone)]
 pub struct SphAleMood<const D: usize> {
     /// The SPH-ALE operator.
     pub op: SphAle<D>,
     /// MOOD statistics of the stages so far.
     pub stats: MoodStats,
+    /// State of the fixed particles at each stage's time, if they follow one.
+    ghost: Option<GhostState<D>>,
+    /// Time at the start of the current step, and the current step's size.
+    t: f64,
+    dt: f64,
+}
+
+impl<const D: usize> std::fmt::Debug for SphAleMood<D> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SphAleMood")
+            .field("op", &self.op)
+            .field("stats", &self.stats)
+            .field("ghost", &self.ghost.as_ref().map(|_| "time-dependent"))
+            .field("t", &self.t)
+            .finish()
+    }
 }
 
 impl<const D: usize> SphAleMood<D> {
@@ -255,7 +278,34 @@ impl<const D: usize> SphAleMood<D> {
         Ok(Self {
             op: SphAle::new(gas, params, motion)?,
             stats: MoodStats::default(),
+            ghost: None,
+            t: 0.0,
+            dt: 0.0,
         })
+    }
+
+    /// The same scheme with the fixed particles set to `ghost(r_i, t_s)` before
+    /// each stage, `t_s` the stage's time in SSP-RK3 (`tⁿ`, `tⁿ + Δt`,
+    /// `tⁿ + Δt/2` for stages 1–3, SCHEME.md §2); the run starts at `t = 0`.
+    pub fn with_ghost_state(mut self, ghost: GhostState<D>) -> Self {
+        self.ghost = Some(ghost);
+        self
+    }
+
+    /// `y` with its fixed particles at the ghost state of time `t` (volumes kept).
+    fn ghosts_at(
+        &self,
+        y: &Particles<D>,
+        t: f64,
+        g: &GhostState<D>,
+    ) -> Result<Particles<D>, String> {
+        let mut out = y.clone();
+        for i in (0..out.len()).filter(|&i| out.fixed[i]) {
+            let w =
+                g(&out.pos[i], t).map_err(|e| format!("ghost particle {i} at t = {t:e}: {e}"))?;
+            out.q[i] = self.op.gas.to_cons(&w) * out.vol[i];
+        }
+        Ok(out)
     }
 }
 
@@ -269,8 +319,27 @@ impl<const D: usize> Scheme<D> for SphAleMood<D> {
         Ok(dt)
     }
 
-    fn stage(&mut self, _stage: usize, y: &Particles<D>, dt: f64) -> Result<Particles<D>, String> {
-        forward_euler(&mut self.op, y, dt, &mut self.stats).map_err(|e| e.to_string())
+    fn stage(&mut self, stage: usize, y: &Particles<D>, dt: f64) -> Result<Particles<D>, String> {
+        if stage == 1 {
+            self.dt = dt;
+        }
+        let Some(g) = self.ghost.clone() else {
+            return forward_euler(&mut self.op, y, dt, &mut self.stats).map_err(|e| e.to_string());
+        };
+        // Shu–Osher SSP-RK3 evaluates L at Y0 (tⁿ), Y1 (tⁿ + Δt) and Y2 (tⁿ + Δt/2).
+        let ts = self.t
+            + match stage {
+                1 => 0.0,
+                2 => dt,
+                _ => 0.5 * dt,
+            };
+        let y = self.ghosts_at(y, ts, &g)?;
+        forward_euler(&mut self.op, &y, dt, &mut self.stats).map_err(|e| e.to_string())
+    }
+
+    fn end_step(&mut self, y: Particles<D>) -> Result<Particles<D>, String> {
+        self.t += self.dt;
+        Ok(y)
     }
 
     /// `a·X + b·Y` on `(V_i U_i, V_i, r_i)` of the non-fixed particles.

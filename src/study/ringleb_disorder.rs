@@ -1,0 +1,564 @@
+//! Ringleb on disordered particles (issue 18; `study ringleb --disorder`,
+//! docs/studies.md): the Ringleb study of [`super::ringleb`] with the interior
+//! particles of each lattice moved by the `perturbed` layout (a uniform random
+//! offset of at most `amplitude` spacings per axis, volumes kept, ghosts left
+//! on the lattice), for several amplitudes and seeds. Per degree, amplitude and
+//! N the report gives the mean, spread (sample standard deviation) and range of
+//! the L2 entropy error (eq. 17) over the seeds, beside the lattice's, and the
+//! least-squares order over every (seed, N) point with its 95 % interval, beside
+//! the lattice's.
+
+use super::ringleb::{Args, StudyFile};
+use super::{StoredCase, named_scene, reports_dir, sci};
+use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
+use crate::study::analysis::{LsqOrder, lsq_order};
+use crate::study::provenance::Provenance;
+use crate::study::store::CaseStore;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// One case: `amplitude = 0` is the lattice.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Row {
+    /// Degree.
+    pub degree: usize,
+    /// Offset amplitude in spacings (0: the lattice).
+    pub amplitude: f64,
+    /// Seed of the offsets (0 for the lattice).
+    pub seed: u64,
+    /// Particles per axis.
+    pub n_axis: usize,
+    /// Particles.
+    pub n: usize,
+    /// L2 entropy error, `None` if the run failed.
+    pub entropy_l2: Option<f64>,
+    /// The stored case.
+    pub case: StoredCase,
+}
+
+/// Statistics over the seeds of one (degree, amplitude, N).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Spread {
+    /// Degree.
+    pub degree: usize,
+    /// Amplitude.
+    pub amplitude: f64,
+    /// Particles.
+    pub n: usize,
+    /// Seeds with a finite error.
+    pub count: usize,
+    /// Mean error.
+    pub mean: Option<f64>,
+    /// Sample standard deviation (`None` with fewer than two seeds).
+    pub std: Option<f64>,
+    /// Smallest error.
+    pub min: Option<f64>,
+    /// Largest error.
+    pub max: Option<f64>,
+    /// The lattice's error at this N.
+    pub lattice: Option<f64>,
+}
+
+/// Least-squares order of one (degree, amplitude) over seeds and N.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct OrderFit {
+    /// Degree.
+    pub degree: usize,
+    /// Amplitude (0: the lattice).
+    pub amplitude: f64,
+    /// The fit over every finite (seed, N) point; `None` if any run failed.
+    pub order: Option<LsqOrder>,
+}
+
+/// `results.json` of the disorder study.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Results {
+    /// The Ringleb study file as run.
+    pub study: StudyFile,
+    /// Lattices (per axis).
+    pub resolutions: Vec<usize>,
+    /// Amplitudes (spacings).
+    pub amplitudes: Vec<f64>,
+    /// Seeds.
+    pub seeds: Vec<u64>,
+    /// Overrides applied to every case.
+    pub sets: Vec<String>,
+    /// Every case.
+    pub rows: Vec<Row>,
+    /// Per (degree, amplitude, N).
+    pub spreads: Vec<Spread>,
+    /// Per (degree, amplitude).
+    pub fits: Vec<OrderFit>,
+    /// Total wall time of the cases, seconds.
+    pub total_wall_s: f64,
+    /// Solver source hash.
+    pub solver_hash: String,
+    /// Provenance.
+    pub provenance: Provenance,
+}
+
+const NAMES: [&str; 4] = ["base", "linear", "quadratic", "cubic"];
+
+/// Mean, sample standard deviation, min and max of `v` (empty: all `None`).
+pub fn spread(v: &[f64]) -> (Option<f64>, Option<f64>, Option<f64>, Option<f64>) {
+    if v.is_empty() {
+        return (None, None, None, None);
+    }
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let std = (v.len() >= 2)
+        .then(|| (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt());
+    let min = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let max = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    (Some(mean), std, Some(min), Some(max))
+}
+
+/// Runs the disorder study (`study ringleb --disorder`).
+pub fn run(args: &Args, study: &StudyFile) -> Result<bool, String> {
+    let mut study = study.clone();
+    if let Some(d) = &args.degrees {
+        if d.is_empty() || d.iter().any(|x| !study.degrees.contains(x)) {
+            return Err(format!(
+                "--degrees: each must be one of the study file's degrees {:?}, got {d:?}",
+                study.degrees
+            ));
+        }
+        study.degrees = d.clone();
+    }
+    let study = &study;
+    let amps = &args.amplitudes;
+    if amps.is_empty()
+        || amps
+            .iter()
+            .any(|a| !(a.is_finite() && *a > 0.0 && *a < 0.5))
+    {
+        return Err(format!(
+            "--amplitudes: each must be in (0, 0.5) spacings, got {amps:?}"
+        ));
+    }
+    if args.seeds.is_empty() {
+        return Err("--seeds: needs at least one seed".into());
+    }
+    let res: Vec<usize> = match &args.resolutions {
+        Some(r) if r.len() >= 2 && r.iter().all(|&n| n >= 4) => r.clone(),
+        Some(r) => {
+            return Err(format!(
+                "--resolutions: needs >= 2 lattices of >= 4 per axis, got {r:?}"
+            ));
+        }
+        None if args.quick => study.quick_resolutions.clone(),
+        None => args.disorder_resolutions.clone(),
+    };
+    let out = args.out.clone().unwrap_or_else(|| {
+        reports_dir().join(if args.quick {
+            "ringleb-disorder-quick"
+        } else {
+            "ringleb-disorder"
+        })
+    });
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let store = CaseStore::open(&out.join("cases"))?;
+    if args.fresh {
+        store.clear()?;
+    }
+    let mut rows = Vec::new();
+    let mut configs: Vec<(f64, u64)> = vec![(0.0, 0)];
+    for &a in amps {
+        for &s in &args.seeds {
+            configs.push((a, s));
+        }
+    }
+    for &d in &study.degrees {
+        for &(a, seed) in &configs {
+            for &n in &res {
+                let mut sets = vec![
+                    format!("particles.n={n}"),
+                    format!("scheme.degree={d}"),
+                    format!("scheme.mood={}", study.mood),
+                ];
+                if a > 0.0 {
+                    sets.push("particles.layout=perturbed".into());
+                    sets.push(format!("particles.amplitude={a}"));
+                    sets.push(format!("particles.seed={seed}"));
+                }
+                sets.extend(args.sets.iter().cloned());
+                let scene = named_scene(&study.scene, &sets)?;
+                let id = if a > 0.0 {
+                    format!("ringleb-d{d}-n{n}-a{a}-s{seed}")
+                } else {
+                    format!("ringleb-d{d}-n{n}")
+                };
+                let case = super::cached_case(&store, &id, &scene, false, args.fresh)?;
+                let err = if case.summary.failure.is_none() {
+                    case.l2("entropy")
+                } else {
+                    None
+                };
+                rows.push(Row {
+                    degree: d,
+                    amplitude: a,
+                    seed,
+                    n_axis: n,
+                    n: n * n,
+                    entropy_l2: err,
+                    case,
+                });
+            }
+        }
+    }
+    let mut spreads = Vec::new();
+    let mut fits = Vec::new();
+    for &d in &study.degrees {
+        let lattice_at = |n: usize| {
+            rows.iter()
+                .find(|r| r.degree == d && r.amplitude == 0.0 && r.n == n)
+                .and_then(|r| r.entropy_l2)
+        };
+        for a in std::iter::once(0.0).chain(amps.iter().copied()) {
+            let mine: Vec<&Row> = rows
+                .iter()
+                .filter(|r| r.degree == d && r.amplitude == a)
+                .collect();
+            let failed = mine.iter().any(|r| r.entropy_l2.is_none());
+            let ns: Vec<f64> = mine.iter().map(|r| r.n as f64).collect();
+            let es: Vec<f64> = mine.iter().filter_map(|r| r.entropy_l2).collect();
+            fits.push(OrderFit {
+                degree: d,
+                amplitude: a,
+                order: if failed { None } else { lsq_order(&ns, &es, 2) },
+            });
+            if a == 0.0 {
+                continue;
+            }
+            for &n in &res {
+                let v: Vec<f64> = mine
+                    .iter()
+                    .filter(|r| r.n_axis == n)
+                    .filter_map(|r| r.entropy_l2)
+                    .collect();
+                let (mean, std, min, max) = spread(&v);
+                spreads.push(Spread {
+                    degree: d,
+                    amplitude: a,
+                    n: n * n,
+                    count: v.len(),
+                    mean,
+                    std,
+                    min,
+                    max,
+                    lattice: lattice_at(n * n),
+                });
+            }
+        }
+    }
+    let results = Results {
+        study: study.clone(),
+        resolutions: res,
+        amplitudes: amps.clone(),
+        seeds: args.seeds.clone(),
+        sets: args.sets.clone(),
+        total_wall_s: rows.iter().map(|r| r.case.summary.wall_s).sum(),
+        rows,
+        spreads,
+        fits,
+        solver_hash: super::SOLVER_HASH.to_string(),
+        provenance: Provenance::collect(rayon::current_num_threads()),
+    };
+    write_outputs(&out, &results, args)?;
+    eprintln!("wrote {}", out.join("report.md").display());
+    if args.gate {
+        eprintln!("gate: --disorder has no gate (the report is a measurement)");
+    }
+    Ok(true)
+}
+
+fn write_outputs(out: &Path, r: &Results, args: &Args) -> Result<(), String> {
+    let mut csv = String::from("degree,amplitude,seed,n,entropy_l2,wall_s,steps\n");
+    for row in &r.rows {
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{:.3},{}",
+            row.degree,
+            row.amplitude,
+            row.seed,
+            row.n,
+            row.entropy_l2
+                .map(|e| format!("{e:.6e}"))
+                .unwrap_or_else(|| "n/a".into()),
+            row.case.summary.wall_s,
+            row.case.summary.steps
+        );
+    }
+    std::fs::write(out.join("results.csv"), csv).map_err(|e| e.to_string())?;
+    let js = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("results.json"), js + "\n").map_err(|e| e.to_string())?;
+    figure(out, r)?;
+    std::fs::write(out.join("report.md"), markdown(r, args)).map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+fn figure(out: &Path, r: &Results) -> Result<(), String> {
+    let mut panels = Vec::new();
+    for &d in &r.study.degrees {
+        let mut series = Vec::new();
+        let pts = |a: f64| -> (Vec<f64>, Vec<f64>) {
+            r.rows
+                .iter()
+                .filter(|x| x.degree == d && x.amplitude == a)
+                .filter_map(|x| x.entropy_l2.map(|e| (x.n as f64, e)))
+                .unzip()
+        };
+        let (lx, ly) = pts(0.0);
+        let mut guides = Vec::new();
+        if !lx.is_empty() {
+            guides.push(
+                SlopeGuide::new(-((d + 1) as f64) / 2.0, format!("order {}", d + 1))
+                    .near(0, Some(0)),
+            );
+            series.push(
+                Series::new("lattice", lx, ly, Style::LineMarkers(Marker::Circle))
+                    .with_color(0)
+                    .with_filled(true)
+                    .with_size(0.8),
+            );
+        }
+        for (k, &a) in r.amplitudes.iter().enumerate() {
+            let (x, y) = pts(a);
+            if x.is_empty() {
+                continue;
+            }
+            series.push(
+                Series::new(
+                    format!("amplitude {a}: each seed"),
+                    x,
+                    y,
+                    Style::Markers(Marker::Cross),
+                )
+                .with_color(k + 1),
+            );
+            let (mx, my): (Vec<f64>, Vec<f64>) = r
+                .spreads
+                .iter()
+                .filter(|s| s.degree == d && s.amplitude == a)
+                .filter_map(|s| s.mean.map(|m| (s.n as f64, m)))
+                .unzip();
+            series.push(
+                Series::new(format!("amplitude {a}: mean"), mx, my, Style::Dashed)
+                    .with_color(k + 1),
+            );
+        }
+        panels.push(Panel::Xy {
+            axes: Axes::new(
+                format!("{} (degree {d})", NAMES[d]),
+                "N (particles)",
+                "L2 entropy error",
+            )
+            .log_log(),
+            series,
+            legend: true,
+            guides,
+        });
+    }
+    let columns = panels.len().min(2);
+    let fig = Figure {
+        panels,
+        columns,
+        panel_width: 640,
+        panel_height: 480,
+        title: Some(
+            "Ringleb on disordered particles: L2 entropy error; offsets of at most amplitude × spacing per axis"
+                .into(),
+        ),
+    };
+    save(&fig, &out.join("fig-disorder")).map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+fn lsq_text(o: &Option<LsqOrder>) -> String {
+    match o {
+        Some(o) => match o.ci95 {
+            Some((lo, hi)) => format!("{:.3} [{:.3}, {:.3}]", o.order, lo, hi),
+            None => format!("{:.3} (2 points)", o.order),
+        },
+        None => "n/a".into(),
+    }
+}
+
+fn markdown(r: &Results, args: &Args) -> String {
+    let mut m = String::new();
+    let _ = writeln!(m, "# Ringleb on disordered particles\n");
+    let mut cmd = String::from(" --disorder");
+    if r.resolutions == r.study.quick_resolutions && args.quick {
+        cmd.push_str(" --quick");
+    } else if r.resolutions != args.disorder_resolutions {
+        let _ = write!(
+            cmd,
+            " --resolutions {}",
+            r.resolutions
+                .iter()
+                .map(|n| n.to_string())
+                .collect::<Vec<_>>()
+                .join(",")
+        );
+    }
+    if let Some(d) = &args.degrees {
+        let _ = write!(
+            cmd,
+            " --degrees {}",
+            d.iter()
+                .map(|x| x.to_string())
+                .collect::<Vec<_>>()
+                .join(",")
+        );
+    }
+    let join = |v: Vec<String>| v.join(",");
+    let _ = write!(
+        cmd,
+        " --amplitudes {} --seeds {}",
+        join(r.amplitudes.iter().map(|a| a.to_string()).collect()),
+        join(r.seeds.iter().map(|s| s.to_string()).collect())
+    );
+    for s in &r.sets {
+        let _ = write!(cmd, " --set {s}");
+    }
+    if let Some(dir) = &args.out {
+        let _ = write!(cmd, " --out {}", dir.display());
+    }
+    let _ = writeln!(
+        m,
+        "Generated by `cargo run --release --bin study -- ringleb{cmd}`. Do not edit: rerun the study.\n"
+    );
+    let _ = writeln!(
+        m,
+        "The Ringleb study (`studies/ringleb.json`: domain `[−1.15, −0.75] × [0.15, 0.55]`, Eulerian particles, a ghost layer from the exact solution, marched to a steady state, MOOD on) with the interior particles of each n × n lattice (n = {}) moved by the `perturbed` layout: a uniform random offset of at most `amplitude` spacings on each axis, volumes kept at the lattice's, the ghost layer left on the lattice. Amplitudes {:?} spacings, seeds {:?}. Error: L2 entropy error (eq. 17). Spread: sample standard deviation over the seeds. Orders: least squares of ln E against ln h, h ∝ N^(−1/2), over every (seed, N) point, with Student's 95 % interval.\n",
+        r.resolutions
+            .iter()
+            .map(|n| n.to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        r.amplitudes,
+        r.seeds
+    );
+    let _ = writeln!(
+        m,
+        "![L2 entropy error against N](fig-disorder.png)\n\n(`fig-disorder.svg`, `fig-disorder.pdf`: vector versions. Circles on a line: the lattice; crosses: each seed; dashed: the mean over seeds; triangle: the nominal order d + 1 in h.)\n"
+    );
+    let _ = writeln!(
+        m,
+        "## Orders (least squares over seeds and N, 95 % interval)\n"
+    );
+    let mut head = String::from("| scheme | lattice |");
+    let mut rule = String::from("|---|---|");
+    for a in &r.amplitudes {
+        let _ = write!(head, " amplitude {a} |");
+        rule.push_str("---|");
+    }
+    let _ = writeln!(m, "{head}\n{rule}");
+    for &d in &r.study.degrees {
+        let mut line = format!("| {} |", NAMES[d]);
+        for a in std::iter::once(0.0).chain(r.amplitudes.iter().copied()) {
+            let f = r
+                .fits
+                .iter()
+                .find(|f| f.degree == d && f.amplitude == a)
+                .and_then(|f| f.order);
+            let _ = write!(line, " {} |", lsq_text(&f));
+        }
+        let _ = writeln!(m, "{line}");
+    }
+    let _ = writeln!(m, "\n## Errors over the seeds\n");
+    let _ = writeln!(
+        m,
+        "| scheme | amplitude | N | lattice | mean | spread (std) | min | max | mean / lattice | seeds |"
+    );
+    let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|---|");
+    for s in &r.spreads {
+        let ratio = match (s.mean, s.lattice) {
+            (Some(a), Some(b)) => format!("{:.2}", a / b),
+            _ => "n/a".into(),
+        };
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            NAMES[s.degree],
+            s.amplitude,
+            s.n,
+            sci(s.lattice),
+            sci(s.mean),
+            sci(s.std),
+            sci(s.min),
+            sci(s.max),
+            ratio,
+            s.count
+        );
+    }
+    let _ = writeln!(m, "\n## Cost of each run\n");
+    let _ = writeln!(
+        m,
+        "| scheme | amplitude | seed | N | L2 entropy | steps | wall s | final residual | stencils widened (max) | capped (max) | share at degree 0 |"
+    );
+    let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|---|---|");
+    for row in &r.rows {
+        let s = &row.case.summary;
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {} | {} | {} | {:.2} | {} | {} | {} | {:.4} |{}",
+            NAMES[row.degree],
+            row.amplitude,
+            row.seed,
+            row.n,
+            sci(row.entropy_l2),
+            s.steps,
+            s.wall_s,
+            s.steady
+                .map(|x| format!(
+                    "{:.2e}{}",
+                    x.residual,
+                    if x.hit_cap {
+                        " (cap hit)"
+                    } else if x.at_floor {
+                        " (floor)"
+                    } else {
+                        ""
+                    }
+                ))
+                .unwrap_or_else(|| "n/a".into()),
+            s.mood.extended_max,
+            s.mood.capped_max,
+            s.mood.degree_share()[0],
+            s.failure
+                .as_ref()
+                .map(|f| format!(" FAILED: {f}"))
+                .unwrap_or_default()
+        );
+    }
+    let _ = writeln!(
+        m,
+        "\nTotal wall time of the cases: {:.1} s (cases reused from an earlier run keep their original timing).\n",
+        r.total_wall_s
+    );
+    let _ = writeln!(
+        m,
+        "## Provenance\n\n{}- solver hash: {}",
+        r.provenance.to_markdown(),
+        r.solver_hash
+    );
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spread_is_the_sample_statistics() {
+        let (mean, std, min, max) = spread(&[1.0, 2.0, 4.0]);
+        assert!((mean.unwrap() - 7.0 / 3.0).abs() < 1e-15);
+        // Sample variance: ((4/3)² + (1/3)² + (5/3)²)/2 = 7/3.
+        assert!((std.unwrap() - (7.0f64 / 3.0).sqrt()).abs() < 1e-15);
+        assert_eq!((min, max), (Some(1.0), Some(4.0)));
+        assert_eq!(spread(&[3.0]).1, None);
+        assert_eq!(spread(&[]).0, None);
+    }
+}
