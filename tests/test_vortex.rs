@@ -66,28 +66,33 @@ fn ghosts_follow_the_stage_times() {
     }
 }
 
-/// On 24² at degree 1 the time-dependent ghost frame gives a smaller density
-/// error than the frame frozen at the initial state (the vortex, at (2, 2) at
-/// t = 2, reaches the edge); the run is short (a few steps).
+/// On 32² at degree 1 without MOOD the time-dependent ghost frame gives a
+/// smaller velocity error than the frame frozen at the initial state (the
+/// vortex, at (2, 2) at t = 2, is three core radii from the edges, where its
+/// velocity is still 0.04 off the background; its density is within 1e−4 of
+/// the background there, so the density error barely sees the frame at this
+/// resolution). The run is short (13 steps).
 #[test]
 fn a_frozen_ghost_frame_is_worse_than_one_that_follows_the_exact_solution() {
-    let s = vortex(24, 1);
+    let mut s = vortex(32, 1);
+    s.scheme.mood = false;
     let live = run_case(&s, &RunOptions::default()).unwrap();
     assert!(live.summary.failure.is_none(), "{:?}", live.summary.failure);
     let DynParticles::Two(_) = &live.particles else {
         panic!("2D")
     };
-    let e_live = live.errors["rho"].l2;
     // The same scene with the ghosts left at the t = 0 state.
     let v = sphmood_reference::vortex::IsentropicVortex::shu([1.0, 1.0]).unwrap();
     let at0 = |x: &[f64]| Ok(v.state_at(x[0], x[1], 0.0).unwrap().to_vec());
     let p0 = sphmood::scene::setup::build::<2>(&s, Some(&at0)).unwrap();
     let frozen = run(&s, p0, &RunOptions::default()).unwrap();
-    let e_frozen = errors_2d(&s, &frozen.particles, frozen.summary.t_final).unwrap()["rho"].l2;
-    assert!(e_live.is_finite() && e_frozen.is_finite());
+    let ef = errors_2d(&s, &frozen.particles, frozen.summary.t_final).unwrap();
+    let (lu, fu) = (live.errors["u"].l2, ef["u"].l2);
+    let (lr, fr) = (live.errors["rho"].l2, ef["rho"].l2);
+    assert!(lu.is_finite() && fu.is_finite());
     assert!(
-        e_frozen > 1.2 * e_live,
-        "frozen {e_frozen:e} vs following {e_live:e}"
+        fu > 1.2 * lu && fr >= lr,
+        "u: frozen {fu:e} vs following {lu:e}; rho: frozen {fr:e} vs following {lr:e}"
     );
 }
 
