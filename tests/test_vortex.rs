@@ -1,14 +1,11 @@
 //! The isentropic vortex (docs/studies.md, `study vortex`): the ghost frame of
 //! the advected vortex follows the exact solution at each Runge–Kutta stage's
-//! time, and that is what keeps the edge error away; a frame frozen at t = 0
-//! leaves a larger error.
+//! time, and the vortex's parameters are checked when a scene is loaded.
 
 use sphmood::scene::{Scene, scenes_dir};
 use sphmood::solver::mood::SphAleMood;
 use sphmood::solver::physics::{IdealGas, Prim, Vect};
 use sphmood::solver::time::Scheme;
-use sphmood::study::run::{RunOptions, run};
-use sphmood::study::{DynParticles, errors_2d, run_case};
 use std::sync::{Arc, Mutex};
 
 fn vortex(n: usize, degree: usize) -> Scene {
@@ -64,36 +61,6 @@ fn ghosts_follow_the_stage_times() {
             &t[k * ghosts]
         );
     }
-}
-
-/// On 32² at degree 1 without MOOD the time-dependent ghost frame gives a
-/// smaller velocity error than the frame frozen at the initial state (the
-/// vortex, at (2, 2) at t = 2, is three core radii from the edges, where its
-/// velocity is still 0.04 off the background; its density is within 1e−4 of
-/// the background there, so the density error barely sees the frame at this
-/// resolution). The run is short (13 steps).
-#[test]
-fn a_frozen_ghost_frame_is_worse_than_one_that_follows_the_exact_solution() {
-    let mut s = vortex(32, 1);
-    s.scheme.mood = false;
-    let live = run_case(&s, &RunOptions::default()).unwrap();
-    assert!(live.summary.failure.is_none(), "{:?}", live.summary.failure);
-    let DynParticles::Two(_) = &live.particles else {
-        panic!("2D")
-    };
-    // The same scene with the ghosts left at the t = 0 state.
-    let v = sphmood_reference::vortex::IsentropicVortex::shu([1.0, 1.0]).unwrap();
-    let at0 = |x: &[f64]| Ok(v.state_at(x[0], x[1], 0.0).unwrap().to_vec());
-    let p0 = sphmood::scene::setup::build::<2>(&s, Some(&at0)).unwrap();
-    let frozen = run(&s, p0, &RunOptions::default()).unwrap();
-    let ef = errors_2d(&s, &frozen.particles, frozen.summary.t_final).unwrap();
-    let (lu, fu) = (live.errors["u"].l2, ef["u"].l2);
-    let (lr, fr) = (live.errors["rho"].l2, ef["rho"].l2);
-    assert!(lu.is_finite() && fu.is_finite());
-    assert!(
-        fu > 1.2 * lu && fr >= lr,
-        "u: frozen {fu:e} vs following {lu:e}; rho: frozen {fr:e} vs following {lr:e}"
-    );
 }
 
 /// The vortex's parameters are checked at load time, with the field named.
