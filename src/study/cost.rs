@@ -161,7 +161,7 @@ fn signal_speed(scene: &Scene) -> f64 {
             let e = energy / (rho * vol.max(1e-300));
             signal(g, ambient).max((g * (g - 1.0) * e).sqrt())
         }
-        Initial::Exact { name } if name == "ringleb" => {
+        Initial::Exact { name, .. } if name == "ringleb" => {
             let pts: Vec<[f64; 2]> = match &scene.particles {
                 Layout::Lattice { min, max, .. } if min.len() == 2 && max.len() == 2 => vec![
                     [min[0], min[1]],
