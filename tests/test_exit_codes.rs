@@ -196,10 +196,10 @@ fn interrupt(dir: &Path, args: &[&str], signal: &str) -> (i32, String) {
     )
 }
 
-/// A long enough run (about 700 steps) with a checkpoint every 20 ms.
+/// A long enough run (about 500 steps) with a checkpoint every 20 ms.
 const LONG: [&str; 6] = [
     "--set",
-    "particles.n=400",
+    "particles.n=300",
     "--set",
     "scheme.degree=3",
     "--checkpoint-every",

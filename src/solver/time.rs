@@ -596,7 +596,7 @@ pub fn integrate<const D: usize, S: Scheme<D>>(
 ) -> Result<RunResult<D>, String> {
     let mut none = |_: Record| Ok(());
     match integrate_with(scheme, y, gas, time, observe, Checkpointing::off(&mut none))? {
-        Outcome::Finished(r) => Ok(r),
+        Outcome::Finished(r) => Ok(*r),
         Outcome::Stopped { step, .. } => Err(format!(
             "step {step}: stopped without a stop request (internal error)"
         )),
@@ -639,7 +639,7 @@ impl<'a> Checkpointing<'a> {
 #[derive(Clone, Debug)]
 pub enum Outcome<const D: usize> {
     /// The run ended by its own rule (final time, steady state, cap or failure).
-    Finished(RunResult<D>),
+    Finished(Box<RunResult<D>>),
     /// A stop was requested; the checkpoint of the end of step `step` (time
     /// `t`) was written.
     Stopped {
@@ -850,10 +850,10 @@ pub fn integrate_with<const D: usize, S: Scheme<D>>(
     st.summary.drift = Drift::between(&st.totals0, &particles.totals());
     st.summary.mood = scheme.mood_stats();
     st.summary.steady = st.steady;
-    Ok(Outcome::Finished(RunResult {
+    Ok(Outcome::Finished(Box::new(RunResult {
         particles,
         summary: std::mem::take(&mut st.summary),
-    }))
+    })))
 }
 
 #[cfg(test)]

@@ -279,7 +279,7 @@ impl Progress {
         let first = *self.first.get_or_insert(res);
         self.best = self.best.min(res);
         let target = if relative { tol * first } else { tol };
-        if !(first > target) {
+        if first <= target {
             return 1.0;
         }
         ((first / self.best).log10() / (first / target).log10()).clamp(0.0, 1.0)
@@ -302,7 +302,7 @@ pub fn progress_bar(opts: &RunOptions, name: &str) -> Option<indicatif::Progress
         let b = indicatif::ProgressBar::new(1000);
         b.set_style(
             indicatif::ProgressStyle::with_template(
-                "{prefix}{msg} [{bar:30}] {percent:>3}% {elapsed_precise} elapsed, ETA {eta_precise}",
+                "{prefix}{msg} {percent:>3}% [{wide_bar}] {elapsed_precise} ETA {eta_precise}",
             )
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
             .progress_chars("=> "),
@@ -442,8 +442,8 @@ fn drive<const D: usize, S: Scheme<D>>(
         if let Some(b) = &bar {
             b.set_position((1000.0 * done) as u64);
             let detail = match measure.residuals() {
-                Some((best, target)) => format!("residual {best:.2e} -> {target:.2e}"),
-                None => format!("t = {:.4e} / {:.4e}", r.t.min(r.t_end), r.t_end),
+                Some((best, target)) => format!("residual {best:.2e} -> {target:.1e}"),
+                None => format!("t {:.4} / {}", r.t.min(r.t_end), r.t_end),
             };
             b.set_message(format!("{}  step {}  {detail}", scene.name, r.step));
         }
@@ -488,7 +488,7 @@ fn drive<const D: usize, S: Scheme<D>>(
         f.flush().map_err(|e| log_err(&path, e))?;
     }
     match result? {
-        Outcome::Finished(r) => Ok(r),
+        Outcome::Finished(r) => Ok(*r),
         Outcome::Stopped { step, t } => {
             let path = opts
                 .checkpoint
