@@ -513,6 +513,17 @@ pub fn cached_case_from(
     compute_case(store, id, scene, keep_profile, true).map(|c| (c, false))
 }
 
+/// The label the progress line of the running case starts with (`case k/N,
+/// study ETA …`), set by the sweep driver; empty outside a sweep.
+static CASE_LABEL: std::sync::Mutex<String> = std::sync::Mutex::new(String::new());
+
+/// Sets the label of the progress line of the case about to run.
+pub fn set_case_label(label: String) {
+    if let Ok(mut l) = CASE_LABEL.lock() {
+        *l = label;
+    }
+}
+
 /// Runs a case and stores it under `id` (replacing any entry), with a progress
 /// bar if `progress`; never looks in the store first.
 pub fn compute_case(
@@ -532,6 +543,7 @@ pub fn compute_case(
         &RunOptions {
             progress,
             checkpoint: Some(checkpoint.clone()),
+            prefix: CASE_LABEL.lock().map(|l| l.clone()).unwrap_or_default(),
             ..Default::default()
         },
     )?;

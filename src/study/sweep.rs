@@ -370,13 +370,22 @@ pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Outcome<T>, String> {
         return Ok(Outcome::Done);
     }
     let progress = a.jobs <= 1;
+    let clock = StudyClock::new(w.cases);
     let get = |k: usize| -> Result<T, String> {
         if !w.fresh {
             if let Some(v) = (w.load)(k)? {
+                clock.finished(k, None);
                 return Ok(v);
             }
         }
-        (w.compute)(k, progress)
+        let label = clock.label(k);
+        eprintln!("{label}: {}", w.cases[k].id);
+        crate::study::set_case_label(if progress { label } else { String::new() });
+        let t0 = std::time::Instant::now();
+        let r = (w.compute)(k, progress);
+        crate::study::set_case_label(String::new());
+        clock.finished(k, Some(t0.elapsed().as_secs_f64()));
+        r
     };
     if let Some(id) = &a.case {
         let Some(k) = w.cases.iter().position(|c| &c.id == id) else {
@@ -385,6 +394,7 @@ pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Outcome<T>, String> {
                 w.study
             ));
         };
+        clock.plan(&[k]);
         get(k)?;
         eprintln!("case {id}: in the store");
         return Ok(Outcome::Done);
@@ -398,6 +408,7 @@ pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Outcome<T>, String> {
             sh.count,
             mine.len()
         );
+        clock.plan(&mine);
         run_all(&mine, a.jobs, &get)?;
         return Ok(Outcome::Done);
     }
@@ -414,11 +425,88 @@ pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Outcome<T>, String> {
         }
         return Ok(Outcome::Report { results, missing });
     }
+    clock.plan(&all);
     let results = run_all(&all, a.jobs, &get)?;
     Ok(Outcome::Report {
         results: results.into_iter().map(Some).collect(),
         missing: Vec::new(),
     })
+}
+
+/// "case k/N" and the study's ETA for the progress output: the cases this
+/// process runs, in order; once one case has been computed, the remaining
+/// cases' estimated cost ([`crate::study::cost`]) at the rate measured so far
+/// (seconds per estimated neighbour evaluation of the computed cases; reused
+/// cases take no time and do not count).
+struct StudyClock<'a> {
+    cases: &'a [Planned],
+    state: Mutex<ClockState>,
+}
+
+#[derive(Default)]
+struct ClockState {
+    /// The cases of this process, in order.
+    todo: Vec<usize>,
+    /// Finished (computed or reused) cases.
+    done: Vec<bool>,
+    /// Seconds and estimated cost of the computed cases.
+    spent: (f64, f64),
+}
+
+impl<'a> StudyClock<'a> {
+    fn new(cases: &'a [Planned]) -> Self {
+        StudyClock {
+            cases,
+            state: Mutex::new(ClockState {
+                done: vec![false; cases.len()],
+                ..Default::default()
+            }),
+        }
+    }
+
+    fn plan(&self, todo: &[usize]) {
+        if let Ok(mut s) = self.state.lock() {
+            s.todo = todo.to_vec();
+        }
+    }
+
+    /// Case `k` finished: computed in `secs`, or reused (`None`).
+    fn finished(&self, k: usize, secs: Option<f64>) {
+        if let Ok(mut s) = self.state.lock() {
+            s.done[k] = true;
+            if let Some(t) = secs {
+                s.spent.0 += t;
+                s.spent.1 += self.cases[k].cost.cost;
+            }
+        }
+    }
+
+    /// `case k/N` of case `k`, with the study's ETA once a case was computed.
+    fn label(&self, k: usize) -> String {
+        let Ok(s) = self.state.lock() else {
+            return String::new();
+        };
+        let n = s.todo.len().max(1);
+        let pos = s.todo.iter().position(|&j| j == k).map_or(1, |p| p + 1);
+        let mut label = format!("case {pos}/{n}");
+        let (secs, cost) = s.spent;
+        if cost > 0.0 && secs > 0.0 {
+            let left: f64 = s
+                .todo
+                .iter()
+                .filter(|&&j| !s.done[j])
+                .map(|&j| self.cases[j].cost.cost)
+                .sum();
+            label.push_str(&format!(", study ETA {}", hms(secs / cost * left)));
+        }
+        label
+    }
+}
+
+/// Seconds as `h:mm:ss`.
+fn hms(t: f64) -> String {
+    let t = t.max(0.0).round() as u64;
+    format!("{}:{:02}:{:02}", t / 3600, t / 60 % 60, t % 60)
 }
 
 /// Says what `--report` could not find (stderr) and returns the markdown
@@ -493,6 +581,30 @@ pub fn print_summary(table: &str, claims: &[Claim]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn study_clock_counts_cases_and_extrapolates_the_cost_model() {
+        let mut plan = Vec::new();
+        for n in [50, 100, 200] {
+            let s = crate::study::named_scene("sod-t1", &[format!("particles.n={n}")]).unwrap();
+            plan.push(Planned::new(&format!("sod-n{n}"), s, false, "").unwrap());
+        }
+        let c = StudyClock::new(&plan);
+        c.plan(&[0, 1, 2]);
+        assert_eq!(c.label(0), "case 1/3");
+        // Case 0 computed in 10 s: the ETA is the other two at the same rate.
+        c.finished(0, Some(10.0));
+        let rate = 10.0 / plan[0].cost.cost;
+        let want = hms(rate * (plan[1].cost.cost + plan[2].cost.cost));
+        assert_eq!(c.label(1), format!("case 2/3, study ETA {want}"));
+        // A reused case takes no time: the rate is unchanged, its cost leaves the ETA.
+        c.finished(1, None);
+        assert_eq!(
+            c.label(2),
+            format!("case 3/3, study ETA {}", hms(rate * plan[2].cost.cost))
+        );
+        assert_eq!(hms(3725.4), "1:02:05");
+    }
 
     fn planned(costs: &[f64]) -> Vec<Planned> {
         let s = crate::study::named_scene("sod-t1", &[]).unwrap();

@@ -502,7 +502,9 @@ mod tests {
             Vect::<1>::new(1.0),
             Vect::<1>::new(2.0),
         ];
-        let dmp = vec![vec![1], vec![0, 2], vec![1]];
+        // 𝒱 = {1}, {0, 2}, {1} in compressed rows.
+        let dmp_start = [0, 1, 3, 4];
+        let dmp = [1, 0, 2, 1];
         let run = |u: [f64; 3], p: [f64; 3]| {
             let start: Vec<Cons<1>> = (0..3).map(|k| cons(1.0, u[k], p[k])).collect();
             let cand = Particles::<1> {
@@ -516,6 +518,7 @@ mod tests {
                 start_u: &start,
                 start_pos: &pos,
                 cand: &cand,
+                dmp_start: &dmp_start,
                 dmp: &dmp,
                 lagrangian: true,
                 dmp_vars: &[DmpVar::Rho],
