@@ -76,6 +76,7 @@ fn outcome(
         lagrangian: false,
         dmp_vars: &[DmpVar::Rho],
         plateau_eps: 1e-15,
+        shock_jump: 0.1,
     };
     chain.examine(&c, i)
 }

@@ -309,7 +309,7 @@ impl<const D: usize> SphAle<D> {
                 Ok(fit) => {
                     let a = fit.achieved;
                     if a > 0 {
-                        ops[a] = derivs.apply(&offs, h[i], settings.shape, fit.operator).ok();
+                        ops[a] = derivs.apply(offs, h[i], settings.shape, fit.operator).ok();
                     }
                     a
                 }
