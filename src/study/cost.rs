@@ -238,9 +238,12 @@ mod tests {
         // s = c_left = sqrt(1.4); h = 2/100; steps = 0.2 s / (0.3 h).
         let want = (0.2 * 1.4f64.sqrt() / (0.3 * 0.02)).ceil();
         assert_eq!(e.steps, want);
-        assert_eq!(
-            e.cost,
-            100.0 * want * 8.0 * FLUX_FACTOR[0] * LAGRANGIAN_FACTOR[0][0]
+        // The same product, in another order: equal to round-off.
+        let cost = 100.0 * want * 8.0 * FLUX_FACTOR[0] * LAGRANGIAN_FACTOR[0][0];
+        assert!(
+            (e.cost - cost).abs() <= 1e-12 * cost,
+            "{} vs {cost}",
+            e.cost
         );
         let r = crate::study::named_scene("ringleb", &["particles.n=64".into()]).unwrap();
         let e = estimate(&r);
