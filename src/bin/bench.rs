@@ -1,5 +1,6 @@
 //! `bench`: the same command as `study bench` ([`sphmood::study::bench`]):
-//! step throughput on 2D lattices, written to `reports/bench/`.
+//! CPU per particle-step on the Sod tube, 2D lattices and BWP1, written to
+//! `reports/bench/`.
 
 use clap::Parser;
 use std::process::ExitCode;
@@ -8,7 +9,7 @@ use std::process::ExitCode;
 #[derive(Parser)]
 #[command(
     name = "bench",
-    about = "Throughput of SPH-ALE / SPH-MOOD-MLS steps on 2D lattices (the same as `study bench`)"
+    about = "Throughput of SPH-ALE / SPH-MOOD-MLS steps on the Sod tube, 2D lattices and BWP1 (the same as `study bench`)"
 )]
 struct Cli {
     #[command(flatten)]

@@ -7,7 +7,7 @@
 //! | code | meaning |
 //! |---|---|
 //! | 0 | finished: `run` reached `t_end` (or its steady state); a study completed (and `ringleb --gate` / `vortex --gate` passed); `--list-cases`, `--case`, `--shard`, `--slurm` did their part |
-//! | 1 | failed: `run` stopped on an inadmissible state; `ringleb --gate` / `vortex --gate` found a failed gate; `--report` found cases missing from the store |
+//! | 1 | failed: `run` stopped on an inadmissible state or a stall guard (`time.dt_floor`, `volume_floor`, `order_check`); `ringleb --gate` / `vortex --gate` found a failed gate; `--report` found cases missing from the store |
 //! | 2 | error: a bad command line (clap's usage errors use 2 too; an unknown `--case` id, a bad `--shard`), scene, override or study file, or an I/O error; nothing was computed, or the outputs could not be written |
 //! | 3 | `run` stopped at a cap before finishing: `time.max_steps` before `t_end`, or a steady run's step or time cap before its steady state |
 //! | 130 | interrupted by SIGINT (Ctrl-C) during a run: the checkpoint of the current step was written and the line printed says how to continue (a second SIGINT exits at once without it) |
@@ -79,7 +79,7 @@ enum Cmd {
     /// Error against wall time and cost, per degree and cascade: reports/work-precision/.
     #[command(name = "work-precision")]
     WorkPrecision(study::work_precision::Args),
-    /// Step throughput on 2D lattices, 1 vs 2 threads, with machine-independent work: reports/bench/.
+    /// CPU per particle-step on the Sod tube, 2D lattices and BWP1 (peak memory), 1 vs 2 threads, with machine-independent work: reports/bench/.
     /// Not a sweep of cases: it has no --list-cases, --case, --shard, --report, --jobs, --store
     /// or --slurm (its timings need the machine to itself).
     Bench(study::bench::Args),
