@@ -199,8 +199,10 @@ pub enum Panel {
         value: Vec<f64>,
         /// Side of each particle's cell in data units (e.g. √V for a particle of
         /// volume V), same length as `x`, each > 0; every particle is drawn as a filled
-        /// disc covering its cell (radius side/√2, at least `point_size`), so the field
-        /// has no holes where particles spread. Empty: discs of radius `point_size`.
+        /// disc covering its cell (radius side/√2, at least `point_size`), over an
+        /// underlay of discs twice that radius, so the field has no holes where particles
+        /// spread, even where the cells are up to half the spacing (Lagrangian volumes
+        /// that lag a rarefaction). Empty: discs of radius `point_size`.
         cell: Vec<f64>,
         /// Label of the colour bar.
         value_label: String,
@@ -2274,7 +2276,23 @@ fn draw_color_map<DB: DrawingBackend>(
     let r = point_size as i32;
     // Pixels per data unit (equal on both axes after the equal-aspect layout).
     let per_unit = f64::from(rect.x1 - rect.x0) / (w.x.1 - w.x.0);
-    for k in last_per_pixel(&px, rect) {
+    let keep = last_per_pixel(&px, rect);
+    // Where particles spread further apart than their cells say (a rarefied ring, whose
+    // Lagrangian volumes lag the spacing), discs of the cells' size leave holes. An
+    // underlay of discs twice as large fills them with the nearest particles' colours;
+    // the discs of the cells' own size are drawn over it, so the field is unchanged
+    // wherever the cells tile the plane (the edge of the cloud grows by one cell radius).
+    if !sides.is_empty() {
+        for &k in &keep {
+            let color = viridis((value[inside[k]] - vmin) * scale);
+            let rad = (1.44 * sides[inside[k]] * per_unit)
+                .ceil()
+                .max(f64::from(r))
+                .max(1.0) as i32;
+            root.draw(&Circle::new(px[k], rad, color.filled())).msg()?;
+        }
+    }
+    for k in keep {
         let color = viridis((value[inside[k]] - vmin) * scale);
         if let Some(&side) = sides.get(inside[k]) {
             // A filled disc through the corners of the particle's square cell (radius
@@ -2867,9 +2885,21 @@ mod tests {
 
     #[test]
     fn cell_map_has_no_holes_where_particles_spread() {
+        // Cells equal to the spacing, and cells half the spacing (volumes that lag the
+        // spread of the particles, as in BWP1's rarefied ring).
+        cell_map_without_holes(1.0, "cells");
+        cell_map_without_holes(0.5, "cells-half");
+    }
+
+    fn cell_map_without_holes(cell_over_spacing: f64, name: &str) {
         // Rings of particles whose spacing grows with radius, as in a blast's rarefied
-        // ring; each particle's cell is its spacing.
-        let (mut x, mut y, mut value, mut cell) = (vec![0.0], vec![0.0], vec![0.0], vec![0.02]);
+        // ring; each particle's cell is `cell_over_spacing` times its spacing.
+        let (mut x, mut y, mut value, mut cell) = (
+            vec![0.0],
+            vec![0.0],
+            vec![0.0],
+            vec![0.02 * cell_over_spacing],
+        );
         let mut r = 0.02;
         while r < 1.0 {
             let dr = 0.02 + 0.06 * r;
@@ -2879,7 +2909,7 @@ mod tests {
                 x.push(r * th.cos());
                 y.push(r * th.sin());
                 value.push(r);
-                cell.push(dr);
+                cell.push(dr * cell_over_spacing);
             }
             r += dr;
         }
@@ -2896,7 +2926,7 @@ mod tests {
             1,
         )
         .with_cells(500, 400);
-        let files = save_png(&fig, &tmp_stem("cells")).expect("renders");
+        let files = save_png(&fig, &tmp_stem(name)).expect("renders");
         let img = image::open(&files[0]).expect("PNG decodes").to_rgb8();
         // The disc's bounding box: extent of strongly coloured pixels left of the bar.
         let colour = |p: &image::Rgb<u8>| {
@@ -2923,8 +2953,8 @@ mod tests {
                 }
             }
         }
-        assert!(rad > 300, "disc too small: radius {rad} px");
-        assert_eq!(holes, 0, "{holes} uncoloured pixels inside the disc");
+        assert!(rad > 300, "{name}: disc too small: radius {rad} px");
+        assert_eq!(holes, 0, "{name}: {holes} uncoloured pixels inside the disc");
         if std::env::var_os("SPHMOOD_KEEP_FIGURES").is_none() {
             clean(&files);
         }
