@@ -9,7 +9,7 @@ use super::{StoredCase, named_scene, reports_dir, sci};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save, save_png};
 use crate::solver::mood::detectors::DmpVar;
 use crate::study::provenance::{Provenance, shell_quote};
-use crate::study::sweep::{Claim, Outcome, Planned, Work, drive, first_table, print_summary};
+use crate::study::sweep::{Claim, Planned, Stored, drive_store, first_table, print_summary};
 use sphmood_reference::radial::{RadialProblem, RadialSolution};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -393,22 +393,14 @@ pub fn run(args: &Args) -> Result<bool, String> {
     }
     let mut sweep = args.sweep.clone();
     sweep.report |= args.stored_only;
-    let store = sweep.open_store("blast")?;
     let reuse = args.reuse_code.as_deref();
-    let load = |k: usize| super::stored_case(&store, &plan[k].id, &plan[k].scene, true, reuse);
-    let compute = |k: usize, progress: bool| {
-        super::compute_case(&store, &plan[k].id, &plan[k].scene, true, progress).map(|c| (c, false))
-    };
-    let (results, missing) = match drive(&Work {
-        study: "blast",
-        cases: &plan,
-        args: &sweep,
-        fresh: args.fresh,
-        load: &load,
-        compute: &compute,
-    })? {
-        Outcome::Done => return Ok(true),
-        Outcome::Report { results, missing } => (results, missing),
+    let Some(Stored {
+        cases: results,
+        reused,
+        missing,
+    }) = drive_store("blast", &plan, &sweep, args.fresh, reuse)?
+    else {
+        return Ok(true);
     };
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let mut refs = Vec::new();
@@ -424,14 +416,10 @@ pub fn run(args: &Args) -> Result<bool, String> {
         ));
     }
     let mut cases = Vec::new();
-    let mut reused = Vec::new();
     for ((found, &(problem, set, scheme)), p) in results.into_iter().zip(&at).zip(&plan) {
-        let Some((data, from_alt)) = found else {
+        let Some(data) = found else {
             continue;
         };
-        if from_alt {
-            reused.push(p.id.clone());
-        }
         let reference = &refs
             .iter()
             .find(|r| r.0 == problem)

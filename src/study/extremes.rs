@@ -15,13 +15,13 @@
 //! solution are below those of the previous resolution. A case passes for a
 //! scheme when every resolution passes.
 
-use super::{StoredCase, compute_case, named_scene, reports_dir, sci, stored_case};
+use super::{StoredCase, named_scene, reports_dir, sci};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save};
 use crate::scene::{Initial, Scene};
 use crate::study::blast::measures;
 use crate::study::provenance::Provenance;
 use crate::study::sweep::{
-    Claim, Outcome, Planned, Work, drive, first_table, missing_note, print_summary,
+    Claim, Planned, Stored, drive_store, first_table, missing_note, print_summary,
 };
 use sphmood_reference::radial::{RadialProblem, RadialSolution};
 use std::fmt::Write as _;
@@ -430,7 +430,7 @@ enum Slot {
 /// and the ids of the cases the store does not hold (`--report` only).
 pub type Swept = (Vec<Row>, Vec<(f64, SchemeKind, StoredCase)>, Vec<String>);
 
-/// Plans every case of the suite and the CFL sweep, has [`drive`] do what the
+/// Plans every case of the suite and the CFL sweep, has [`drive_store`] do what the
 /// options ask (`None`: that was all, e.g. `--list-cases` or `--case`), and
 /// returns the rows of the cases at hand.
 pub fn sweep(args: &Args) -> Result<Option<Swept>, String> {
@@ -463,25 +463,13 @@ pub fn sweep(args: &Args) -> Result<Option<Swept>, String> {
             slots.push(Slot::Cfl(c, scheme));
         }
     }
-    let store = args.sweep.open_store("extremes")?;
-    let load = |k: usize| {
-        let p = &plan[k];
-        stored_case(&store, &p.id, &p.scene, p.keep_profile, None).map(|c| c.map(|c| c.0))
-    };
-    let compute = |k: usize, progress: bool| {
-        let p = &plan[k];
-        compute_case(&store, &p.id, &p.scene, p.keep_profile, progress)
-    };
-    let (results, missing) = match drive(&Work {
-        study: "extremes",
-        cases: &plan,
-        args: &args.sweep,
-        fresh: args.fresh,
-        load: &load,
-        compute: &compute,
-    })? {
-        Outcome::Done => return Ok(None),
-        Outcome::Report { results, missing } => (results, missing),
+    let Some(Stored {
+        cases: results,
+        missing,
+        ..
+    }) = drive_store("extremes", &plan, &args.sweep, args.fresh, None)?
+    else {
+        return Ok(None);
     };
     let mut refs: Vec<(&str, RadialSolution)> = Vec::new();
     for c in &cases {

@@ -7,12 +7,12 @@
 //! process when an order or an error ordering falls outside the thresholds of the
 //! study file.
 
-use super::{StoredCase, compute_case, named_scene, reports_dir, sci, stored_case};
+use super::{StoredCase, named_scene, reports_dir, sci};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
 use crate::study::analysis::{LsqOrder, fmt_opt, lsq_order, observed_order};
 use crate::study::provenance::{Provenance, shell_quote};
 use crate::study::sweep::{
-    Claim, Outcome, Planned, Work, drive, first_table, missing_note, print_summary,
+    Claim, Planned, Stored, drive_store, first_table, missing_note, print_summary,
 };
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -292,34 +292,22 @@ pub fn run(args: &Args) -> Result<bool, String> {
             at.push((d, n));
         }
     }
-    let store = args.sweep.open_store("ringleb")?;
     let reuse = args.reuse_code.as_deref();
-    let load = |k: usize| stored_case(&store, &plan[k].id, &plan[k].scene, false, reuse);
-    let compute = |k: usize, progress: bool| {
-        compute_case(&store, &plan[k].id, &plan[k].scene, false, progress).map(|c| (c, false))
-    };
-    let (results, missing) = match drive(&Work {
-        study: "ringleb",
-        cases: &plan,
-        args: &args.sweep,
-        fresh: args.fresh,
-        load: &load,
-        compute: &compute,
-    })? {
-        Outcome::Done => return Ok(true),
-        Outcome::Report { results, missing } => (results, missing),
+    let Some(Stored {
+        cases,
+        reused,
+        missing,
+    }) = drive_store("ringleb", &plan, &args.sweep, args.fresh, reuse)?
+    else {
+        return Ok(true);
     };
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let mut rows = Vec::new();
-    let mut reused = Vec::new();
     let mut prev: Option<(usize, usize, f64)> = None;
-    for ((found, &(d, n)), p) in results.into_iter().zip(&at).zip(&plan) {
-        let Some((case, from_alt)) = found else {
+    for (found, &(d, n)) in cases.into_iter().zip(&at) {
+        let Some(case) = found else {
             continue;
         };
-        if from_alt {
-            reused.push(p.id.clone());
-        }
         let err = if case.summary.failure.is_none() {
             case.l2("entropy")
         } else {

@@ -6,13 +6,13 @@
 //! particles with an over/undershoot count. Every number is also written to
 //! `reports/sod/results.csv`.
 
-use super::{Profile, StoredCase, compute_case, named_scene, reports_dir, sci, stored_case};
+use super::{Profile, StoredCase, named_scene, reports_dir, sci};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
 use crate::study::analysis::{fmt_opt, lsq_order};
 use crate::study::exact::Riemann;
 use crate::study::provenance::Provenance;
 use crate::study::sweep::{
-    Claim, Outcome, Planned, Work, drive, first_table, missing_note, print_summary,
+    Claim, Planned, Stored, drive_store, first_table, missing_note, print_summary,
 };
 use std::fmt::Write as _;
 use std::path::Path;
@@ -137,23 +137,13 @@ pub fn run(args: &Args) -> Result<bool, String> {
             "",
         )?);
     }
-    let store = args.sweep.open_store("sod")?;
-    let load = |k: usize| {
-        stored_case(&store, &plan[k].id, &plan[k].scene, true, None).map(|c| c.map(|c| c.0))
-    };
-    let compute = |k: usize, progress: bool| {
-        compute_case(&store, &plan[k].id, &plan[k].scene, true, progress)
-    };
-    let (results, missing) = match drive(&Work {
-        study: "sod",
-        cases: &plan,
-        args: &args.sweep,
-        fresh: args.fresh,
-        load: &load,
-        compute: &compute,
-    })? {
-        Outcome::Done => return Ok(true),
-        Outcome::Report { results, missing } => (results, missing),
+    let Some(Stored {
+        cases: results,
+        missing,
+        ..
+    }) = drive_store("sod", &plan, &args.sweep, args.fresh, None)?
+    else {
+        return Ok(true);
     };
     let cases: Vec<Case> = results
         .into_iter()

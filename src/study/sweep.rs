@@ -18,6 +18,7 @@
 //! recomputed, with the reason).
 
 use crate::scene::Scene;
+use crate::study::StoredCase;
 use crate::study::cost;
 use crate::study::store::CaseStore;
 use std::path::{Path, PathBuf};
@@ -130,6 +131,16 @@ impl SweepArgs {
     /// The case store of `study` (see [`store_dir`]), opened.
     pub fn open_store(&self, study: &str) -> Result<CaseStore, String> {
         CaseStore::open(&store_dir(self.store.as_deref(), study))
+    }
+
+    /// These options with the store of `name` ([`store_dir`]) made explicit:
+    /// for a variant of a study that keeps its cases (and its Slurm scripts)
+    /// apart from the study's own, e.g. `ringleb --disorder`.
+    pub fn with_store_of(&self, name: &str) -> SweepArgs {
+        SweepArgs {
+            store: Some(store_dir(self.store.as_deref(), name)),
+            ..self.clone()
+        }
     }
 }
 
@@ -262,19 +273,16 @@ pub fn list_text(cases: &[Planned]) -> String {
     t
 }
 
-/// What [`drive`] leaves to the study.
-pub enum Outcome<T> {
-    /// The mode is done (listed, ran a case or a share, wrote Slurm scripts):
-    /// the process ends with success.
-    Done,
-    /// Report on these results (plan order; `None` = not in the store, only
-    /// with `--report`); `missing` lists the ids of the absent ones.
-    Report {
-        /// One per planned case.
-        results: Vec<Option<T>>,
-        /// Ids of the cases the store does not hold.
-        missing: Vec<String>,
-    },
+/// What [`drive`] leaves to the study to report on (it returns `None` when the
+/// mode is done — listed, ran a case or a share, wrote Slurm scripts — and the
+/// process ends with success).
+#[derive(Debug)]
+pub struct Reported<T> {
+    /// One per planned case, in plan order (`None` = not in the store, only
+    /// with `--report`).
+    pub results: Vec<Option<T>>,
+    /// Ids of the cases the store does not hold.
+    pub missing: Vec<String>,
 }
 
 /// Runs `f(k)` for every `k` in `todo` on `jobs` threads (one at a time for
@@ -345,14 +353,15 @@ pub struct Work<'a, T> {
     pub compute: &'a (dyn Fn(usize, bool) -> Result<T, String> + Sync),
 }
 
-/// Does what the shared options ask with a study's cases (module doc).
-pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Outcome<T>, String> {
+/// Does what the shared options ask with a study's cases (module doc); `None`
+/// when that was all (the mode is done), else the results to report on.
+pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Option<Reported<T>>, String> {
     let a = w.args;
     a.check()?;
     let n = w.cases.len();
     if a.list_cases {
         print!("{}", list_text(w.cases));
-        return Ok(Outcome::Done);
+        return Ok(None);
     }
     if a.slurm {
         let ids: Vec<&str> = w.cases.iter().map(|c| c.id.as_str()).collect();
@@ -367,7 +376,7 @@ pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Outcome<T>, String> {
             &store_dir(a.store.as_deref(), w.study),
             &opts,
         )?;
-        return Ok(Outcome::Done);
+        return Ok(None);
     }
     let progress = a.jobs <= 1;
     let clock = StudyClock::new(w.cases);
@@ -397,7 +406,7 @@ pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Outcome<T>, String> {
         clock.plan(&[k]);
         get(k)?;
         eprintln!("case {id}: in the store");
-        return Ok(Outcome::Done);
+        return Ok(None);
     }
     if let Some(sh) = a.shard {
         let mine = shard_of(w.cases, sh);
@@ -410,7 +419,7 @@ pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Outcome<T>, String> {
         );
         clock.plan(&mine);
         run_all(&mine, a.jobs, &get)?;
-        return Ok(Outcome::Done);
+        return Ok(None);
     }
     let all: Vec<usize> = (0..n).collect();
     if a.report {
@@ -423,14 +432,81 @@ pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Outcome<T>, String> {
             }
             results.push(r);
         }
-        return Ok(Outcome::Report { results, missing });
+        return Ok(Some(Reported { results, missing }));
     }
     clock.plan(&all);
     let results = run_all(&all, a.jobs, &get)?;
-    Ok(Outcome::Report {
+    Ok(Some(Reported {
         results: results.into_iter().map(Some).collect(),
         missing: Vec::new(),
-    })
+    }))
+}
+
+/// The stored cases a study reports on, from [`drive_store`].
+#[derive(Debug)]
+pub struct Stored {
+    /// One per planned case, in plan order (`None` = not in the store, only
+    /// with `--report`).
+    pub cases: Vec<Option<StoredCase>>,
+    /// Ids of the cases reused from the solver hash given as `reuse`
+    /// (`--reuse-code`), in plan order.
+    pub reused: Vec<String>,
+    /// Ids of the cases the store does not hold.
+    pub missing: Vec<String>,
+}
+
+/// [`drive`] for a study whose cases are scenes run to a [`StoredCase`]: the
+/// store is `args`' store of `study` ([`SweepArgs::open_store`]); a case is
+/// looked up with [`crate::study::stored_case`] (this solver, or the solver
+/// hash `reuse` too) and computed with [`crate::study::compute_case`], keeping
+/// its final particles if the plan says so. `None` when the mode is done.
+pub fn drive_store(
+    study: &str,
+    cases: &[Planned],
+    args: &SweepArgs,
+    fresh: bool,
+    reuse: Option<&str>,
+) -> Result<Option<Stored>, String> {
+    let store = args.open_store(study)?;
+    let load = |k: usize| {
+        let p = &cases[k];
+        crate::study::stored_case(&store, &p.id, &p.scene, p.keep_profile, reuse)
+    };
+    let compute = |k: usize, progress: bool| {
+        let p = &cases[k];
+        crate::study::compute_case(&store, &p.id, &p.scene, p.keep_profile, progress)
+            .map(|c| (c, false))
+    };
+    let Some(r) = drive(&Work {
+        study,
+        cases,
+        args,
+        fresh,
+        load: &load,
+        compute: &compute,
+    })?
+    else {
+        return Ok(None);
+    };
+    let mut reused = Vec::new();
+    let cases = r
+        .results
+        .into_iter()
+        .zip(cases)
+        .map(|(found, p)| {
+            found.map(|(case, from_alt)| {
+                if from_alt {
+                    reused.push(p.id.clone());
+                }
+                case
+            })
+        })
+        .collect();
+    Ok(Some(Stored {
+        cases,
+        reused,
+        missing: r.missing,
+    }))
 }
 
 /// "case k/N" and the study's ETA for the progress output: the cases this

@@ -17,7 +17,7 @@ use crate::study::provenance::Provenance;
 use crate::study::run::RunOptions;
 use crate::study::store::{Lookup, fingerprint};
 use crate::study::sweep::{
-    Outcome, Planned, Work, drive, first_table, missing_note, print_summary,
+    Planned, Reported, Work, drive, first_table, missing_note, print_summary,
 };
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -280,16 +280,16 @@ pub fn run(args: &Args) -> Result<bool, String> {
         store.put(&plan[k].id, &fps[k], &p)?;
         Ok(p)
     };
-    let (results, missing) = match drive(&Work {
+    let Some(Reported { results, missing }) = drive(&Work {
         study: "work-precision",
         cases: &plan,
         args: &args.sweep,
         fresh: args.fresh,
         load: &load,
         compute: &compute,
-    })? {
-        Outcome::Done => return Ok(true),
-        Outcome::Report { results, missing } => (results, missing),
+    })?
+    else {
+        return Ok(true);
     };
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let points: Vec<Point> = results.into_iter().flatten().collect();
