@@ -4,7 +4,8 @@
 //! 30 %), and stay within a factor 3 of them. The Sod T1 runs at N = 50 and 100
 //! calibrated the 1D Lagrangian factor and BWP1 (300 generators, degrees 0 and 3)
 //! the 2D one; Sod T2 (two zones), BWP2 and the Ringleb lattices (the MLS and
-//! ghost terms come from the 32²–256² sweep) calibrated nothing.
+//! ghost terms come from the 32²–256² sweep) calibrated nothing, nor did the
+//! isentropic vortex (carried, and at rest on Lagrangian particles).
 
 use sphmood::study::cost::estimate;
 use sphmood::study::run::RunOptions;
@@ -12,7 +13,7 @@ use sphmood::study::{named_scene, run_case};
 
 #[test]
 fn the_cost_model_orders_cases_as_their_measured_work() {
-    let cases: [(&str, &[&str]); 11] = [
+    let cases: [(&str, &[&str]); 13] = [
         ("sod-t2", &["scheme.degree=0"]),
         ("bwp1", &["particles.generators=300", "scheme.degree=0"]),
         ("bwp2", &["particles.generators=300", "scheme.degree=0"]),
@@ -24,6 +25,8 @@ fn the_cost_model_orders_cases_as_their_measured_work() {
         ("ringleb", &["particles.n=8", "scheme.degree=0"]),
         ("ringleb", &["particles.n=8", "scheme.degree=1"]),
         ("ringleb", &["particles.n=12", "scheme.degree=1"]),
+        ("vortex", &["particles.n=16", "scheme.degree=1"]),
+        ("vortex-lagrangian", &["particles.n=16", "scheme.degree=1"]),
     ];
     let mut pts = Vec::new();
     for (scene, sets) in cases {

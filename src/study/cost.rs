@@ -11,7 +11,8 @@
 //!   barycentres; a CSV layout: its rows).
 //! - `steps = t / dt`, `dt = cfl · h / s` (the solver's step rule, SCHEME.md §4,
 //!   with `h = σ Δx`, `Δx = (|Ω| / N)^(1/D)`, and `s` the largest `|u| + c` of the
-//!   initial states); `t = t_end` for a transient run and, for a steady run,
+//!   initial states — for an exact initial state, sampled: Ringleb's corners and
+//!   centre, the isentropic vortex's centre and its circle `r = 1`); `t = t_end` for a transient run and, for a steady run,
 //!   [`STEADY_CROSSINGS`] times the domain's width over `s` (the time a steady
 //!   residual needs to fall by its tolerance); capped at `time.max_steps`.
 //! - `n_nb = ω_D (2σ)^D`: lattice neighbours inside the cubic spline's support
@@ -177,9 +178,35 @@ fn signal_speed(scene: &Scene) -> f64 {
                 .map(|s| signal(g, &s))
                 .fold(0.0, f64::max)
         }
+        Initial::Exact {
+            name,
+            vortex: Some(v),
+        } if name == "isentropic-vortex" => vortex_signal(g, v),
         Initial::Exact { .. } => 0.0,
     };
     if s.is_finite() && s > 0.0 { s } else { 1.0 }
+}
+
+/// The largest `|u| + c` of Shu's isentropic vortex at `t = 0`: at its centre
+/// and on the circle `r = 1` around it, where the swirl `β/(2π) e^((1−r²)/2)`
+/// peaks, in 16 directions (the carrying velocity adds most where the swirl is
+/// parallel to it); 0 if the vortex is not a valid one.
+fn vortex_signal(gamma: f64, v: &crate::scene::VortexSpec) -> f64 {
+    let Ok(e) = crate::study::exact::Vortex::new(gamma, v.strength, &v.center, &v.velocity) else {
+        return 0.0;
+    };
+    let (cx, cy) = (
+        v.center.first().copied().unwrap_or(0.0),
+        v.center.get(1).copied().unwrap_or(0.0),
+    );
+    std::iter::once([cx, cy])
+        .chain((0..16).map(|k| {
+            let a = k as f64 * std::f64::consts::PI / 8.0;
+            [cx + a.cos(), cy + a.sin()]
+        }))
+        .filter_map(|x| e.state(&x, 0.0).ok())
+        .map(|s| signal(gamma, &s))
+        .fold(0.0, f64::max)
 }
 
 /// The cost estimate of a scene (module doc).
@@ -253,5 +280,23 @@ mod tests {
         assert!(e.steps > 50.0 && e.steps < 2000.0, "{e:?}");
         let b = crate::study::named_scene("bwp1", &["particles.generators=1000".into()]).unwrap();
         assert_eq!(estimate(&b).particles, 2000);
+    }
+
+    #[test]
+    fn the_vortex_signal_speed_is_its_swirl_and_sound_at_r_1() {
+        // β = 5, γ = 1.4: at r = 1 the swirl is β/(2π) and T = 1 − (γ−1)β²/(8γπ²).
+        let g: f64 = 1.4;
+        let beta: f64 = 5.0;
+        let pi = std::f64::consts::PI;
+        let swirl = beta / (2.0 * pi);
+        let c = (g * (1.0 - (g - 1.0) * beta * beta / (8.0 * g * pi * pi))).sqrt();
+        let at_rest = crate::study::named_scene("vortex-lagrangian", &[]).unwrap();
+        assert!((signal_speed(&at_rest) - (swirl + c)).abs() < 1e-12);
+        // Carried by (1, 1): the swirl is parallel to it at one of the 16 directions.
+        let carried = crate::study::named_scene("vortex", &[]).unwrap();
+        let want = 2f64.sqrt() + swirl + c;
+        assert!((signal_speed(&carried) - want).abs() < 1e-12);
+        // 32² on [−5, 5]², σ = 2, CFL 0.8: steps = ⌈2 s / (0.8 · 0.625)⌉.
+        assert_eq!(estimate(&carried).steps, (2.0 * want / 0.5).ceil());
     }
 }
