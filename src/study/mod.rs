@@ -3,6 +3,7 @@
 //! measured case; every study and the `study run` command use it.
 
 pub mod analysis;
+pub mod convergence;
 pub mod cost;
 pub mod exact;
 pub mod output;

@@ -7,49 +7,30 @@
 //! process when an order or an error ordering falls outside the thresholds of the
 //! study file.
 
-use super::{StoredCase, named_scene, reports_dir, sci};
-use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
-use crate::study::analysis::{LsqOrder, fmt_opt, lsq_order, observed_order};
-use crate::study::provenance::{Provenance, shell_quote};
-use crate::study::sweep::{
-    Claim, Planned, Stored, drive_store, first_table, missing_note, print_summary,
+use super::{StoredCase, sci};
+use crate::plot::{Figure, Marker, Series, Style, save};
+use crate::study::analysis::{LsqOrder, fmt_opt};
+use crate::study::convergence::{
+    self, CommonArgs, FieldChecks, NAMES, Plan, Ran, error_panel, error_series, footer,
+    generated_by, measured, order_guide, out_flag, overrides_line, pairwise_orders,
+    read_study_file, residual_text, resolutions_flag, series_order, set_flags,
 };
+use crate::study::provenance::Provenance;
+use crate::study::sweep::{Claim, first_table, missing_note, print_summary};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Command-line options of `study ringleb`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// Check the gates of the study file; exit non-zero on a failure.
-    #[arg(long)]
-    pub gate: bool,
-    /// Only the study file's quick resolutions (the three coarsest lattices).
-    #[arg(long)]
-    pub quick: bool,
-    /// Recompute the cases this process runs instead of reusing stored ones
-    /// (their store entries are replaced; other entries are kept).
-    #[arg(long)]
-    pub fresh: bool,
-    /// Study file (default studies/ringleb.json).
-    #[arg(long)]
-    pub study: Option<PathBuf>,
-    /// Output directory (default reports/ringleb, or reports/ringleb-quick with --quick).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Only these lattices (per axis), e.g. --resolutions 32,48,64; default: the study file's.
-    #[arg(long, value_delimiter = ',')]
-    pub resolutions: Option<Vec<usize>>,
+    /// Gate, quick, fresh, study file, output, lattices, overrides and the sweep options.
+    #[command(flatten)]
+    pub common: CommonArgs,
     /// Also reuse finished cases computed by the solver with this source hash (an
     /// earlier version shown to give identical numbers); the report lists them.
     #[arg(long, value_name = "SOLVER_HASH")]
     pub reuse_code: Option<String>,
-    /// Extra scene overrides applied to every case, e.g. --set scheme.mls_radius=1.5.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub sets: Vec<String>,
-    /// Cases as units of work: list, one case, a share, report only, Slurm, jobs, store.
-    #[command(flatten)]
-    pub sweep: crate::study::sweep::SweepArgs,
     /// Disordered particles: every degree on the `perturbed` layout for each of
     /// --amplitudes and --seeds, beside the lattice; report in reports/ringleb-disorder/.
     #[arg(long)]
@@ -64,7 +45,7 @@ pub struct Args {
     #[arg(long, value_delimiter = ',')]
     pub degrees: Option<Vec<usize>>,
     /// With --disorder: the lattices (per axis) unless --resolutions or --quick says otherwise.
-    #[arg(long, value_delimiter = ',', default_value = "32,48,64,96,128")]
+    #[arg(long, value_delimiter = ',', default_value = super::ringleb_disorder::DISORDER_RESOLUTIONS)]
     pub disorder_resolutions: Vec<usize>,
 }
 
@@ -103,50 +84,19 @@ pub struct StudyFile {
 impl StudyFile {
     /// Reads and checks a study file.
     pub fn load(path: &Path) -> Result<StudyFile, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let mut de = serde_json::Deserializer::from_str(&text);
-        let f: StudyFile = serde_path_to_error::deserialize(&mut de)
-            .map_err(|e| format!("{}: field `{}`: {}", path.display(), e.path(), e.inner()))?;
-        let bad =
-            |field: &str, why: String| Err(format!("{}: field `{field}`: {why}", path.display()));
-        if f.resolutions.len() < 2 || f.resolutions.iter().any(|&n| n < 4) {
-            return bad(
-                "resolutions",
-                format!(
-                    "needs >= 2 lattices of >= 4 per axis, got {:?}",
-                    f.resolutions
-                ),
-            );
-        }
-        if f.quick_resolutions.len() < 2 || f.quick_resolutions.iter().any(|&n| n < 4) {
-            return bad(
-                "quick_resolutions",
-                format!(
-                    "needs >= 2 lattices of >= 4 per axis, got {:?}",
-                    f.quick_resolutions
-                ),
-            );
-        }
-        if f.degrees.is_empty() || f.degrees.iter().any(|&d| d > 3) {
-            return bad(
-                "degrees",
-                format!("degrees must be in 0..=3, got {:?}", f.degrees),
-            );
-        }
+        let f: StudyFile = read_study_file(path)?;
+        let check = FieldChecks(path);
+        check.lattices("resolutions", &f.resolutions)?;
+        check.lattices("quick_resolutions", &f.quick_resolutions)?;
+        check.degrees("degrees", &f.degrees)?;
         if f.error != "entropy_l2" {
-            return bad(
+            return Err(check.error(
                 "error",
                 format!("only `entropy_l2` is supported, got `{}`", f.error),
-            );
+            ));
         }
-        for (name, v) in [
-            ("gates.base_order_min", f.gates.base_order_min),
-            ("gates.linear_order_min", f.gates.linear_order_min),
-        ] {
-            if !v.is_finite() {
-                return bad(name, format!("must be finite, got {v}"));
-            }
-        }
+        check.finite("gates.base_order_min", f.gates.base_order_min)?;
+        check.finite("gates.linear_order_min", f.gates.linear_order_min)?;
         Ok(f)
     }
 }
@@ -231,129 +181,90 @@ fn paper_value(n: usize, degree: usize) -> Option<f64> {
     })
 }
 
-const NAMES: [&str; 4] = ["base", "linear", "quadratic", "cubic"];
-
 /// Runs the study; `Ok(false)` when the gate was asked for and failed.
 pub fn run(args: &Args) -> Result<bool, String> {
-    let study_path = args.study.clone().unwrap_or_else(|| {
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("studies")
-            .join("ringleb.json")
-    });
-    let study = StudyFile::load(&study_path)?;
-    for s in &args.sets {
-        let key = s.split('=').next().unwrap_or("");
-        let swept = ["particles.n", "scheme.degree", "scheme.mood", "particles"].contains(&key)
-            || (args.disorder
-                && ["particles.layout", "particles.amplitude", "particles.seed"].contains(&key));
-        if swept {
-            return Err(format!(
-                "--set {s}: `{key}` is what the study sweeps; change it in the study file instead"
-            ));
-        }
+    let c = &args.common;
+    let study = StudyFile::load(&c.study_path("ringleb"))?;
+    let mut swept = vec!["particles.n", "scheme.degree", "scheme.mood", "particles"];
+    if args.disorder {
+        swept.extend(["particles.layout", "particles.amplitude", "particles.seed"]);
     }
+    c.check_sets(&swept)?;
     if args.disorder {
         return super::ringleb_disorder::run(args, &study);
     }
-    let out = args.out.clone().unwrap_or_else(|| {
-        reports_dir().join(if args.quick {
-            "ringleb-quick"
-        } else {
-            "ringleb"
-        })
-    });
-    let res = match &args.resolutions {
-        Some(r) if r.len() >= 2 && r.iter().all(|&n| n >= 4) => r,
-        Some(r) => {
-            return Err(format!(
-                "--resolutions: needs >= 2 lattices of >= 4 per axis, got {r:?}"
-            ));
-        }
-        None if args.quick => &study.quick_resolutions,
-        None => &study.resolutions,
-    };
-    let mut plan = Vec::new();
-    let mut at = Vec::new();
+    let out = c.out_dir("ringleb");
+    let res = c.lattices(&study.quick_resolutions, &study.resolutions)?;
+    let mut plan = Plan::default();
     for &d in &study.degrees {
-        for &n in res {
-            let mut sets = vec![
-                format!("particles.n={n}"),
-                format!("scheme.degree={d}"),
-                format!("scheme.mood={}", study.mood),
-            ];
-            sets.extend(args.sets.iter().cloned());
-            let scene = named_scene(&study.scene, &sets)?;
-            plan.push(Planned::new(
+        for &n in &res {
+            plan.push(
+                d,
+                n,
                 &format!("ringleb-d{d}-n{n}"),
-                scene,
-                false,
-                "",
-            )?);
-            at.push((d, n));
+                &study.scene,
+                vec![
+                    format!("scheme.degree={d}"),
+                    format!("scheme.mood={}", study.mood),
+                ],
+                &c.sets,
+            )?;
         }
     }
-    let reuse = args.reuse_code.as_deref();
-    let Some(Stored {
-        cases,
+    let Some(Ran {
+        points,
         reused,
         missing,
-    }) = drive_store("ringleb", &plan, &args.sweep, args.fresh, reuse)?
+    }) = plan.drive("ringleb", &c.sweep, c.fresh, args.reuse_code.as_deref())?
     else {
         return Ok(true);
     };
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let mut rows = Vec::new();
-    let mut prev: Option<(usize, usize, f64)> = None;
-    for (found, &(d, n)) in cases.into_iter().zip(&at) {
-        let Some(case) = found else {
-            continue;
-        };
-        let err = if case.summary.failure.is_none() {
-            case.l2("entropy")
-        } else {
-            None
-        };
-        let nn = n * n;
-        // Eq. 18 against the previous lattice of the same degree that has an error.
-        let order = match (prev.filter(|x| x.0 == d), err) {
-            (Some((_, n1, e1)), Some(e2)) => observed_order(e1, e2, n1 as f64, nn as f64, 2),
-            _ => None,
-        };
-        if let Some(e) = err {
-            prev = Some((d, nn, e));
-        } else if prev.is_some_and(|x| x.0 != d) {
-            prev = None;
-        }
-        rows.push(Row {
+    let errs: Vec<(usize, usize, Option<f64>)> = points
+        .iter()
+        .map(|p| {
+            (
+                p.key,
+                p.n_axis * p.n_axis,
+                measured(&p.case, |c| c.l2("entropy")),
+            )
+        })
+        .collect();
+    let orders = pairwise_orders(&errs);
+    let rows: Vec<Row> = points
+        .into_iter()
+        .zip(errs.iter().zip(orders))
+        .map(|(p, (&(d, nn, err), order))| Row {
             degree: d,
-            n_axis: n,
+            n_axis: p.n_axis,
             n: nn,
             entropy_l2: err,
             order,
             paper: paper_value(nn, d),
-            case,
-        });
-    }
+            case: p.case,
+        })
+        .collect();
     let fits: Vec<DegreeFit> = study
         .degrees
         .iter()
         .map(|&d| {
-            let r: Vec<&Row> = rows.iter().filter(|r| r.degree == d).collect();
-            let ns: Vec<f64> = r.iter().map(|r| r.n as f64).collect();
-            let es: Vec<f64> = r.iter().map(|r| r.entropy_l2.unwrap_or(f64::NAN)).collect();
-            let k = ns.len().saturating_sub(3);
+            let pts: Vec<(usize, Option<f64>)> = rows
+                .iter()
+                .filter(|r| r.degree == d)
+                .map(|r| (r.n, r.entropy_l2))
+                .collect();
             DegreeFit {
                 degree: d,
-                all: lsq_order(&ns, &es, 2),
-                finest3: lsq_order(&ns[k..], &es[k..], 2),
+                all: series_order(&pts),
+                finest3: series_order(&pts[pts.len().saturating_sub(3)..]),
             }
         })
         .collect();
     let gate_failures = gate(&study, &rows, &fits);
     let results = Results {
         study: study.clone(),
-        sets: args.sets.clone(),
-        out_arg: args.out.as_ref().map(|p| p.display().to_string()),
+        sets: c.sets.clone(),
+        out_arg: c.out.as_ref().map(|p| p.display().to_string()),
         total_wall_s: rows.iter().map(|r| r.case.summary.wall_s).sum(),
         rows,
         fits,
@@ -377,7 +288,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
         );
         return Ok(false);
     }
-    if args.gate {
+    if c.gate {
         if results.gate_failures.is_empty() {
             eprintln!("gate: PASS ({} checks)", gate_check_count(&study));
         } else {
@@ -589,35 +500,22 @@ fn figure(out: &Path, r: &Results) -> Result<(), String> {
             .collect();
         if !pts.is_empty() {
             // Nominal order d + 1 in h; N = n² particles, so the error falls as N^-(d+1)/2.
-            guides.push(
-                SlopeGuide::new(-((d + 1) as f64) / 2.0, format!("order {}", d + 1))
-                    .near(series.len(), Some(d)),
-            );
-            series.push(
-                Series::new(
-                    format!("{} (ours)", NAMES[d]),
-                    pts.iter().map(|p| p.0).collect(),
-                    pts.iter().map(|p| p.1).collect(),
-                    Style::LineMarkers(Marker::Circle),
-                )
-                .with_color(d)
-                .with_filled(true)
-                .with_size(0.8),
-            );
+            guides.push(order_guide(d + 1, series.len(), Some(d)));
+            series.push(error_series(
+                format!("{} (ours)", NAMES[d]),
+                pts.into_iter().unzip(),
+                d,
+                true,
+            ));
         }
     }
     let fig = Figure {
-        panels: vec![Panel::Xy {
-            axes: Axes::new(
-                "Ringleb flow: L2 entropy error (paper Fig. 5); triangles: order p in h, slope −p/2 in N",
-                "N (particles)",
-                "L2 entropy error",
-            )
-            .log_log(),
+        panels: vec![error_panel(
+            "Ringleb flow: L2 entropy error (paper Fig. 5); triangles: order p in h, slope −p/2 in N",
+            "L2 entropy error",
             series,
-            legend: true,
             guides,
-        }],
+        )],
         columns: 1,
         panel_width: 960,
         panel_height: 640,
@@ -628,13 +526,7 @@ fn figure(out: &Path, r: &Results) -> Result<(), String> {
 }
 
 fn lsq_text(o: &Option<LsqOrder>) -> String {
-    match o {
-        Some(o) => match o.ci95 {
-            Some((lo, hi)) => format!("{:.3} [{:.3}, {:.3}]", o.order, lo, hi),
-            None => format!("{:.3} (2 points: no interval)", o.order),
-        },
-        None => "n/a".into(),
-    }
+    convergence::lsq_text(o, 3, "(2 points: no interval)")
 }
 
 fn markdown(r: &Results) -> String {
@@ -643,52 +535,24 @@ fn markdown(r: &Results) -> String {
         m,
         "# Ringleb convergence study (paper §4.1, Table 1, Fig. 5)\n"
     );
-    let _ = writeln!(
-        m,
-        "Generated by `cargo run --release --bin study -- ringleb{}`. Do not edit: rerun the study.\n",
-        {
-            let ran: Vec<usize> = r
-                .rows
-                .iter()
-                .filter(|x| x.degree == r.study.degrees[0])
-                .map(|x| x.n_axis)
-                .collect();
-            let mut cmd = if ran == r.study.resolutions {
-                String::new()
-            } else if ran == r.study.quick_resolutions {
-                " --quick".to_string()
-            } else {
-                format!(
-                    " --resolutions {}",
-                    ran.iter()
-                        .map(|n| n.to_string())
-                        .collect::<Vec<_>>()
-                        .join(",")
-                )
-            };
-            for s in &r.sets {
-                let _ = write!(cmd, " --set {}", shell_quote(s));
-            }
-            if let Some((h, _)) = &r.reused_from_code {
-                let _ = write!(cmd, " --reuse-code {h}");
-            }
-            if let Some(dir) = &r.out_arg {
-                let _ = write!(cmd, " --out {}", shell_quote(dir));
-            }
-            cmd
-        }
-    );
+    let ran: Vec<usize> = r
+        .rows
+        .iter()
+        .filter(|x| x.degree == r.study.degrees[0])
+        .map(|x| x.n_axis)
+        .collect();
+    let mut flags = resolutions_flag(&ran, &r.study.resolutions, Some(&r.study.quick_resolutions));
+    flags.push_str(&set_flags(&r.sets));
+    if let Some((h, _)) = &r.reused_from_code {
+        let _ = write!(flags, " --reuse-code {h}");
+    }
+    flags.push_str(&out_flag(r.out_arg.as_deref()));
+    m.push_str(&generated_by("ringleb", &flags));
     let _ = writeln!(
         m,
         "Eulerian particles on uniform lattices of `[−1.15, −0.75] × [0.15, 0.55]`, a fixed ghost layer filled from the exact hodograph solution, initial state exact, marched to a steady state (rule: `studies/scenes/ringleb.json`). Error: L2 norm of the relative entropy deviation (eq. 17); order: eq. 18. SPH-MOOD-MLS rows use MOOD with the cascade down to the parachute.\n"
     );
-    if !r.sets.is_empty() {
-        let _ = writeln!(
-            m,
-            "Overrides applied to every case: `{}`\n",
-            r.sets.join(" ")
-        );
-    }
+    m.push_str(&overrides_line(&r.sets));
     let _ = writeln!(m, "## Table 1: ours beside the paper's\n");
     let _ = writeln!(
         m,
@@ -781,19 +645,7 @@ fn markdown(r: &Results) -> String {
             row.n,
             s.steps,
             s.t_final,
-            s.steady
-                .map(|x| format!(
-                    "{:.2e}{}",
-                    x.residual,
-                    if x.hit_cap {
-                        " (cap hit)"
-                    } else if x.at_floor {
-                        " (floor)"
-                    } else {
-                        ""
-                    }
-                ))
-                .unwrap_or_else(|| "n/a".into()),
+            residual_text(s.steady),
             s.wall_s,
             s.neighbour_evaluations as f64,
             s.mood.passes_mean(),
@@ -808,17 +660,8 @@ fn markdown(r: &Results) -> String {
             s.mood.plateau
         );
     }
-    let _ = writeln!(
-        m,
-        "\nTotal wall time of the cases: {:.1} s (cases reused from an earlier run keep their original timing).\n",
-        r.total_wall_s
-    );
-    let _ = writeln!(
-        m,
-        "## Provenance\n\n{}- solver hash: {}",
-        r.provenance.to_markdown(),
-        r.solver_hash
-    );
+    m.push('\n');
+    m.push_str(&footer(r.total_wall_s, &r.provenance, &r.solver_hash));
     if let Some((h, ids)) = &r.reused_from_code {
         let _ = writeln!(
             m,

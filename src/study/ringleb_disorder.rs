@@ -9,11 +9,15 @@
 //! the lattice's.
 
 use super::ringleb::{Args, StudyFile};
-use super::{StoredCase, named_scene, reports_dir, sci};
-use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
-use crate::study::analysis::{LsqOrder, lsq_order};
+use super::{StoredCase, sci};
+use crate::plot::{Figure, Marker, Series, Style, save};
+use crate::study::analysis::LsqOrder;
+use crate::study::convergence::{
+    self, NAMES, Plan, Ran, error_panel, error_series, footer, generated_by, measured, order_guide,
+    out_flag, residual_text, resolutions_flag, series_order, set_flags,
+};
 use crate::study::provenance::Provenance;
-use crate::study::store::CaseStore;
+use crate::study::sweep::missing_note;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -98,7 +102,9 @@ pub struct Results {
     pub provenance: Provenance,
 }
 
-const NAMES: [&str; 4] = ["base", "linear", "quadratic", "cubic"];
+/// The lattices of `--disorder` (per axis) unless `--resolutions` or `--quick`
+/// says otherwise: the default of `--disorder-resolutions`.
+pub const DISORDER_RESOLUTIONS: &str = "32,48,64,96,128";
 
 /// Mean, sample standard deviation, min and max of `v` (empty: all `None`).
 pub fn spread(v: &[f64]) -> (Option<f64>, Option<f64>, Option<f64>, Option<f64>) {
@@ -140,73 +146,59 @@ pub fn run(args: &Args, study: &StudyFile) -> Result<bool, String> {
     if args.seeds.is_empty() {
         return Err("--seeds: needs at least one seed".into());
     }
-    let res: Vec<usize> = match &args.resolutions {
-        Some(r) if r.len() >= 2 && r.iter().all(|&n| n >= 4) => r.clone(),
-        Some(r) => {
-            return Err(format!(
-                "--resolutions: needs >= 2 lattices of >= 4 per axis, got {r:?}"
-            ));
-        }
-        None if args.quick => study.quick_resolutions.clone(),
-        None => args.disorder_resolutions.clone(),
-    };
-    let out = args.out.clone().unwrap_or_else(|| {
-        reports_dir().join(if args.quick {
-            "ringleb-disorder-quick"
-        } else {
-            "ringleb-disorder"
-        })
-    });
-    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let store = CaseStore::open(&out.join("cases"))?;
-    if args.fresh {
-        store.clear()?;
-    }
-    let mut rows = Vec::new();
+    let c = &args.common;
+    let res = c.lattices(&study.quick_resolutions, &args.disorder_resolutions)?;
+    let out = c.out_dir("ringleb-disorder");
     let mut configs: Vec<(f64, u64)> = vec![(0.0, 0)];
     for &a in amps {
         for &s in &args.seeds {
             configs.push((a, s));
         }
     }
+    let mut plan = Plan::default();
     for &d in &study.degrees {
         for &(a, seed) in &configs {
             for &n in &res {
                 let mut sets = vec![
-                    format!("particles.n={n}"),
                     format!("scheme.degree={d}"),
                     format!("scheme.mood={}", study.mood),
                 ];
-                if a > 0.0 {
+                let slug = if a > 0.0 {
                     sets.push("particles.layout=perturbed".into());
                     sets.push(format!("particles.amplitude={a}"));
                     sets.push(format!("particles.seed={seed}"));
-                }
-                sets.extend(args.sets.iter().cloned());
-                let scene = named_scene(&study.scene, &sets)?;
-                let id = if a > 0.0 {
                     format!("ringleb-d{d}-n{n}-a{a}-s{seed}")
                 } else {
                     format!("ringleb-d{d}-n{n}")
                 };
-                let case = super::cached_case(&store, &id, &scene, false, args.fresh)?;
-                let err = if case.summary.failure.is_none() {
-                    case.l2("entropy")
-                } else {
-                    None
-                };
-                rows.push(Row {
-                    degree: d,
-                    amplitude: a,
-                    seed,
-                    n_axis: n,
-                    n: n * n,
-                    entropy_l2: err,
-                    case,
-                });
+                plan.push((d, a, seed), n, &slug, &study.scene, sets, &c.sets)?;
             }
         }
     }
+    // Its own store (and Slurm scripts), apart from the lattice study's.
+    let sweep = c.sweep.with_store_of("ringleb-disorder");
+    let Some(Ran {
+        points, missing, ..
+    }) = plan.drive("ringleb", &sweep, c.fresh, None)?
+    else {
+        return Ok(true);
+    };
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let rows: Vec<Row> = points
+        .into_iter()
+        .map(|p| {
+            let (degree, amplitude, seed) = p.key;
+            Row {
+                degree,
+                amplitude,
+                seed,
+                n_axis: p.n_axis,
+                n: p.n_axis * p.n_axis,
+                entropy_l2: measured(&p.case, |c| c.l2("entropy")),
+                case: p.case,
+            }
+        })
+        .collect();
     let mut spreads = Vec::new();
     let mut fits = Vec::new();
     for &d in &study.degrees {
@@ -220,13 +212,11 @@ pub fn run(args: &Args, study: &StudyFile) -> Result<bool, String> {
                 .iter()
                 .filter(|r| r.degree == d && r.amplitude == a)
                 .collect();
-            let failed = mine.iter().any(|r| r.entropy_l2.is_none());
-            let ns: Vec<f64> = mine.iter().map(|r| r.n as f64).collect();
-            let es: Vec<f64> = mine.iter().filter_map(|r| r.entropy_l2).collect();
+            let pts: Vec<(usize, Option<f64>)> = mine.iter().map(|r| (r.n, r.entropy_l2)).collect();
             fits.push(OrderFit {
                 degree: d,
                 amplitude: a,
-                order: if failed { None } else { lsq_order(&ns, &es, 2) },
+                order: series_order(&pts),
             });
             if a == 0.0 {
                 continue;
@@ -257,7 +247,7 @@ pub fn run(args: &Args, study: &StudyFile) -> Result<bool, String> {
         resolutions: res,
         amplitudes: amps.clone(),
         seeds: args.seeds.clone(),
-        sets: args.sets.clone(),
+        sets: c.sets.clone(),
         total_wall_s: rows.iter().map(|r| r.case.summary.wall_s).sum(),
         rows,
         spreads,
@@ -265,15 +255,23 @@ pub fn run(args: &Args, study: &StudyFile) -> Result<bool, String> {
         solver_hash: super::SOLVER_HASH.to_string(),
         provenance: Provenance::collect(rayon::current_num_threads()),
     };
-    write_outputs(&out, &results, args)?;
+    let note = missing_note("ringleb", &missing);
+    write_outputs(&out, &results, args, &note)?;
     eprintln!("wrote {}", out.join("report.md").display());
-    if args.gate {
+    if !missing.is_empty() {
+        eprintln!(
+            "report incomplete: {} case(s) missing (exit 1)",
+            missing.len()
+        );
+        return Ok(false);
+    }
+    if c.gate {
         eprintln!("gate: --disorder has no gate (the report is a measurement)");
     }
     Ok(true)
 }
 
-fn write_outputs(out: &Path, r: &Results, args: &Args) -> Result<(), String> {
+fn write_outputs(out: &Path, r: &Results, args: &Args, note: &str) -> Result<(), String> {
     let mut csv = String::from("degree,amplitude,seed,n,entropy_l2,wall_s,steps\n");
     for row in &r.rows {
         let _ = writeln!(
@@ -294,7 +292,7 @@ fn write_outputs(out: &Path, r: &Results, args: &Args) -> Result<(), String> {
     let js = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
     std::fs::write(out.join("results.json"), js + "\n").map_err(|e| e.to_string())?;
     figure(out, r)?;
-    std::fs::write(out.join("report.md"), markdown(r, args)).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("report.md"), markdown(r, args) + note).map_err(|e| e.to_string())?;
     Ok(())
 }
 
@@ -312,16 +310,8 @@ fn figure(out: &Path, r: &Results) -> Result<(), String> {
         let (lx, ly) = pts(0.0);
         let mut guides = Vec::new();
         if !lx.is_empty() {
-            guides.push(
-                SlopeGuide::new(-((d + 1) as f64) / 2.0, format!("order {}", d + 1))
-                    .near(0, Some(0)),
-            );
-            series.push(
-                Series::new("lattice", lx, ly, Style::LineMarkers(Marker::Circle))
-                    .with_color(0)
-                    .with_filled(true)
-                    .with_size(0.8),
-            );
+            guides.push(order_guide(d + 1, 0, Some(0)));
+            series.push(error_series("lattice", (lx, ly), 0, true));
         }
         for (k, &a) in r.amplitudes.iter().enumerate() {
             let (x, y) = pts(a);
@@ -348,17 +338,12 @@ fn figure(out: &Path, r: &Results) -> Result<(), String> {
                     .with_color(k + 1),
             );
         }
-        panels.push(Panel::Xy {
-            axes: Axes::new(
-                format!("{} (degree {d})", NAMES[d]),
-                "N (particles)",
-                "L2 entropy error",
-            )
-            .log_log(),
+        panels.push(error_panel(
+            format!("{} (degree {d})", NAMES[d]),
+            "L2 entropy error",
             series,
-            legend: true,
             guides,
-        });
+        ));
     }
     let columns = panels.len().min(2);
     let fig = Figure {
@@ -376,32 +361,22 @@ fn figure(out: &Path, r: &Results) -> Result<(), String> {
 }
 
 fn lsq_text(o: &Option<LsqOrder>) -> String {
-    match o {
-        Some(o) => match o.ci95 {
-            Some((lo, hi)) => format!("{:.3} [{:.3}, {:.3}]", o.order, lo, hi),
-            None => format!("{:.3} (2 points)", o.order),
-        },
-        None => "n/a".into(),
-    }
+    convergence::lsq_text(o, 3, "(2 points)")
 }
 
 fn markdown(r: &Results, args: &Args) -> String {
     let mut m = String::new();
     let _ = writeln!(m, "# Ringleb on disordered particles\n");
     let mut cmd = String::from(" --disorder");
-    if r.resolutions == r.study.quick_resolutions && args.quick {
-        cmd.push_str(" --quick");
-    } else if r.resolutions != args.disorder_resolutions {
-        let _ = write!(
-            cmd,
-            " --resolutions {}",
-            r.resolutions
-                .iter()
-                .map(|n| n.to_string())
-                .collect::<Vec<_>>()
-                .join(",")
-        );
-    }
+    let default: Vec<usize> = DISORDER_RESOLUTIONS
+        .split(',')
+        .filter_map(|n| n.parse().ok())
+        .collect();
+    cmd.push_str(&resolutions_flag(
+        &r.resolutions,
+        &default,
+        args.common.quick.then_some(&r.study.quick_resolutions[..]),
+    ));
     if let Some(d) = &args.degrees {
         let _ = write!(
             cmd,
@@ -419,16 +394,10 @@ fn markdown(r: &Results, args: &Args) -> String {
         join(r.amplitudes.iter().map(|a| a.to_string()).collect()),
         join(r.seeds.iter().map(|s| s.to_string()).collect())
     );
-    for s in &r.sets {
-        let _ = write!(cmd, " --set {s}");
-    }
-    if let Some(dir) = &args.out {
-        let _ = write!(cmd, " --out {}", dir.display());
-    }
-    let _ = writeln!(
-        m,
-        "Generated by `cargo run --release --bin study -- ringleb{cmd}`. Do not edit: rerun the study.\n"
-    );
+    cmd.push_str(&set_flags(&r.sets));
+    let out = args.common.out.as_ref().map(|d| d.display().to_string());
+    cmd.push_str(&out_flag(out.as_deref()));
+    m.push_str(&generated_by("ringleb", &cmd));
     let _ = writeln!(
         m,
         "The Ringleb study (`studies/ringleb.json`: domain `[−1.15, −0.75] × [0.15, 0.55]`, Eulerian particles, a ghost layer from the exact solution, marched to a steady state, MOOD on) with the interior particles of each n × n lattice (n = {}) moved by the `perturbed` layout: a uniform random offset of at most `amplitude` spacings on each axis, volumes kept at the lattice's, the ghost layer left on the lattice. Amplitudes {:?} spacings, seeds {:?}. Error: L2 entropy error (eq. 17). Spread: sample standard deviation over the seeds. Orders: least squares of ln E against ln h, h ∝ N^(−1/2), over every (seed, N) point, with Student's 95 % interval.\n",
@@ -511,19 +480,7 @@ fn markdown(r: &Results, args: &Args) -> String {
             sci(row.entropy_l2),
             s.steps,
             s.wall_s,
-            s.steady
-                .map(|x| format!(
-                    "{:.2e}{}",
-                    x.residual,
-                    if x.hit_cap {
-                        " (cap hit)"
-                    } else if x.at_floor {
-                        " (floor)"
-                    } else {
-                        ""
-                    }
-                ))
-                .unwrap_or_else(|| "n/a".into()),
+            residual_text(s.steady),
             s.mood.extended_max,
             s.mood.capped_max,
             s.mood.degree_share()[0],
@@ -533,17 +490,8 @@ fn markdown(r: &Results, args: &Args) -> String {
                 .unwrap_or_default()
         );
     }
-    let _ = writeln!(
-        m,
-        "\nTotal wall time of the cases: {:.1} s (cases reused from an earlier run keep their original timing).\n",
-        r.total_wall_s
-    );
-    let _ = writeln!(
-        m,
-        "## Provenance\n\n{}- solver hash: {}",
-        r.provenance.to_markdown(),
-        r.solver_hash
-    );
+    m.push('\n');
+    m.push_str(&footer(r.total_wall_s, &r.provenance, &r.solver_hash));
     m
 }
 

@@ -14,42 +14,29 @@
 //! order of the study file's gated series (degree 1, Eulerian, MOOD off) over
 //! its quick lattices is at least `gates.order_min`.
 
-use super::{StoredCase, named_scene, reports_dir, sci};
-use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
-use crate::study::analysis::{LsqOrder, fmt_opt, lsq_order, observed_order};
+use super::{StoredCase, sci};
+use crate::plot::{Figure, save};
+use crate::study::analysis::{LsqOrder, fmt_opt};
+use crate::study::convergence::{
+    self, CommonArgs, FieldChecks, NAMES, Plan, Ran, error_panel, error_series, footer,
+    generated_by, measured, order_guide, out_flag, overrides_line, pairwise_orders,
+    read_study_file, resolutions_flag, series_order, set_flags,
+};
 use crate::study::provenance::Provenance;
-use crate::study::store::CaseStore;
+use crate::study::sweep::missing_note;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Command-line options of `study vortex`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// Check the gate of the study file; exit 1 on a failure.
-    #[arg(long)]
-    pub gate: bool,
-    /// Only the study file's quick lattices (the three coarsest).
-    #[arg(long)]
-    pub quick: bool,
-    /// Recompute every case instead of reusing finished ones.
-    #[arg(long)]
-    pub fresh: bool,
-    /// Study file (default studies/vortex.json).
-    #[arg(long)]
-    pub study: Option<PathBuf>,
-    /// Output directory (default reports/vortex, or reports/vortex-quick with --quick).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Only these lattices (particles per axis), e.g. --resolutions 32,48,64.
-    #[arg(long, value_delimiter = ',')]
-    pub resolutions: Option<Vec<usize>>,
+    /// Gate, quick, fresh, study file, output, lattices, overrides and the sweep options.
+    #[command(flatten)]
+    pub common: CommonArgs,
     /// Only these case kinds (default: the study file's).
     #[arg(long, value_delimiter = ',', value_parser = ["eulerian", "lagrangian"])]
     pub kinds: Option<Vec<String>>,
-    /// Extra scene overrides applied to every case, e.g. --set scheme.cfl=0.4.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub sets: Vec<String>,
 }
 
 /// Gate thresholds (in the study file).
@@ -87,47 +74,24 @@ pub struct StudyFile {
 impl StudyFile {
     /// Reads and checks a study file.
     pub fn load(path: &Path) -> Result<StudyFile, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let mut de = serde_json::Deserializer::from_str(&text);
-        let f: StudyFile = serde_path_to_error::deserialize(&mut de)
-            .map_err(|e| format!("{}: field `{}`: {}", path.display(), e.path(), e.inner()))?;
-        let bad =
-            |field: &str, why: String| Err(format!("{}: field `{field}`: {why}", path.display()));
-        for (name, r) in [
-            ("resolutions", &f.resolutions),
-            ("quick_resolutions", &f.quick_resolutions),
-        ] {
-            if r.len() < 2 || r.iter().any(|&n| n < 4) {
-                return bad(
-                    name,
-                    format!("needs >= 2 lattices of >= 4 per axis, got {r:?}"),
-                );
-            }
-        }
-        if f.degrees.is_empty() || f.degrees.iter().any(|&d| d > 3) {
-            return bad(
-                "degrees",
-                format!("degrees must be in 0..=3, got {:?}", f.degrees),
-            );
-        }
+        let f: StudyFile = read_study_file(path)?;
+        let check = FieldChecks(path);
+        check.lattices("resolutions", &f.resolutions)?;
+        check.lattices("quick_resolutions", &f.quick_resolutions)?;
+        check.degrees("degrees", &f.degrees)?;
         if f.kinds.is_empty() || f.kinds.iter().any(|k| k != "eulerian" && k != "lagrangian") {
-            return bad(
+            return Err(check.error(
                 "kinds",
                 format!("each must be `eulerian` or `lagrangian`, got {:?}", f.kinds),
-            );
+            ));
         }
         if f.gates.degree > 3 {
-            return bad(
+            return Err(check.error(
                 "gates.degree",
                 format!("must be in 0..=3, got {}", f.gates.degree),
-            );
+            ));
         }
-        if !f.gates.order_min.is_finite() {
-            return bad(
-                "gates.order_min",
-                format!("must be finite, got {}", f.gates.order_min),
-            );
-        }
+        check.finite("gates.order_min", f.gates.order_min)?;
         Ok(f)
     }
 }
@@ -215,8 +179,6 @@ pub struct Results {
     pub provenance: Provenance,
 }
 
-const NAMES: [&str; 4] = ["base", "linear", "quadratic", "cubic"];
-
 /// The MOOD settings run at degree `d`: on and off (only off at degree 0).
 fn mood_settings(d: usize) -> Vec<bool> {
     if d == 0 {
@@ -226,101 +188,81 @@ fn mood_settings(d: usize) -> Vec<bool> {
     }
 }
 
-/// Runs the study; `Ok(false)` when the gate was asked for and failed.
+/// Runs the study; `Ok(false)` when the gate was asked for and failed, or
+/// `--report` found cases missing.
 pub fn run(args: &Args) -> Result<bool, String> {
-    let study_path = args.study.clone().unwrap_or_else(|| {
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("studies")
-            .join("vortex.json")
-    });
-    let study = StudyFile::load(&study_path)?;
-    for s in &args.sets {
-        let key = s.split('=').next().unwrap_or("");
-        if [
-            "particles.n",
-            "scheme.degree",
-            "scheme.mood",
-            "particles",
-            "motion",
-        ]
-        .contains(&key)
-        {
-            return Err(format!(
-                "--set {s}: `{key}` is what the study sweeps; change it in the study file instead"
-            ));
-        }
-    }
-    let res: Vec<usize> = match &args.resolutions {
-        Some(r) if r.len() >= 2 && r.iter().all(|&n| n >= 4) => r.clone(),
-        Some(r) => {
-            return Err(format!(
-                "--resolutions: needs >= 2 lattices of >= 4 per axis, got {r:?}"
-            ));
-        }
-        None if args.quick => study.quick_resolutions.clone(),
-        None => study.resolutions.clone(),
-    };
+    let c = &args.common;
+    let study = StudyFile::load(&c.study_path("vortex"))?;
+    c.check_sets(&[
+        "particles.n",
+        "scheme.degree",
+        "scheme.mood",
+        "particles",
+        "motion",
+    ])?;
+    let res = c.lattices(&study.quick_resolutions, &study.resolutions)?;
     let kinds = args.kinds.clone().unwrap_or_else(|| study.kinds.clone());
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| reports_dir().join(if args.quick { "vortex-quick" } else { "vortex" }));
-    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let store = CaseStore::open(&out.join("cases"))?;
-    if args.fresh {
-        store.clear()?;
-    }
-    // The gate's series first, so a failing gate shows early.
-    let mut rows = Vec::new();
+    let out = c.out_dir("vortex");
+    // Series by series: kind, degree, MOOD on then off; lattices in order.
+    let mut plan = Plan::default();
     for kind in &kinds {
-        let scene_name = if kind == "eulerian" {
+        let scene = if kind == "eulerian" {
             &study.eulerian_scene
         } else {
             &study.lagrangian_scene
         };
         for &d in &study.degrees {
             for mood in mood_settings(d) {
-                let mut prev: Option<(usize, f64)> = None;
                 for &n in &res {
-                    let mut sets = vec![
-                        format!("particles.n={n}"),
-                        format!("scheme.degree={d}"),
-                        format!("scheme.mood={mood}"),
-                    ];
-                    sets.extend(args.sets.iter().cloned());
-                    let scene = named_scene(scene_name, &sets)?;
-                    let id = format!(
-                        "vortex-{kind}-d{d}-{}-n{n}",
-                        if mood { "mood" } else { "nomood" }
-                    );
-                    let case = super::cached_case(&store, &id, &scene, false, args.fresh)?;
-                    let ok = case.summary.failure.is_none();
-                    let get = |f: fn(&StoredCase) -> Option<f64>| if ok { f(&case) } else { None };
-                    let rho_l2 = get(|c| c.l2("rho"));
-                    let nn = n * n;
-                    let order = match (prev, rho_l2) {
-                        (Some((n1, e1)), Some(e2)) => {
-                            observed_order(e1, e2, n1 as f64, nn as f64, 2)
-                        }
-                        _ => None,
-                    };
-                    prev = rho_l2.map(|e| (nn, e));
-                    rows.push(Row {
-                        kind: kind.clone(),
-                        degree: d,
-                        mood,
-                        n_axis: n,
-                        n: nn,
-                        rho_l1: get(|c| c.l1("rho")),
-                        rho_l2,
-                        entropy_l2: get(|c| c.l2("entropy")),
-                        order_rho_l2: order,
-                        case,
-                    });
+                    plan.push(
+                        (kind.clone(), d, mood),
+                        n,
+                        &format!(
+                            "vortex-{kind}-d{d}-{}-n{n}",
+                            if mood { "mood" } else { "nomood" }
+                        ),
+                        scene,
+                        vec![format!("scheme.degree={d}"), format!("scheme.mood={mood}")],
+                        &c.sets,
+                    )?;
                 }
             }
         }
     }
+    let Some(Ran {
+        points, missing, ..
+    }) = plan.drive("vortex", &c.sweep, c.fresh, None)?
+    else {
+        return Ok(true);
+    };
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let rho: Vec<((String, usize, bool), usize, Option<f64>)> = points
+        .iter()
+        .map(|p| {
+            let nn = p.n_axis * p.n_axis;
+            (p.key.clone(), nn, measured(&p.case, |c| c.l2("rho")))
+        })
+        .collect();
+    let orders = pairwise_orders(&rho);
+    let rows: Vec<Row> = points
+        .into_iter()
+        .zip(rho.into_iter().zip(orders))
+        .map(|(p, ((_, nn, rho_l2), order))| {
+            let (kind, degree, mood) = p.key;
+            Row {
+                kind,
+                degree,
+                mood,
+                n_axis: p.n_axis,
+                n: nn,
+                rho_l1: measured(&p.case, |c| c.l1("rho")),
+                rho_l2,
+                entropy_l2: measured(&p.case, |c| c.l2("entropy")),
+                order_rho_l2: order,
+                case: p.case,
+            }
+        })
+        .collect();
     let mut fits = Vec::new();
     for kind in &kinds {
         for &d in &study.degrees {
@@ -329,30 +271,24 @@ pub fn run(args: &Args) -> Result<bool, String> {
                     .iter()
                     .filter(|r| &r.kind == kind && r.degree == d && r.mood == mood)
                     .collect();
-                let ns: Vec<f64> = r.iter().map(|r| r.n as f64).collect();
-                let col = |f: fn(&Row) -> Option<f64>| -> Vec<f64> {
-                    r.iter().map(|x| f(x).unwrap_or(f64::NAN)).collect()
+                let col = |f: fn(&Row) -> Option<f64>| -> Vec<(usize, Option<f64>)> {
+                    r.iter().map(|x| (x.n, f(x))).collect()
                 };
-                let quick: Vec<&Row> = r
+                let quick: Vec<(usize, Option<f64>)> = r
                     .iter()
-                    .copied()
                     .filter(|x| study.quick_resolutions.contains(&x.n_axis))
+                    .map(|x| (x.n, x.rho_l2))
                     .collect();
                 let rho_l2_quick = (quick.len() == study.quick_resolutions.len())
-                    .then(|| {
-                        let qn: Vec<f64> = quick.iter().map(|x| x.n as f64).collect();
-                        let qe: Vec<f64> =
-                            quick.iter().map(|x| x.rho_l2.unwrap_or(f64::NAN)).collect();
-                        lsq_order(&qn, &qe, 2)
-                    })
+                    .then(|| series_order(&quick))
                     .flatten();
                 fits.push(Fit {
                     kind: kind.clone(),
                     degree: d,
                     mood,
-                    rho_l1: lsq_order(&ns, &col(|x| x.rho_l1), 2),
-                    rho_l2: lsq_order(&ns, &col(|x| x.rho_l2), 2),
-                    entropy_l2: lsq_order(&ns, &col(|x| x.entropy_l2), 2),
+                    rho_l1: series_order(&col(|x| x.rho_l1)),
+                    rho_l2: series_order(&col(|x| x.rho_l2)),
+                    entropy_l2: series_order(&col(|x| x.entropy_l2)),
                     rho_l2_quick,
                 });
             }
@@ -363,8 +299,8 @@ pub fn run(args: &Args) -> Result<bool, String> {
         study: study.clone(),
         resolutions: res.clone(),
         kinds: kinds.clone(),
-        sets: args.sets.clone(),
-        out_arg: args.out.as_ref().map(|p| p.display().to_string()),
+        sets: c.sets.clone(),
+        out_arg: c.out.as_ref().map(|p| p.display().to_string()),
         total_wall_s: rows.iter().map(|r| r.case.summary.wall_s).sum(),
         rows,
         fits,
@@ -372,9 +308,17 @@ pub fn run(args: &Args) -> Result<bool, String> {
         solver_hash: super::SOLVER_HASH.to_string(),
         provenance: Provenance::collect(rayon::current_num_threads()),
     };
-    write_outputs(&out, &results, args)?;
+    let note = missing_note("vortex", &missing);
+    write_outputs(&out, &results, c.gate, &note)?;
     eprintln!("wrote {}", out.join("report.md").display());
-    if args.gate {
+    if !missing.is_empty() {
+        eprintln!(
+            "report incomplete: {} case(s) missing (exit 1)",
+            missing.len()
+        );
+        return Ok(false);
+    }
+    if c.gate {
         match &results.gate_failures {
             None => {
                 eprintln!(
@@ -447,7 +391,7 @@ fn label(kind: &str) -> &'static str {
     }
 }
 
-fn write_outputs(out: &Path, r: &Results, args: &Args) -> Result<(), String> {
+fn write_outputs(out: &Path, r: &Results, gate: bool, note: &str) -> Result<(), String> {
     let mut csv = String::from(
         "kind,degree,mood,n_axis,n,rho_l1,rho_l2,entropy_l2,order_rho_l2,wall_s,steps\n",
     );
@@ -475,7 +419,7 @@ fn write_outputs(out: &Path, r: &Results, args: &Args) -> Result<(), String> {
     for kind in &r.kinds {
         figure(out, r, kind)?;
     }
-    std::fs::write(out.join("report.md"), markdown(r, args)).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("report.md"), markdown(r, gate) + note).map_err(|e| e.to_string())?;
     Ok(())
 }
 
@@ -495,40 +439,24 @@ fn figure(out: &Path, r: &Results, kind: &str) -> Result<(), String> {
                 if pts.is_empty() {
                     continue;
                 }
-                let (xs, ys): (Vec<f64>, Vec<f64>) = pts.into_iter().unzip();
                 let on = mood || d == 0;
                 // Two grey guides: order 1 beside the base scheme, order 2
                 // beside the unlimited linear scheme.
                 if d == 0 {
-                    guides.push(SlopeGuide::new(-0.5, "order 1").near(series.len(), None));
+                    guides.push(order_guide(1, series.len(), None));
                 }
                 if d == 1 && !mood {
-                    guides.push(SlopeGuide::new(-1.0, "order 2").near(series.len(), None));
+                    guides.push(order_guide(2, series.len(), None));
                 }
                 let name = if d == 0 {
                     NAMES[0].to_string()
                 } else {
                     format!("{} MOOD {}", NAMES[d], if mood { "on" } else { "off" })
                 };
-                series.push(
-                    Series::new(
-                        name,
-                        xs,
-                        ys,
-                        Style::LineMarkers(if on { Marker::Circle } else { Marker::Square }),
-                    )
-                    .with_color(d)
-                    .with_filled(on)
-                    .with_size(if on { 0.8 } else { 1.5 }),
-                );
+                series.push(error_series(name, pts.into_iter().unzip(), d, on));
             }
         }
-        Panel::Xy {
-            axes: Axes::new(title, "N (particles)", ylabel).log_log(),
-            series,
-            legend: true,
-            guides,
-        }
+        error_panel(title, ylabel, series, guides)
     };
     let fig = Figure {
         panels: vec![
@@ -548,13 +476,7 @@ fn figure(out: &Path, r: &Results, kind: &str) -> Result<(), String> {
 }
 
 fn lsq_text(o: &Option<LsqOrder>) -> String {
-    match o {
-        Some(o) => match o.ci95 {
-            Some((lo, hi)) => format!("{:.2} [{:.2}, {:.2}]", o.order, lo, hi),
-            None => format!("{:.2} (2 points)", o.order),
-        },
-        None => "n/a".into(),
-    }
+    convergence::lsq_text(o, 2, "(2 points)")
 }
 
 fn scheme_name(d: usize, mood: bool) -> String {
@@ -565,39 +487,23 @@ fn scheme_name(d: usize, mood: bool) -> String {
     }
 }
 
-fn markdown(r: &Results, args: &Args) -> String {
+fn markdown(r: &Results, gate: bool) -> String {
     let mut m = String::new();
     let _ = writeln!(m, "# Isentropic vortex convergence study\n");
-    let mut cmd = String::new();
-    if r.resolutions == r.study.quick_resolutions {
-        cmd.push_str(" --quick");
-    } else if r.resolutions != r.study.resolutions {
-        let _ = write!(
-            cmd,
-            " --resolutions {}",
-            r.resolutions
-                .iter()
-                .map(|n| n.to_string())
-                .collect::<Vec<_>>()
-                .join(",")
-        );
-    }
-    if r.kinds != r.study.kinds {
-        let _ = write!(cmd, " --kinds {}", r.kinds.join(","));
-    }
-    for s in &r.sets {
-        let _ = write!(cmd, " --set {s}");
-    }
-    if args.gate {
-        cmd.push_str(" --gate");
-    }
-    if let Some(dir) = &r.out_arg {
-        let _ = write!(cmd, " --out {dir}");
-    }
-    let _ = writeln!(
-        m,
-        "Generated by `cargo run --release --bin study -- vortex{cmd}`. Do not edit: rerun the study.\n"
+    let mut flags = resolutions_flag(
+        &r.resolutions,
+        &r.study.resolutions,
+        Some(&r.study.quick_resolutions),
     );
+    if r.kinds != r.study.kinds {
+        let _ = write!(flags, " --kinds {}", r.kinds.join(","));
+    }
+    flags.push_str(&set_flags(&r.sets));
+    if gate {
+        flags.push_str(" --gate");
+    }
+    flags.push_str(&out_flag(r.out_arg.as_deref()));
+    m.push_str(&generated_by("vortex", &flags));
     let _ = writeln!(
         m,
         "Shu's isentropic vortex (strength β = 5, γ = 1.4, background ρ = p = T = 1) on `[−5, 5]²`, lattices of n × n particles (n = {}), run to t = 2 and compared with the exact solution at t = 2. **Eulerian**: fixed particles, the vortex carried by the background velocity (1, 1) from the origin to (2, 2), a ghost frame 5 spacings thick holding the exact solution at each Runge–Kutta stage's time (`studies/scenes/vortex.json`). **Lagrangian**: particles moving with the flow, the vortex at rest, so the particles turn (2.6 rad at the centre, 1.6 rad at r = 1 by t = 2) and the lattice shears (`studies/scenes/vortex-lagrangian.json`). Errors: volume-weighted L1 and L2 of ρ − ρ_exact, and the L2 of the relative entropy deviation (eq. 17), over the moving particles. Orders: least squares of ln E against ln h, h ∝ N^(−1/2), with Student's 95 % interval; pairwise orders by eq. 18.\n",
@@ -607,13 +513,7 @@ fn markdown(r: &Results, args: &Args) -> String {
             .collect::<Vec<_>>()
             .join(", ")
     );
-    if !r.sets.is_empty() {
-        let _ = writeln!(
-            m,
-            "Overrides applied to every case: `{}`\n",
-            r.sets.join(" ")
-        );
-    }
+    m.push_str(&overrides_line(&r.sets));
     for kind in &r.kinds {
         let _ = writeln!(m, "## {}\n", label(kind));
         let _ = writeln!(
@@ -707,17 +607,7 @@ fn markdown(r: &Results, args: &Args) -> String {
             let _ = writeln!(m);
         }
     }
-    let _ = writeln!(
-        m,
-        "Total wall time of the cases: {:.1} s (cases reused from an earlier run keep their original timing).\n",
-        r.total_wall_s
-    );
-    let _ = writeln!(
-        m,
-        "## Provenance\n\n{}- solver hash: {}",
-        r.provenance.to_markdown(),
-        r.solver_hash
-    );
+    m.push_str(&footer(r.total_wall_s, &r.provenance, &r.solver_hash));
     m
 }
 
