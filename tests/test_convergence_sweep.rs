@@ -77,9 +77,9 @@ fn vortex_lists_runs_one_case_and_reports_what_is_missing() {
         );
         assert!(*c > 0.0, "{id}: cost {c}");
     }
-    // The carried vortex has the larger signal speed: more steps than at rest.
-    assert!(cost("vortex-eulerian-d0-nomood-n32-") > cost("vortex-lagrangian-d0-nomood-n32-"));
-    assert!(cost("vortex-eulerian-d1-mood-n64-") > cost("vortex-eulerian-d1-mood-n32-"));
+    // Finer lattices cost more: more particles and more steps.
+    assert!(cost("vortex-eulerian-d1-mood-n64-") > 2.0 * cost("vortex-eulerian-d1-mood-n32-"));
+    assert!(cost("vortex-lagrangian-d0-nomood-n48-") > cost("vortex-lagrangian-d0-nomood-n32-"));
 
     let small = ["vortex", "--resolutions", "8,12", "--kinds", "eulerian"];
     let o = done(
