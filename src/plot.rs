@@ -165,6 +165,12 @@ pub struct Axes {
     pub x_range: Option<(f64, f64)>,
     /// Fixed vertical range, as `x_range`.
     pub y_range: Option<(f64, f64)>,
+    /// Labelled horizontal ticks at exactly these data values (e.g. the
+    /// resolutions of a convergence plot, which a log axis shorter than a
+    /// decade would otherwise label only at 1, 2, 5 × 10ᵏ); values outside the
+    /// range, non-finite ones and, on a log axis, non-positive ones are not
+    /// drawn. `None`: automatic ticks.
+    pub x_ticks: Option<Vec<f64>>,
 }
 
 /// One panel (one set of axes) of a [`Figure`].
@@ -1105,6 +1111,26 @@ fn log_ticks(lo: f64, hi: f64, max_n: usize) -> Ticks {
     }
 }
 
+/// Major ticks at the data values `values` inside the plotting range `range`
+/// (log10 of the values on a log axis), labelled in the shortest decimal form;
+/// the automatic minor ticks `minor` that do not coincide with one are kept.
+fn fixed_ticks(values: &[f64], range: (f64, f64), log: bool, minor: Vec<f64>) -> Ticks {
+    let eps = 1e-9 * (range.1 - range.0).abs().max(1e-300);
+    let mut major: Vec<(f64, String)> = values
+        .iter()
+        .filter(|v| v.is_finite() && (!log || **v > 0.0))
+        .map(|&v| (if log { v.log10() } else { v }, format!("{v}")))
+        .filter(|t| t.0 >= range.0 - eps && t.0 <= range.1 + eps)
+        .collect();
+    major.sort_by(|a, b| a.0.total_cmp(&b.0));
+    major.dedup_by(|a, b| (a.0 - b.0).abs() <= eps);
+    let minor = minor
+        .into_iter()
+        .filter(|u| major.iter().all(|t| (t.0 - u).abs() > eps))
+        .collect();
+    Ticks { major, minor }
+}
+
 /// Ticks for an axis of `pixels` length; `per_label` is the pixel spacing wanted
 /// between labels.
 fn axis_ticks(range: (f64, f64), log: bool, pixels: i32, per_label: f64) -> Ticks {
@@ -1490,6 +1516,9 @@ fn layout<DB: DrawingBackend>(
         }
         let per_label = f64::from(longest) + 1.5 * m.label;
         xt = axis_ticks(window.x, axes.log_x, plot_w, per_label);
+        if let Some(values) = &axes.x_ticks {
+            xt = fixed_ticks(values, window.x, axes.log_x, xt.minor);
+        }
         if !equal_aspect || plot_w <= 0 || plot_h <= 0 {
             break;
         }
@@ -2743,6 +2772,33 @@ mod tests {
         let occupied = [(95, 5), (5, 5), (95, 95), (96, 96)];
         assert_eq!(emptiest(&corners, (10, 10), &occupied), 3);
         assert_eq!(emptiest(&corners, (10, 10), &[]), 0);
+    }
+
+    #[test]
+    fn fixed_ticks_label_exactly_the_given_values_inside_the_range() {
+        // N = 100 … 800 on a log axis: automatic ticks label 100, 200, 500 only.
+        let range = (90f64.log10(), 880f64.log10());
+        let auto = log_ticks(range.0, range.1, 8);
+        let labels: Vec<&str> = auto.major.iter().map(|t| t.1.as_str()).collect();
+        assert!(!labels.contains(&"400"), "{labels:?}");
+        let t = fixed_ticks(
+            &[800.0, 100.0, 200.0, 400.0, 400.0, 5000.0, 0.0, f64::NAN],
+            range,
+            true,
+            auto.minor.clone(),
+        );
+        let labels: Vec<&str> = t.major.iter().map(|t| t.1.as_str()).collect();
+        assert_eq!(labels, ["100", "200", "400", "800"]);
+        assert!((t.major[2].0 - 400f64.log10()).abs() < 1e-15);
+        // Minor ticks at a labelled value are dropped, the others kept.
+        assert!(t.minor.iter().all(|u| (u - 200f64.log10()).abs() > 1e-9));
+        assert!(t.minor.iter().any(|u| (u - 300f64.log10()).abs() < 1e-9));
+        // A linear axis takes the values as they are.
+        let t = fixed_ticks(&[1.0, 2.5], (0.0, 3.0), false, vec![]);
+        assert_eq!(
+            t.major,
+            vec![(1.0, "1".to_string()), (2.5, "2.5".to_string())]
+        );
     }
 
     #[test]

@@ -79,7 +79,11 @@ impl SchemeKind {
     /// The overrides that select the scheme.
     pub fn sets(self) -> Vec<String> {
         match self {
-            SchemeKind::Base => vec!["scheme.degree=0".into()],
+            // The preset is named so a scene's own (the `leblanc` scene ships
+            // `robust`) does not enter the base case's stored scene; `paper` is
+            // the default, left out of the stored form, so the other cases'
+            // fingerprints are unchanged.
+            SchemeKind::Base => vec!["scheme.degree=0".into(), "scheme.preset=\"paper\"".into()],
             SchemeKind::Paper => vec!["scheme.degree=3".into(), "scheme.preset=\"paper\"".into()],
             SchemeKind::Robust => vec!["scheme.degree=3".into(), "scheme.preset=\"robust\"".into()],
         }
@@ -727,6 +731,8 @@ Drift: relative change of total mass and energy (free edges: the flux-difference
     let _ = writeln!(m, "|---|---|---|---|");
     for (k, c) in cases.iter().enumerate() {
         let cell = |s: SchemeKind| match case_passes(rows, k, s) {
+            // Nothing run (a `--report` of a partial store): no verdict.
+            _ if !rows.iter().any(|r| r.case == k && r.scheme == s) => "–".to_string(),
             Ok(()) => "PASS".to_string(),
             Err(e) => format!("FAIL ({})", e.split(':').next().unwrap_or_default().trim()),
         };
@@ -921,13 +927,16 @@ fn figures(out: &std::path::Path, cases: &[ExtremeCase], rows: &[Row]) -> Result
             if series.is_empty() {
                 continue;
             }
+            let mut axes = Axes::new(
+                c.key,
+                if c.dim == 1 { "N" } else { "size" },
+                format!("L1 {var}"),
+            )
+            .log_log();
+            // Every size of the sweep labelled (100 … 800 is less than a decade).
+            axes.x_ticks = Some(c.sizes.iter().map(|&n| n as f64).collect());
             panels.push(Panel::Xy {
-                axes: Axes::new(
-                    c.key,
-                    if c.dim == 1 { "N" } else { "size" },
-                    format!("L1 {var}"),
-                )
-                .log_log(),
+                axes,
                 series,
                 legend: true,
                 guides: vec![],
