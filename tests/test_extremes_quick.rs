@@ -135,3 +135,89 @@ fn robust_preset_converges_on_the_colliding_shocks_in_quick_form() {
         assert!(r.data.summary.min_p >= r.data_min.1 * (1.0 - 1e-9));
     }
 }
+
+/// Issue 15: the paper preset's failure on a case reaches the user with its
+/// reason. LeBlanc at N = 50 (the quick suite's first size) with the paper's
+/// chain stops when two particles change order at the contact; run as the
+/// sweep runs it (`study extremes --quick --case ID --store DIR`, then
+/// `--report`), the stored case, the row of `results.csv` and `report.md` (the
+/// pass/fail table and the list of failures) name the step and the reason.
+/// About 4 s of solver time in release (ignored in debug; CI runs it).
+#[test]
+#[ignore = "release: one LeBlanc run to its failure (~4 s)"]
+fn paper_preset_failure_is_reported_with_its_reason() {
+    use std::path::PathBuf;
+    use std::process::Command;
+    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("extremes-paper-failure-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let (store, out) = (tmp.join("store"), tmp.join("out"));
+    let study = |args: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_study"))
+            .arg("extremes")
+            .arg("--quick")
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .expect("spawn study");
+        (
+            o.status.code().expect("exit code"),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (code, list, err) = study(&["--list-cases"]);
+    assert_eq!(code, 0, "{err}");
+    let id = list
+        .split_whitespace()
+        .find(|w| w.starts_with("leblanc-paper-n50-"))
+        .unwrap_or_else(|| panic!("no LeBlanc paper N = 50 case in:\n{list}"))
+        .to_string();
+    let store_arg = store.display().to_string();
+    let (code, _, err) = study(&["--case", &id, "--store", &store_arg]);
+    assert_eq!(code, 0, "the case is computed and stored: {err}");
+    // The stored case holds the failure.
+    let entries: Vec<String> = std::fs::read_dir(&store)
+        .unwrap()
+        .filter_map(|e| std::fs::read_to_string(e.ok()?.path()).ok())
+        .collect();
+    assert!(
+        entries.iter().any(|t| t.contains("changed order")),
+        "no stored entry names the crossing"
+    );
+    let out_arg = out.display().to_string();
+    let (code, _, err) = study(&["--report", "--store", &store_arg, "--out", &out_arg]);
+    assert_eq!(code, 1, "every other case is missing: {err}");
+    let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+    let row = csv
+        .lines()
+        .find(|l| l.starts_with("leblanc,paper,50,"))
+        .unwrap_or_else(|| panic!("no row for LeBlanc / paper / 50:\n{csv}"));
+    assert!(row.contains(",false,false,"), "{row}");
+    let reason = row.rsplit_once(",\"").map(|r| r.1).unwrap_or_default();
+    assert!(
+        reason.starts_with("step ") && reason.contains("changed order"),
+        "{row}"
+    );
+    assert!(
+        reason.contains("rho = ") && reason.contains("V/V0 = "),
+        "{reason}"
+    );
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let table_row = md
+        .lines()
+        .find(|l| l.starts_with("| LeBlanc"))
+        .expect("LeBlanc in the pass/fail table");
+    assert_eq!(
+        table_row.split('|').map(str::trim).collect::<Vec<_>>()[2..5],
+        ["–", "FAIL (N = 50)", "–"],
+        "the paper column names the failing size, the schemes not run have no verdict: {table_row}"
+    );
+    assert!(
+        md.lines()
+            .any(|l| l.starts_with("- leblanc / paper / N = 50: step ")
+                && l.contains("changed order")),
+        "the failure list gives the reason"
+    );
+    let _ = std::fs::remove_dir_all(&tmp);
+}
