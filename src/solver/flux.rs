@@ -32,6 +32,7 @@ pub trait NumericalFlux {
 pub struct Rusanov;
 
 impl NumericalFlux for Rusanov {
+    #[inline]
     fn flux<const D: usize>(
         &self,
         gas: &IdealGas,
@@ -62,6 +63,7 @@ pub enum FluxKind {
 }
 
 impl NumericalFlux for FluxKind {
+    #[inline]
     fn flux<const D: usize>(
         &self,
         gas: &IdealGas,

@@ -33,6 +33,28 @@ impl CubicSpline {
     }
 }
 
+impl CubicSpline {
+    /// `(W(r, h), ∂W/∂r)` in one call: the same expressions as
+    /// [`Kernel::value`] and [`Kernel::d_dr`] (so the same bits), sharing
+    /// `q = r/h` and the normalisation.
+    #[inline]
+    pub fn value_and_d_dr(&self, r: f64, h: f64, dim: usize) -> (f64, f64) {
+        let q = r / h;
+        let (f, df) = if q <= 1.0 {
+            (
+                1.0 - 1.5 * q * q + 0.75 * q * q * q,
+                -3.0 * q + 2.25 * q * q,
+            )
+        } else if q <= 2.0 {
+            (0.25 * (2.0 - q).powi(3), -0.75 * (2.0 - q) * (2.0 - q))
+        } else {
+            (0.0, 0.0)
+        };
+        let alpha = Self::alpha(h, dim);
+        (alpha * f, alpha * df / h)
+    }
+}
+
 impl Kernel for CubicSpline {
     fn support(&self) -> f64 {
         2.0
@@ -109,6 +131,20 @@ mod tests {
                 + simpson(|r| k.value(r, h, 1), h, 2.0 * h, 64));
         let paper = integral / CubicSpline::alpha(h, 1) * (1.0 / h);
         assert!((paper - 1.5).abs() < 1e-12);
+    }
+
+    /// The fused evaluation gives exactly the bits of the two separate ones.
+    #[test]
+    fn value_and_derivative_together_are_bitwise_the_separate_ones() {
+        let k = CubicSpline;
+        for dim in 1..=3 {
+            for step in 0..=2300 {
+                let r = step as f64 * 1e-3 * 0.93;
+                let (w, dw) = k.value_and_d_dr(r, 0.93, dim);
+                assert_eq!(w.to_bits(), k.value(r, 0.93, dim).to_bits(), "r {r}");
+                assert_eq!(dw.to_bits(), k.d_dr(r, 0.93, dim).to_bits(), "r {r}");
+            }
+        }
     }
 
     #[test]

@@ -863,12 +863,25 @@ fn fit_validated<const D: usize>(
         if buffer.len() < need {
             buffer.resize(need, 0.0);
         }
-        fit_in(offsets, h, degree, settings, m, &mut buffer[..need])
+        let buffer = &mut buffer[..need];
+        // One copy of the fit per basis size, so that the loops over the basis
+        // run with a known length (the arithmetic is the same in every copy).
+        match m {
+            1 => fit_in::<D, 1>(offsets, h, degree, settings, m, buffer),
+            2 => fit_in::<D, 2>(offsets, h, degree, settings, m, buffer),
+            3 => fit_in::<D, 3>(offsets, h, degree, settings, m, buffer),
+            4 => fit_in::<D, 4>(offsets, h, degree, settings, m, buffer),
+            6 => fit_in::<D, 6>(offsets, h, degree, settings, m, buffer),
+            10 => fit_in::<D, 10>(offsets, h, degree, settings, m, buffer),
+            20 => fit_in::<D, 20>(offsets, h, degree, settings, m, buffer),
+            _ => fit_in::<D, 0>(offsets, h, degree, settings, m, buffer),
+        }
     })
 }
 
-/// [`fit_validated`] on the work buffer `buffer` (`n m + n + m²` values).
-fn fit_in<const D: usize>(
+/// [`fit_validated`] on the work buffer `buffer` (`n m + n + m²` values) for
+/// `m` basis functions; `M` is `m` when known at compile time, else 0.
+fn fit_in<const D: usize, const M: usize>(
     offsets: &[SVector<f64, D>],
     h: f64,
     degree: usize,
@@ -876,6 +889,8 @@ fn fit_in<const D: usize>(
     m: usize,
     buffer: &mut [f64],
 ) -> Result<MlsOperator<D>, MlsError> {
+    debug_assert!(M == 0 || M == m);
+    let m = if M == 0 { m } else { M };
     let n = offsets.len();
     let ill = |rcond: f64| MlsError::IllConditioned {
         degree,

@@ -110,8 +110,7 @@ impl<const D: usize> CellGrid<D> {
             if inside {
                 let id = self.cell_id(&cc);
                 for &j in &self.order[self.start[id]..self.start[id + 1]] {
-                    let d2 = (pos[j] - p).norm_squared();
-                    if d2 <= r2 {
+                    if let Some(d2) = within(pos, j, p, r2) {
                         f(j, d2);
                     }
                 }
@@ -131,6 +130,28 @@ impl<const D: usize> CellGrid<D> {
             }
         }
     }
+}
+
+/// `|r_j − p|²` if it is at most `r2` (a query of radius `√r2` around `p`):
+/// the one distance test of the cell search and of the Verlet candidates, so
+/// both give the same sets by construction.
+#[inline]
+fn within<const D: usize>(pos: &[Vect<D>], j: usize, p: &Vect<D>, r2: f64) -> Option<f64> {
+    let d2 = (pos[j] - p).norm_squared();
+    (d2 <= r2).then_some(d2)
+}
+
+/// Whether particles `i` and `j` at squared distance `d2` form a kernel pair:
+/// `d2 < (support (h_i + h_j)/2)²` and not both inactive (ghost–ghost). The
+/// one pair test of [`PairList::build`] and [`Verlet::pairs`], so both give
+/// the same pairs by construction.
+#[inline]
+fn interacts(i: usize, j: usize, d2: f64, h: &[f64], active: &[bool], support: f64) -> bool {
+    if !(active[i] || active[j]) {
+        return false;
+    }
+    let r = support * 0.5 * (h[i] + h[j]);
+    d2 < r * r
 }
 
 /// One interacting pair `i < j` (indices into the particle arrays).
@@ -184,14 +205,11 @@ impl PairList {
             let hi = h[i];
             grid.for_each_within(pos, &pos[i], support * hi, |j, d2| {
                 let owner = h[j] < hi || (h[j] == hi && j > i);
-                if owner && j != i && (active[i] || active[j]) {
-                    let r = support * 0.5 * (hi + h[j]);
-                    if d2 < r * r {
-                        v.push(Pair {
-                            i: i.min(j),
-                            j: i.max(j),
-                        });
-                    }
+                if owner && j != i && interacts(i, j, d2, h, active, support) {
+                    v.push(Pair {
+                        i: i.min(j),
+                        j: i.max(j),
+                    });
                 }
             });
         });
@@ -412,14 +430,12 @@ impl Verlet {
         let n = pos.len();
         let support = self.support;
         let row = |i: usize, v: &mut Vec<Pair>| {
-            let hi = h[i];
-            for &j in self.of(i) {
-                if j > i && (active[i] || active[j]) {
-                    let d2 = (pos[j] - pos[i]).norm_squared();
-                    let r = support * 0.5 * (hi + h[j]);
-                    if d2 < r * r {
-                        v.push(Pair { i, j });
-                    }
+            // The candidates are increasing: those above i form a tail.
+            let cand = self.of(i);
+            let above = cand.partition_point(|&j| j <= i);
+            for &j in &cand[above..] {
+                if interacts(i, j, (pos[j] - pos[i]).norm_squared(), h, active, support) {
+                    v.push(Pair { i, j });
                 }
             }
         };
@@ -446,8 +462,7 @@ impl Verlet {
     ) {
         let r2 = radius * radius;
         for &j in self.of(i) {
-            let d2 = (pos[j] - pos[i]).norm_squared();
-            if d2 <= r2 {
+            if let Some(d2) = within(pos, j, &pos[i], r2) {
                 f(j, d2);
             }
         }

@@ -22,7 +22,7 @@ use crate::solver::exec;
 use crate::solver::flux::NumericalFlux;
 use crate::solver::kernel::{CubicSpline, Kernel};
 use crate::solver::mls::{self, MlsOperator, MlsSettings};
-use crate::solver::neighbors::{PairList, Verlet};
+use crate::solver::neighbors::{Pair, PairList, Verlet};
 use crate::solver::particles::{Lap, Motion, Particles, Phases, Work};
 use crate::solver::physics::{Cons, IdealGas, Vect};
 use crate::solver::settings::{ReconVars, SchemeParams};
@@ -82,7 +82,7 @@ pub struct Geometry<const D: usize> {
 fn pair_monomials<const D: usize>(
     pos: &[Vect<D>],
     h: &[f64],
-    pr: crate::solver::neighbors::Pair,
+    pr: Pair,
     mm: usize,
     out: &mut [f64],
 ) {
@@ -208,21 +208,39 @@ impl<const D: usize> SphAle<D> {
         let verlet = self.verlet.as_ref().expect("built above");
         let pairs = verlet.pairs(&p.pos, &h, &active);
         self.phases.neighbours += clock.lap();
-        let geo: Vec<(f64, Vect<D>, f64)> = exec::map_slice(&pairs.pairs, |pr| {
+        // A_ij, n_ij and W_ij per pair: pushed into their arrays on one
+        // thread, collected per array on the pool.
+        let np = pairs.pairs.len();
+        let geo_of = |pr: &Pair| {
             let d = p.pos[pr.j] - p.pos[pr.i];
             let r = d.norm();
             let hij = 0.5 * (h[pr.i] + h[pr.j]);
-            let grad = -k.d_dr(r, hij, D);
+            let (wv, dw) = k.value_and_d_dr(r, hij, D);
+            let grad = -dw;
+            (2.0 * p.vol[pr.i] * p.vol[pr.j] * grad, d / r, wv)
+        };
+        let (a, nn, w) = if exec::parallel(np) {
+            let geo: Vec<(f64, Vect<D>, f64)> = exec::map_slice(&pairs.pairs, geo_of);
             (
-                2.0 * p.vol[pr.i] * p.vol[pr.j] * grad,
-                d / r,
-                k.value(r, hij, D),
+                geo.iter().map(|g| g.0).collect::<Vec<f64>>(),
+                geo.iter().map(|g| g.1).collect::<Vec<Vect<D>>>(),
+                geo.iter().map(|g| g.2).collect::<Vec<f64>>(),
             )
-        });
-        self.work.geometry_evaluations += pairs.pairs.len() as u64;
-        let a: Vec<f64> = geo.iter().map(|g| g.0).collect();
-        let nn: Vec<Vect<D>> = geo.iter().map(|g| g.1).collect();
-        let w: Vec<f64> = geo.iter().map(|g| g.2).collect();
+        } else {
+            let (mut a, mut nn, mut w) = (
+                Vec::with_capacity(np),
+                Vec::with_capacity(np),
+                Vec::with_capacity(np),
+            );
+            for pr in &pairs.pairs {
+                let (ak, nk, wk) = geo_of(pr);
+                a.push(ak);
+                nn.push(nk);
+                w.push(wk);
+            }
+            (a, nn, w)
+        };
+        self.work.geometry_evaluations += np as u64;
         let g: Vec<Vect<D>> = exec::map(n, |i| {
             let mut s = Vect::<D>::zeros();
             for &kk in pairs.of(i) {
@@ -248,7 +266,9 @@ impl<const D: usize> SphAle<D> {
         } else {
             0
         };
-        let (stencil, st_start, ext) =
+        let (stencil, st_start, ext) = if dmax == 0 {
+            (Vec::new(), vec![0; n + 1], Vec::new())
+        } else {
             exec::flat_map(n, |i, cand: &mut Vec<(f64, usize)>, v: &mut Vec<usize>| {
                 let limit = k.support() * h[i];
                 cand.clear();
@@ -277,7 +297,8 @@ impl<const D: usize> SphAle<D> {
                     rr = (rr * 1.25).min(limit);
                     extended = true;
                 }
-            });
+            })
+        };
         let extended = ext
             .iter()
             .zip(&p.fixed)
@@ -294,29 +315,35 @@ impl<const D: usize> SphAle<D> {
         self.phases.geometry += clock.lap();
         let settings = self.mls;
         let derivs = self.params.mls_derivatives;
-        let (_, _, fits) = exec::flat_map(n, |i, offs: &mut Vec<Vect<D>>, _: &mut Vec<()>| {
-            if dmax == 0 {
-                return (Vec::new(), 0, 0);
-            }
-            let mut ops = vec![None; dmax + 1];
-            offs.clear();
-            offs.extend(stencil_of(i).iter().map(|&j| p.pos[j] - p.pos[i]));
-            let offs = &offs[..];
-            // Inputs are validated (finite positions, h > 0), so only a
-            // degenerate stencil can lower the degree; an invalid-argument
-            // error leaves the particle at degree 0.
-            let achieved = match mls::fit_capped(offs, h[i], dmax, &settings) {
-                Ok(fit) => {
-                    let a = fit.achieved;
-                    if a > 0 {
-                        ops[a] = derivs.apply(offs, h[i], settings.shape, fit.operator).ok();
-                    }
-                    a
+        // At d_max = 0 there is nothing to fit (no allocation per particle).
+        let fits = if dmax == 0 {
+            vec![(Vec::new(), 0, 0); n]
+        } else {
+            exec::flat_map(n, |i, offs: &mut Vec<Vect<D>>, _: &mut Vec<()>| {
+                if dmax == 0 {
+                    return (Vec::new(), 0, 0);
                 }
-                Err(_) => 0,
-            };
-            (ops, achieved, offs.len() as u64)
-        });
+                let mut ops = vec![None; dmax + 1];
+                offs.clear();
+                offs.extend(stencil_of(i).iter().map(|&j| p.pos[j] - p.pos[i]));
+                let offs = &offs[..];
+                // Inputs are validated (finite positions, h > 0), so only a
+                // degenerate stencil can lower the degree; an invalid-argument
+                // error leaves the particle at degree 0.
+                let achieved = match mls::fit_capped(offs, h[i], dmax, &settings) {
+                    Ok(fit) => {
+                        let a = fit.achieved;
+                        if a > 0 {
+                            ops[a] = derivs.apply(offs, h[i], settings.shape, fit.operator).ok();
+                        }
+                        a
+                    }
+                    Err(_) => 0,
+                };
+                (ops, achieved, offs.len() as u64)
+            })
+            .2
+        };
         let mut ops = Vec::with_capacity(n);
         let mut cap = Vec::with_capacity(n);
         let mut capped = 0;
@@ -407,21 +434,25 @@ impl<const D: usize> SphAle<D> {
         };
         let w: Vec<Vect<D>> = match self.motion {
             Motion::Eulerian => vec![Vect::<D>::zeros(); n],
-            Motion::Lagrangian => exec::map(n, |i| {
-                if p.fixed[i] {
-                    return Vect::<D>::zeros();
-                }
-                // Shepard average including the particle itself (eq. 5).
-                let w0 = CubicSpline.value(0.0, geom.h[i], D);
-                let mut num = u[i].mom / u[i].rho * (p.vol[i] * w0);
-                let mut den = p.vol[i] * w0;
-                for &k in geom.pairs.of(i) {
-                    let (j, _) = geom.pairs.other(k, i);
-                    num += u[j].mom / u[j].rho * (p.vol[j] * geom.w[k]);
-                    den += p.vol[j] * geom.w[k];
-                }
-                num / den
-            }),
+            Motion::Lagrangian => {
+                // Fluid velocities u_j = (ρu)_j/ρ_j once per particle.
+                let vel: Vec<Vect<D>> = u.iter().map(|s| s.mom / s.rho).collect();
+                exec::map(n, |i| {
+                    if p.fixed[i] {
+                        return Vect::<D>::zeros();
+                    }
+                    // Shepard average including the particle itself (eq. 5).
+                    let w0 = CubicSpline.value(0.0, geom.h[i], D);
+                    let mut num = vel[i] * (p.vol[i] * w0);
+                    let mut den = p.vol[i] * w0;
+                    for &k in geom.pairs.of(i) {
+                        let (j, _) = geom.pairs.other(k, i);
+                        num += vel[j] * (p.vol[j] * geom.w[k]);
+                        den += p.vol[j] * geom.w[k];
+                    }
+                    num / den
+                })
+            }
         };
         let dvol: Vec<f64> = match self.motion {
             Motion::Eulerian => vec![0.0; n],
@@ -655,35 +686,26 @@ impl<const D: usize> SphAle<D> {
 
     /// Reconstructed variables of particle `i` at offset `δ` with degree `k`
     /// (eq. 10 extended to the cubic term: `X_i + Σ_{k≥1} c_k p_k(δ/h_i)`).
+    #[inline(always)]
     fn reconstruct(s: &StageStart<D>, i: usize, k: usize, delta: &Vect<D>) -> Cons<D> {
-        let mut v = s.x[i];
         if k == 0 || !s.have[k][i] {
-            return v;
+            return s.x[i];
         }
         let m = mls::basis_len(D, k);
         let mut t = [0.0; mls::MAX_BASIS_LEN];
         mls::basis_values::<D>(&(delta / s.geom.h[i]), m, &mut t);
-        let c = &s.coef[k][i * m..(i + 1) * m];
-        for kk in 1..m {
-            v += c[kk] * t[kk];
-        }
-        v
+        taylor_sum(s.x[i], &s.coef[k][i * m + 1..(i + 1) * m], &t[1..m])
     }
 
     /// [`Self::reconstruct`] with the monomials `t[k − 1] = p_k(δ/h_i)`,
     /// `k = 1..M`, given (the cached [`Geometry::mono`] of fixed particles).
-    #[inline]
+    #[inline(always)]
     fn reconstruct_with(s: &StageStart<D>, i: usize, k: usize, t: &[f64]) -> Cons<D> {
-        let mut v = s.x[i];
         if k == 0 || !s.have[k][i] {
-            return v;
+            return s.x[i];
         }
         let m = mls::basis_len(D, k);
-        let c = &s.coef[k][i * m + 1..(i + 1) * m];
-        for (ck, tk) in c.iter().zip(&t[..m - 1]) {
-            v += *ck * *tk;
-        }
-        v
+        taylor_sum(s.x[i], &s.coef[k][i * m + 1..(i + 1) * m], &t[..m - 1])
     }
 
     /// Computes the fluxes of the listed pairs (`None`: all pairs) with face degree
@@ -699,26 +721,31 @@ impl<const D: usize> SphAle<D> {
         let n = p.len();
         let npairs = s.geom.pairs.pairs.len();
         let mut clock = Lap::start();
-        // Coefficients needed, per degree.
-        for k in 1..=self.params.degree {
-            let mut need = vec![false; n];
-            let mut any = false;
+        // Coefficients needed, per degree, marked in one pass over the pairs
+        // (the fits of one degree do not depend on those of another).
+        let dmax = self.params.degree;
+        if dmax > 0 {
+            let mut need = vec![vec![false; n]; dmax + 1];
+            let mut any = [false; mls::MAX_DEGREE + 1];
             let mut mark = |pk: usize| {
                 let pr = s.geom.pairs.pairs[pk];
-                if ppd[pr.i].min(ppd[pr.j]) == k {
-                    need[pr.i] = true;
-                    need[pr.j] = true;
-                    any = true;
+                let k = ppd[pr.i].min(ppd[pr.j]);
+                if k > 0 {
+                    need[k][pr.i] = true;
+                    need[k][pr.j] = true;
+                    any[k] = true;
                 }
             };
             match pairs {
                 Some(list) => list.iter().for_each(|&pk| mark(pk)),
                 None => (0..npairs).for_each(&mut mark),
             }
-            if any {
-                self.phases.flux += clock.lap();
-                self.ensure_coefficients(s, k, &need, &p.pos);
-                clock = Lap::start();
+            for k in 1..=dmax {
+                if any[k] {
+                    self.phases.flux += clock.lap();
+                    self.ensure_coefficients(s, k, &need[k], &p.pos);
+                    clock = Lap::start();
+                }
             }
         }
         let fk = self.params.flux;
@@ -740,6 +767,8 @@ impl<const D: usize> SphAle<D> {
                     Self::reconstruct_with(s_ref, pr.i, k, tl),
                     Self::reconstruct_with(s_ref, pr.j, k, tr),
                 )
+            } else if k == 0 {
+                (s_ref.x[pr.i], s_ref.x[pr.j])
             } else {
                 let half = (p.pos[pr.j] - p.pos[pr.i]) * 0.5;
                 (
@@ -823,6 +852,45 @@ fn to_cons<const D: usize>(gas: &IdealGas, recon: ReconVars, x: &Cons<D>) -> Con
             p: x.energy,
         }),
     }
+}
+
+/// `x + Σ_l c_l t_l`, summed in order `l = 0, 1, …` (the Taylor sum of
+/// eq. 10 over the monomials beyond the constant). Dispatches on the length
+/// to a loop of fixed length, so that the common basis sizes (1D, 2D and 3D,
+/// degrees 1–3) run unrolled; the arithmetic is the same for every length.
+#[inline(always)]
+fn taylor_sum<const D: usize>(x: Cons<D>, c: &[Cons<D>], t: &[f64]) -> Cons<D> {
+    match c.len() {
+        1 => taylor_fixed::<D, 1>(x, c, t),
+        2 => taylor_fixed::<D, 2>(x, c, t),
+        3 => taylor_fixed::<D, 3>(x, c, t),
+        5 => taylor_fixed::<D, 5>(x, c, t),
+        9 => taylor_fixed::<D, 9>(x, c, t),
+        19 => taylor_fixed::<D, 19>(x, c, t),
+        _ => taylor_loop(x, c, t),
+    }
+}
+
+/// [`taylor_sum`] for `c.len() = L`.
+#[inline(always)]
+fn taylor_fixed<const D: usize, const L: usize>(x: Cons<D>, c: &[Cons<D>], t: &[f64]) -> Cons<D> {
+    let (Some(c), Some(t)) = (c.first_chunk::<L>(), t.first_chunk::<L>()) else {
+        return taylor_loop(x, c, t);
+    };
+    let mut v = x;
+    for l in 0..L {
+        v += c[l] * t[l];
+    }
+    v
+}
+
+/// [`taylor_sum`] for any length (`t` at least as long as `c`).
+fn taylor_loop<const D: usize>(x: Cons<D>, c: &[Cons<D>], t: &[f64]) -> Cons<D> {
+    let mut v = x;
+    for (ck, tk) in c.iter().zip(t) {
+        v += *ck * *tk;
+    }
+    v
 }
 
 /// The DMP neighbour set 𝒱_i: among the stencil of i, the nearest particle in each
