@@ -476,6 +476,15 @@ impl TruncatedExponential {
     }
 }
 
+/// The truncation distance of eq. 14, `d_m = 2 max_j |δ_j|`, from the squared
+/// offset lengths `|δ_j|²` (one square root; the same bits as the maximum of
+/// the lengths, since the square root is monotone and correctly rounded). Used
+/// by the fit and by the shape-function derivatives
+/// ([`crate::solver::mls_shape`]), so both truncate the weight at the same place.
+pub(crate) fn truncation_distance(norms_squared: impl Iterator<Item = f64>) -> f64 {
+    2.0 * norms_squared.fold(0.0, f64::max).sqrt()
+}
+
 /// A data-independent MLS fit operator: `c_k = Σ_j L_kj φ_j` gives the
 /// coefficients of the degree-`d` weighted least-squares polynomial
 /// (eq. 11–14) in the scaled basis `p_k((r − r_i)/h)` for any values `φ_j` at
@@ -905,7 +914,7 @@ fn fit_in<const D: usize, const M: usize>(
     for (s, d) in sw.iter_mut().zip(offsets) {
         *s = d.norm_squared();
     }
-    let d_m = 2.0 * sw.iter().copied().fold(0.0, f64::max).sqrt();
+    let d_m = truncation_distance(sw.iter().copied());
     let weight = TruncatedExponential::new(d_m, settings.shape);
     for s in sw.iter_mut() {
         *s = weight.eval_squared(*s).sqrt();

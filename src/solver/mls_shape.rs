@@ -138,7 +138,7 @@ pub fn shape_operator<const D: usize>(
 
     // Weight jets (eq. 14 in scaled units): w = (e^{−κ|x_j − x|²} − e^{−b}) / (1 − e^{−b}),
     // κ = (s_x h / d_m)², b = s_x².
-    let d_m = 2.0 * offsets.iter().map(|d| d.norm()).fold(0.0, f64::max);
+    let d_m = mls::truncation_distance(offsets.iter().map(|d| d.norm_squared()));
     let b = shape * shape;
     let kappa = if d_m > 0.0 {
         (shape * h / d_m).powi(2)
