@@ -476,6 +476,15 @@ impl TruncatedExponential {
     }
 }
 
+/// The truncation distance of eq. 14, `d_m = 2 max_j |δ_j|`, from the squared
+/// offset lengths `|δ_j|²` (one square root; the same bits as the maximum of
+/// the lengths, since the square root is monotone and correctly rounded). Used
+/// by the fit and by the shape-function derivatives
+/// ([`crate::solver::mls_shape`]), so both truncate the weight at the same place.
+pub(crate) fn truncation_distance(norms_squared: impl Iterator<Item = f64>) -> f64 {
+    2.0 * norms_squared.fold(0.0, f64::max).sqrt()
+}
+
 /// A data-independent MLS fit operator: `c_k = Σ_j L_kj φ_j` gives the
 /// coefficients of the degree-`d` weighted least-squares polynomial
 /// (eq. 11–14) in the scaled basis `p_k((r − r_i)/h)` for any values `φ_j` at
@@ -863,12 +872,25 @@ fn fit_validated<const D: usize>(
         if buffer.len() < need {
             buffer.resize(need, 0.0);
         }
-        fit_in(offsets, h, degree, settings, m, &mut buffer[..need])
+        let buffer = &mut buffer[..need];
+        // One copy of the fit per basis size, so that the loops over the basis
+        // run with a known length (the arithmetic is the same in every copy).
+        match m {
+            1 => fit_in::<D, 1>(offsets, h, degree, settings, m, buffer),
+            2 => fit_in::<D, 2>(offsets, h, degree, settings, m, buffer),
+            3 => fit_in::<D, 3>(offsets, h, degree, settings, m, buffer),
+            4 => fit_in::<D, 4>(offsets, h, degree, settings, m, buffer),
+            6 => fit_in::<D, 6>(offsets, h, degree, settings, m, buffer),
+            10 => fit_in::<D, 10>(offsets, h, degree, settings, m, buffer),
+            20 => fit_in::<D, 20>(offsets, h, degree, settings, m, buffer),
+            _ => fit_in::<D, 0>(offsets, h, degree, settings, m, buffer),
+        }
     })
 }
 
-/// [`fit_validated`] on the work buffer `buffer` (`n m + n + m²` values).
-fn fit_in<const D: usize>(
+/// [`fit_validated`] on the work buffer `buffer` (`n m + n + m²` values) for
+/// `m` basis functions; `M` is `m` when known at compile time, else 0.
+fn fit_in<const D: usize, const M: usize>(
     offsets: &[SVector<f64, D>],
     h: f64,
     degree: usize,
@@ -876,6 +898,8 @@ fn fit_in<const D: usize>(
     m: usize,
     buffer: &mut [f64],
 ) -> Result<MlsOperator<D>, MlsError> {
+    debug_assert!(M == 0 || M == m);
+    let m = if M == 0 { m } else { M };
     let n = offsets.len();
     let ill = |rcond: f64| MlsError::IllConditioned {
         degree,
@@ -890,7 +914,7 @@ fn fit_in<const D: usize>(
     for (s, d) in sw.iter_mut().zip(offsets) {
         *s = d.norm_squared();
     }
-    let d_m = 2.0 * sw.iter().copied().fold(0.0, f64::max).sqrt();
+    let d_m = truncation_distance(sw.iter().copied());
     let weight = TruncatedExponential::new(d_m, settings.shape);
     for s in sw.iter_mut() {
         *s = weight.eval_squared(*s).sqrt();
