@@ -5,6 +5,7 @@
 //! [`kernel`] (cubic spline), [`neighbors`] (cell grid and pair lists),
 //! [`particles`] (the shared particle state and work counters), [`mls`]
 //! (Moving-Least-Squares fits, paper §2.2), [`flux`] (numerical fluxes),
+//! [`divergence`] (the pair quadrature of the SPH-ALE sum),
 //! [`settings`] (the scheme's settings, written once), [`time`] (the scheme
 //! interface, SSP-RK3 and the one time loop; its checkpoints are
 //! [`checkpoint`] records), [`sph_ale`] (the SPH-ALE
@@ -15,6 +16,7 @@
 
 pub mod av_sph;
 pub mod checkpoint;
+pub mod divergence;
 pub mod exec;
 pub mod flux;
 pub mod kernel;

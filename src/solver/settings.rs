@@ -9,6 +9,7 @@
 //! check) and its line in `docs/scenes.md`; the scene format, `--set`
 //! overrides and the solver all read this one type.
 
+use crate::solver::divergence::Divergence;
 use crate::solver::flux::FluxKind;
 use crate::solver::mls::MlsSettings;
 use crate::solver::mls_shape::MlsDerivatives;
@@ -207,6 +208,11 @@ pub struct SchemeParams {
     /// ([`crate::solver::mls_shape`]). Omitted from the stored scene when default.
     #[serde(skip_serializing_if = "MlsDerivatives::is_default")]
     pub mls_derivatives: MlsDerivatives,
+    /// Which flux a pair carries in the SPH-ALE sum: the midpoint flux of eq. 3
+    /// (default) or its Richardson extrapolation, fourth order on a lattice
+    /// ([`crate::solver::divergence`]). Omitted from the stored scene when default.
+    #[serde(skip_serializing_if = "Divergence::is_default")]
+    pub divergence: Divergence,
     /// AV-SPH settings (used when `name` is `av-sph`).
     pub av: AvParams,
 }
@@ -232,6 +238,7 @@ impl Default for SchemeParams {
             mls_shape: 1.0,
             mls_rcond: MlsSettings::default().rcond_min,
             mls_derivatives: MlsDerivatives::Fit,
+            divergence: Divergence::Midpoint,
             av: AvParams::default(),
         }
     }

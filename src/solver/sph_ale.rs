@@ -724,6 +724,7 @@ impl<const D: usize> SphAle<D> {
         let fk = self.params.flux;
         let gas = self.gas;
         let recon = self.params.reconstruct;
+        let div = self.params.divergence;
         let s_ref = &*s;
         let stride = if s_ref.geom.mono.is_empty() {
             0
@@ -748,13 +749,14 @@ impl<const D: usize> SphAle<D> {
                 )
             };
             let wij = (s_ref.w[pr.i] + s_ref.w[pr.j]) * 0.5;
-            fk.flux(
-                &gas,
-                &to_cons(&gas, recon, &xl),
-                &to_cons(&gas, recon, &xr),
-                &wij,
-                &s_ref.geom.n[pk],
-            )
+            let (ul, ur) = (to_cons(&gas, recon, &xl), to_cons(&gas, recon, &xr));
+            let g = fk.flux(&gas, &ul, &ur, &wij, &s_ref.geom.n[pk]);
+            // Pair quadrature (`scheme.divergence`; none by default).
+            let (ui, uj) = (&s_ref.u[pr.i], &s_ref.u[pr.j]);
+            match div.correction(&gas, k, &ul, &ur, ui, uj, &wij, &s_ref.geom.n[pk]) {
+                Some(c) => g + c,
+                None => g,
+            }
         };
         match pairs {
             None => {
