@@ -2,7 +2,8 @@
 //! through the operator's own flux and rate code, (1) on a lattice its SPH-ALE
 //! sum of an exactly reconstructed cubic field is the first-moment matrix times
 //! the exact divergence, to round-off, where the midpoint flux misses by the
-//! `h²` term; (2) it adds nothing to the total of the rates on a disordered
+//! `h²` term, and `"richardson-normalised"` also brings the first moment of
+//! the pair sums to `I`; (2) it adds nothing to the total of the rates on a disordered
 //! moving cloud (conservation); (3) a uniform state stays uniform.
 
 use serde_json::json;
@@ -109,7 +110,7 @@ fn richardson_sum_is_exact_for_a_cubic_field_on_a_lattice() {
     let n = 20;
     let u0 = Vect::<2>::new(0.3, -0.2);
     let p = cloud(n, 0.0, u0, 1.0, rho);
-    let worst = |div: Divergence| -> f64 {
+    let worst = |div: Divergence| -> (f64, f64) {
         let (r, geo) = rates(&p, 3, Motion::Eulerian, div);
         let mut k = vec![[[0.0; 2]; 2]; p.len()];
         for &(i, j, a, nn) in &geo {
@@ -121,6 +122,7 @@ fn richardson_sum_is_exact_for_a_cubic_field_on_a_lattice() {
             }
         }
         let mut worst: f64 = 0.0;
+        let mut moment: f64 = 0.0;
         let mut checked = 0;
         for ii in 6..n - 6 {
             for jj in 6..n - 6 {
@@ -138,14 +140,25 @@ fn richardson_sum_is_exact_for_a_cubic_field_on_a_lattice() {
                 };
                 let scale = p.vol[i] * u0.norm() * g.norm();
                 worst = worst.max((r[i] - want).max_abs() / scale);
+                let v = p.vol[i];
+                let dev = (k[i][0][0] / v - 1.0).abs() + (k[i][1][1] / v - 1.0).abs();
+                moment = moment.max(dev + (k[i][0][1] / v).abs() + (k[i][1][0] / v).abs());
                 checked += 1;
             }
         }
         assert_eq!(checked, 64);
-        worst
+        (worst, moment)
     };
-    let rich = worst(Divergence::Richardson);
-    let mid = worst(Divergence::Midpoint);
+    let (rich, k_rich) = worst(Divergence::Richardson);
+    let (mid, _) = worst(Divergence::Midpoint);
+    let (norm, k_norm) = worst(Divergence::RichardsonNormalised);
+    assert!(norm < 1e-9, "normalised: largest relative error {norm:e}");
+    // The first moment: 0.9991 I from the kernel sums, I once normalised.
+    assert!((k_rich - 2.0 * 9.0e-4).abs() < 1e-4, "{k_rich:e}");
+    assert!(
+        k_norm < 1e-12,
+        "normalised first moment off I by {k_norm:e}"
+    );
     assert!(rich < 1e-9, "Richardson: largest relative error {rich:e}");
     // The midpoint flux's h² term (0.159 Δ² ∂³ρ per unit first moment): the
     // check above can fail.
@@ -200,8 +213,13 @@ fn uniform_scene(degree: usize, motion: &str) -> Scene {
 /// round-off with the option on (fixed and moving particles).
 #[test]
 fn richardson_keeps_a_uniform_state_uniform() {
-    for (degree, motion) in [(3, "lagrangian"), (2, "eulerian")] {
-        let s = uniform_scene(degree, motion);
+    for (degree, motion, div) in [
+        (3, "lagrangian", "richardson"),
+        (2, "eulerian", "richardson"),
+        (3, "lagrangian", "richardson-normalised"),
+    ] {
+        let mut s = uniform_scene(degree, motion);
+        s.scheme.divergence = serde_json::from_value(json!(div)).unwrap();
         let r = run(&s, build::<2>(&s, None).unwrap(), &RunOptions::default()).unwrap();
         assert!(r.summary.failure.is_none(), "{:?}", r.summary.failure);
         let gas = IdealGas::default();
@@ -214,6 +232,9 @@ fn richardson_keeps_a_uniform_state_uniform() {
                 .max((w.vel[1] + 0.25).abs())
                 .max((w.p - 2.0).abs());
         }
-        assert!(dev < 1e-12, "{motion} degree {degree}: deviation {dev:e}");
+        assert!(
+            dev < 1e-12,
+            "{motion} degree {degree} {div}: deviation {dev:e}"
+        );
     }
 }

@@ -31,8 +31,20 @@
 //! lattice) is not changed, and on a disordered cloud the even moments of the
 //! pair sums do not vanish, so the cancellation is a lattice (symmetric-stencil)
 //! property, as the ceiling is.
+//!
+//! **First-moment normalisation** (`"richardson-normalised"`). The pair sums'
+//! first moment `K_i = Σ_j V_j ∇W_ij ⊗ (r_j − r_i)` is `0.9991 I` on a lattice, not
+//! `I`: every rate of an unsteady flow is 0.09 % slow, an error that does not
+//! shrink with `h` (the vortex lags by 2.5e−3 at t = 2). This value also replaces
+//! every pair vector `A_ij n_ij` by `½(B_i + B_j) A_ij n_ij` with `B_i = K_i⁻¹`
+//! (the renormalised kernel gradient; a fixed particle takes its partner's `B`,
+//! a singular `K_i` gives `B_i = I`), before `g_i`, the volume rate and the
+//! fluxes use them, so conservation and the constant state are kept. On a
+//! lattice `B_i = I/0.9991`: a steady solution does not move.
 
+use crate::solver::neighbors::Pair;
 use crate::solver::physics::{Cons, IdealGas, Vect};
+use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
 
 /// Which flux a pair carries in the SPH-ALE sum (`scheme.divergence`).
@@ -44,6 +56,9 @@ pub enum Divergence {
     Midpoint,
     /// `G_ij` plus the Richardson correction of the module docs.
     Richardson,
+    /// [`Self::Richardson`] with the pair vectors normalised by the first
+    /// moment of the pair sums ([`normalise`]).
+    RichardsonNormalised,
 }
 
 impl Divergence {
@@ -57,6 +72,11 @@ impl Divergence {
     /// `(1/6) [H(U_L) + H(U_R) − H(U_i) − H(U_j)]·n` in the frame `w`
     /// (module docs). `left`/`right` are the reconstructed states at the
     /// midpoint, `ui`/`uj` the particles' states.
+    /// True when the pair vectors are normalised by the first moment ([`normalise`]).
+    pub fn normalises(&self) -> bool {
+        *self == Self::RichardsonNormalised
+    }
+
     #[allow(clippy::too_many_arguments)]
     #[inline]
     pub fn correction<const D: usize>(
@@ -76,6 +96,58 @@ impl Divergence {
         let mid = gas.flux_moving(left, w, n) + gas.flux_moving(right, w, n);
         let ends = gas.flux_moving(ui, w, n) + gas.flux_moving(uj, w, n);
         Some((mid - ends) * (1.0 / 6.0))
+    }
+}
+
+/// `B_i = K_i⁻¹` with `K_i = Σ_j V_j ∇W_ij ⊗ (r_j − r_i) = Σ_j (A_ij / 2V_i) n_ij ⊗ (r_j − r_i)`
+/// (the first moment of the pair sums, module docs), from the pairs, their
+/// `A_ij` and `n_ij`; the identity where `K_i` is singular or not finite. With
+/// it `Σ_j V_j (f_j − f_i) B_i ∇W_ij = ∇f` for every linear `f`.
+pub fn moment_inverses<const D: usize>(
+    pairs: &[Pair],
+    pos: &[Vect<D>],
+    vol: &[f64],
+    a: &[f64],
+    n: &[Vect<D>],
+) -> Vec<SMatrix<f64, D, D>> {
+    let mut k = vec![SMatrix::<f64, D, D>::zeros(); pos.len()];
+    for (pk, pr) in pairs.iter().enumerate() {
+        // n_ji ⊗ (r_i − r_j) = n_ij ⊗ (r_j − r_i): the same matrix at both ends.
+        let m = n[pk] * (pos[pr.j] - pos[pr.i]).transpose() * (0.5 * a[pk]);
+        k[pr.i] += m / vol[pr.i];
+        k[pr.j] += m / vol[pr.j];
+    }
+    k.into_iter()
+        .map(|m| {
+            m.try_inverse()
+                .filter(|b| b.iter().all(|x| x.is_finite()))
+                .unwrap_or_else(SMatrix::identity)
+        })
+        .collect()
+}
+
+/// Replaces every pair vector `A_ij n_ij` by `½(B_i + B_j) A_ij n_ij`
+/// ([`moment_inverses`]; a fixed particle takes its partner's `B`), keeping `A_ij`
+/// its length and `n_ij` its direction. Symmetric in `i ↔ j`, so the pair terms
+/// stay antisymmetric.
+pub fn normalise<const D: usize>(
+    pairs: &[Pair],
+    pos: &[Vect<D>],
+    vol: &[f64],
+    fixed: &[bool],
+    a: &mut [f64],
+    n: &mut [Vect<D>],
+) {
+    let b = moment_inverses(pairs, pos, vol, a, n);
+    for (pk, pr) in pairs.iter().enumerate() {
+        let bi = if fixed[pr.i] { b[pr.j] } else { b[pr.i] };
+        let bj = if fixed[pr.j] { bi } else { b[pr.j] };
+        let v = (bi + bj) * n[pk] * (0.5 * a[pk]);
+        let len = v.norm();
+        if len > 0.0 && len.is_finite() {
+            a[pk] = len;
+            n[pk] = v / len;
+        }
     }
 }
 
@@ -106,6 +178,67 @@ mod tests {
         let miss = mid - d * df(x);
         let f3 = 12.0 - 21.6 * x;
         assert!((miss - d.powi(3) * f3 / 24.0).abs() < 1e-9 * d.powi(3));
+    }
+
+    /// `B_i` reproduces the gradient of a linear field on a disordered cloud
+    /// (any transposition or a missing inverse fails), and on a lattice it is
+    /// the scalar `1/0.9991`.
+    #[test]
+    fn moment_inverse_gives_exact_linear_gradients() {
+        use crate::solver::kernel::{CubicSpline, Kernel};
+        let k = CubicSpline;
+        let (m, dx) = (12, 0.1);
+        let mut seed = 5u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for amp in [0.0, 0.35] {
+            let mut pos = Vec::new();
+            for i in 0..m {
+                for j in 0..m {
+                    pos.push(Vect::<2>::new(
+                        (i as f64 + amp * rnd()) * dx,
+                        (j as f64 + amp * 0.7 * rnd()) * dx,
+                    ));
+                }
+            }
+            let vol = vec![dx * dx; pos.len()];
+            let h = 2.0 * dx;
+            let (mut pairs, mut a, mut n) = (Vec::new(), Vec::new(), Vec::new());
+            for i in 0..pos.len() {
+                for j in i + 1..pos.len() {
+                    let d = pos[j] - pos[i];
+                    let r = d.norm();
+                    if r < 2.0 * h {
+                        pairs.push(Pair { i, j });
+                        a.push(2.0 * vol[i] * vol[j] * -k.d_dr(r, h, 2));
+                        n.push(d / r);
+                    }
+                }
+            }
+            let b = moment_inverses(&pairs, &pos, &vol, &a, &n);
+            let f = |x: &Vect<2>| 0.3 + 1.7 * x[0] - 0.6 * x[1];
+            let mut grad = vec![Vect::<2>::zeros(); pos.len()];
+            for (pk, pr) in pairs.iter().enumerate() {
+                let df = f(&pos[pr.j]) - f(&pos[pr.i]);
+                grad[pr.i] += b[pr.i] * n[pk] * (0.5 * a[pk] / vol[pr.i] * df);
+                grad[pr.j] += b[pr.j] * n[pk] * (0.5 * a[pk] / vol[pr.j] * df);
+            }
+            let c = 5 * m + 5;
+            let g = grad[c];
+            assert!((g - Vect::<2>::new(1.7, -0.6)).norm() < 1e-12, "{amp}: {g}");
+            if amp == 0.0 {
+                let s = b[c][(0, 0)];
+                assert!((s - 1.0 / 0.999100206588479).abs() < 1e-9, "{s}");
+                assert!(b[c][(0, 1)].abs() < 1e-12);
+            } else {
+                // Disorder: B is not a scalar, so the check above is not trivial.
+                assert!((b[c][(0, 0)] - b[c][(1, 1)]).abs() > 1e-3);
+            }
+        }
     }
 
     /// Antisymmetric (`i ↔ j`, `n → −n`), zero for a uniform state and for

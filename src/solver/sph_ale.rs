@@ -18,6 +18,7 @@
 //! ```
 
 use crate::solver::checkpoint::{self, Record};
+use crate::solver::divergence;
 use crate::solver::exec;
 use crate::solver::flux::NumericalFlux;
 use crate::solver::kernel::{CubicSpline, Kernel};
@@ -220,9 +221,13 @@ impl<const D: usize> SphAle<D> {
             )
         });
         self.work.geometry_evaluations += pairs.pairs.len() as u64;
-        let a: Vec<f64> = geo.iter().map(|g| g.0).collect();
-        let nn: Vec<Vect<D>> = geo.iter().map(|g| g.1).collect();
+        let mut a: Vec<f64> = geo.iter().map(|g| g.0).collect();
+        let mut nn: Vec<Vect<D>> = geo.iter().map(|g| g.1).collect();
         let w: Vec<f64> = geo.iter().map(|g| g.2).collect();
+        if self.params.divergence.normalises() {
+            let (pos, vol) = (&p.pos, &p.vol);
+            divergence::normalise(&pairs.pairs, pos, vol, &p.fixed, &mut a, &mut nn);
+        }
         let g: Vec<Vect<D>> = exec::map(n, |i| {
             let mut s = Vect::<D>::zeros();
             for &kk in pairs.of(i) {
