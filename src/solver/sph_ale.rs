@@ -18,6 +18,7 @@
 //! ```
 
 use crate::solver::checkpoint::{self, Record};
+use crate::solver::divergence;
 use crate::solver::exec;
 use crate::solver::flux::NumericalFlux;
 use crate::solver::kernel::{CubicSpline, Kernel};
@@ -219,7 +220,7 @@ impl<const D: usize> SphAle<D> {
             let grad = -dw;
             (2.0 * p.vol[pr.i] * p.vol[pr.j] * grad, d / r, wv)
         };
-        let (a, nn, w) = if exec::parallel(np) {
+        let (mut a, mut nn, w) = if exec::parallel(np) {
             let geo: Vec<(f64, Vect<D>, f64)> = exec::map_slice(&pairs.pairs, geo_of);
             (
                 geo.iter().map(|g| g.0).collect::<Vec<f64>>(),
@@ -241,6 +242,10 @@ impl<const D: usize> SphAle<D> {
             (a, nn, w)
         };
         self.work.geometry_evaluations += np as u64;
+        if self.params.divergence.normalises() {
+            let (pos, vol) = (&p.pos, &p.vol);
+            divergence::normalise(&pairs.pairs, pos, vol, &p.fixed, &mut a, &mut nn);
+        }
         let g: Vec<Vect<D>> = exec::map(n, |i| {
             let mut s = Vect::<D>::zeros();
             for &kk in pairs.of(i) {
@@ -751,6 +756,7 @@ impl<const D: usize> SphAle<D> {
         let fk = self.params.flux;
         let gas = self.gas;
         let recon = self.params.reconstruct;
+        let div = self.params.divergence;
         let s_ref = &*s;
         let stride = if s_ref.geom.mono.is_empty() {
             0
@@ -777,13 +783,14 @@ impl<const D: usize> SphAle<D> {
                 )
             };
             let wij = (s_ref.w[pr.i] + s_ref.w[pr.j]) * 0.5;
-            fk.flux(
-                &gas,
-                &to_cons(&gas, recon, &xl),
-                &to_cons(&gas, recon, &xr),
-                &wij,
-                &s_ref.geom.n[pk],
-            )
+            let (ul, ur) = (to_cons(&gas, recon, &xl), to_cons(&gas, recon, &xr));
+            let g = fk.flux(&gas, &ul, &ur, &wij, &s_ref.geom.n[pk]);
+            // Pair quadrature (`scheme.divergence`; none by default).
+            let (ui, uj) = (&s_ref.u[pr.i], &s_ref.u[pr.j]);
+            match div.correction(&gas, k, &ul, &ur, ui, uj, &wij, &s_ref.geom.n[pk]) {
+                Some(c) => g + c,
+                None => g,
+            }
         };
         match pairs {
             None => {
