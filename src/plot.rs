@@ -3010,7 +3010,10 @@ mod tests {
             }
         }
         assert!(rad > 300, "{name}: disc too small: radius {rad} px");
-        assert_eq!(holes, 0, "{name}: {holes} uncoloured pixels inside the disc");
+        assert_eq!(
+            holes, 0,
+            "{name}: {holes} uncoloured pixels inside the disc"
+        );
         if std::env::var_os("SPHMOOD_KEEP_FIGURES").is_none() {
             clean(&files);
         }
