@@ -41,7 +41,8 @@ pub struct Provenance {
     /// `rustc --version` of the compiler on `PATH` at run time (which may
     /// differ from the one that built the binary), or `"unknown"`.
     pub rustc: String,
-    /// The process's command line, lossily converted to UTF-8.
+    /// The process's command line, lossily converted to UTF-8, the program by its
+    /// file name alone (no build-directory path).
     pub command_line: Vec<String>,
     /// `<os>-<arch>` from `std::env::consts`, plus the kernel release from
     /// `/proc/sys/kernel/osrelease` when readable.
@@ -72,8 +73,20 @@ impl Provenance {
                 .map(|s| s.trim().to_string())
                 .filter(|s| !s.is_empty())
                 .unwrap_or_else(|| UNKNOWN.to_string()),
+            // The program by its file name: its directory is local to the machine
+            // that ran it (a build directory), not part of what a reader reruns.
             command_line: std::env::args_os()
-                .map(|a| a.to_string_lossy().into_owned())
+                .enumerate()
+                .map(|(k, a)| {
+                    let a = if k == 0 {
+                        std::path::Path::new(&a)
+                            .file_name()
+                            .map_or(a.clone(), |f| f.to_os_string())
+                    } else {
+                        a
+                    };
+                    a.to_string_lossy().into_owned()
+                })
                 .collect(),
             os: os_description(),
         }
@@ -492,6 +505,11 @@ mod tests {
             p.date_utc
         );
         assert!(!p.command_line.is_empty());
+        assert!(
+            !p.command_line[0].contains('/'),
+            "the program is named without its directory: {}",
+            p.command_line[0]
+        );
         let json = serde_json::to_string(&p).unwrap();
         let back: Provenance = serde_json::from_str(&json).unwrap();
         assert_eq!(back, p);
