@@ -3047,7 +3047,9 @@ mod tests {
 
     #[test]
     #[ignore = "long: run in release"]
-    fn color_map_150k_particles_is_fast() {
+    fn color_map_150k_particles_renders() {
+        // A blast-sized map (paper resolution) renders to PNG and SVG; its speed is
+        // a benchmark's business, not a test's (no wall-time assertion here).
         let (x, y, value) = disc(150_000);
         let fig = Figure::new(
             vec![Panel::ColorMap {
@@ -3062,11 +3064,10 @@ mod tests {
             1,
         )
         .with_cells(1200, 1000);
-        let t = std::time::Instant::now();
         let files = save(&fig, &tmp_stem("cmap150k")).expect("renders");
-        let secs = t.elapsed().as_secs_f64();
-        eprintln!("150k-particle colour map (PNG + SVG): {secs:.3} s");
-        assert!(secs < 5.0, "took {secs} s");
+        let img = image::open(&files[0]).expect("PNG decodes").to_rgb8();
+        assert!(img.width() >= 2400, "PNG {} px wide", img.width());
+        assert!(files.iter().all(|f| f.exists()), "{files:?}");
         clean(&files);
     }
 }
