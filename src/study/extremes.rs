@@ -16,7 +16,7 @@
 //! scheme when every resolution passes.
 
 use super::{StoredCase, named_scene, reports_dir, sci};
-use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save};
+use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
 use crate::scene::{Initial, Scene};
 use crate::study::blast::measures;
 use crate::study::provenance::Provenance;
@@ -923,11 +923,24 @@ fn figures(out: &std::path::Path, cases: &[ExtremeCase], rows: &[Row]) -> Result
             .log_log();
             // Every size of the sweep labelled (100 … 800 is less than a decade).
             axes.x_ticks = Some(c.sizes.iter().map(|&n| n as f64).collect());
+            // First order in h, the rate a scheme can reach with a discontinuity:
+            // slope −1 against N (1D) or a lattice's n, −1/2 against a count of
+            // generators (h ∝ count^(−1/2)); beside the last series with two sizes.
+            let slope = if c.size_key == "particles.generators" {
+                -0.5
+            } else {
+                -1.0
+            };
+            let guides = series
+                .iter()
+                .rposition(|s| s.x.len() >= 2)
+                .map(|i| vec![SlopeGuide::new(slope, "order 1").near(i, None)])
+                .unwrap_or_default();
             panels.push(Panel::Xy {
                 axes,
                 series,
                 legend: true,
-                guides: vec![],
+                guides,
             });
         }
         if panels.is_empty() {
