@@ -9,7 +9,9 @@ use super::{StoredCase, named_scene, reports_dir, sci};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save, save_png};
 use crate::solver::mood::detectors::DmpVar;
 use crate::study::provenance::{Provenance, shell_quote};
-use crate::study::sweep::{Claim, Planned, Stored, drive_store, first_table, print_summary};
+use crate::study::sweep::{
+    Claim, Planned, Stored, drive_store, first_table, print_summary, report_complete,
+};
 use sphmood_reference::radial::{RadialProblem, RadialSolution};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -598,12 +600,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
     std::fs::write(out.join("report.md"), &md).map_err(|e| e.to_string())?;
     eprintln!("wrote {}", out.join("report.md").display());
     print_summary(&first_table(&md), &claims);
-    if !missing.is_empty() {
-        eprintln!(
-            "report incomplete: {} case(s) missing: {} (exit 1)",
-            missing.len(),
-            missing.join(", ")
-        );
+    if !report_complete(&missing) {
         return Ok(false);
     }
     Ok(true)

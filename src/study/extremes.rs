@@ -21,7 +21,7 @@ use crate::scene::{Initial, Scene};
 use crate::study::blast::measures;
 use crate::study::provenance::Provenance;
 use crate::study::sweep::{
-    Claim, Planned, Stored, drive_store, first_table, missing_note, print_summary,
+    Claim, Planned, Stored, drive_store, first_table, missing_note, print_summary, report_complete,
 };
 use sphmood_reference::radial::{RadialProblem, RadialSolution};
 use std::fmt::Write as _;
@@ -656,11 +656,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
         })
         .collect();
     print_summary(&first_table(&m), &claims);
-    if !missing.is_empty() {
-        eprintln!(
-            "report incomplete: {} case(s) missing (exit 1)",
-            missing.len()
-        );
+    if !report_complete(&missing) {
         return Ok(false);
     }
     Ok(true)

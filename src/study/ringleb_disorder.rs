@@ -17,7 +17,7 @@ use crate::study::convergence::{
     out_flag, residual_text, resolutions_flag, series_order, set_flags,
 };
 use crate::study::provenance::Provenance;
-use crate::study::sweep::missing_note;
+use crate::study::sweep::{missing_note, report_complete};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -258,11 +258,7 @@ pub fn run(args: &Args, study: &StudyFile) -> Result<bool, String> {
     let note = missing_note("ringleb", &missing);
     write_outputs(&out, &results, args, &note)?;
     eprintln!("wrote {}", out.join("report.md").display());
-    if !missing.is_empty() {
-        eprintln!(
-            "report incomplete: {} case(s) missing (exit 1)",
-            missing.len()
-        );
+    if !report_complete(&missing) {
         return Ok(false);
     }
     if c.gate {

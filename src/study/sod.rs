@@ -12,7 +12,7 @@ use crate::study::analysis::{fmt_opt, lsq_order};
 use crate::study::exact::Riemann;
 use crate::study::provenance::Provenance;
 use crate::study::sweep::{
-    Claim, Planned, Stored, drive_store, first_table, missing_note, print_summary,
+    Claim, Planned, Stored, drive_store, first_table, missing_note, print_summary, report_complete,
 };
 use std::fmt::Write as _;
 use std::path::Path;
@@ -173,11 +173,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
     std::fs::write(out.join("report.md"), &md).map_err(|e| e.to_string())?;
     eprintln!("wrote {}", out.join("report.md").display());
     print_summary(&first_table(&md), &claims);
-    if !missing.is_empty() {
-        eprintln!(
-            "report incomplete: {} case(s) missing (exit 1)",
-            missing.len()
-        );
+    if !report_complete(&missing) {
         return Ok(false);
     }
     Ok(true)

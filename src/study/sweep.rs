@@ -606,6 +606,28 @@ pub fn missing_note(study: &str, missing: &[String]) -> String {
     m
 }
 
+/// Whether a report holds every planned case. If not, names the count on
+/// standard error (and the ids, when there are at most ten) and returns
+/// `false`: the study then exits 1 (docs/studies.md, exit codes).
+pub fn report_complete(missing: &[String]) -> bool {
+    if missing.is_empty() {
+        return true;
+    }
+    if missing.len() <= 10 {
+        eprintln!(
+            "report incomplete: {} case(s) missing: {} (exit 1)",
+            missing.len(),
+            missing.join(", ")
+        );
+    } else {
+        eprintln!(
+            "report incomplete: {} case(s) missing (exit 1)",
+            missing.len()
+        );
+    }
+    false
+}
+
 /// A claim of a study, checked on its results.
 #[derive(Clone, Debug)]
 pub struct Claim {

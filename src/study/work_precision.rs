@@ -17,7 +17,7 @@ use crate::study::provenance::Provenance;
 use crate::study::run::RunOptions;
 use crate::study::store::{Lookup, fingerprint};
 use crate::study::sweep::{
-    Planned, Reported, Work, drive, first_table, missing_note, print_summary,
+    Planned, Reported, Work, drive, first_table, missing_note, print_summary, report_complete,
 };
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -492,11 +492,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
     std::fs::write(out.join("report.md"), &m).map_err(|e| e.to_string())?;
     eprintln!("wrote {}", out.join("report.md").display());
     print_summary(&first_table(&m), &[]);
-    if !missing.is_empty() {
-        eprintln!(
-            "report incomplete: {} case(s) missing (exit 1)",
-            missing.len()
-        );
+    if !report_complete(&missing) {
         return Ok(false);
     }
     Ok(true)
