@@ -746,7 +746,7 @@ enum Config {
 impl Config {
     fn label(&self, cli: &Args) -> String {
         match *self {
-            Config::Sod(d) => format!("sod 640|80, degree {d}"),
+            Config::Sod(d) => format!("sod 640 + 80, degree {d}"),
             Config::Lattice(n, m, d) => format!("lattice {n}², {}, degree {d}", motion_name(m)),
             Config::Blast => format!("blast BWP1, {} generators", cli.blast_generators),
         }
@@ -761,7 +761,7 @@ impl Config {
                 measure(
                     CaseSetup {
                         kind: Kind::Sod,
-                        case: "sod 640|80".into(),
+                        case: "sod 640 + 80".into(),
                         scene,
                         particles,
                         warmup: 0,

@@ -694,7 +694,7 @@ fn report(
     }
     let _ = writeln!(
         m,
-        "| problem | particles | scheme | N | L1(ρ) | L1(|v|) | L1(p) | symmetry ρ | spread of |v| | steps | wall s | MOOD passes mean / max | share at degree 0/1/2/3 |"
+        "| problem | particles | scheme | N | L1(ρ) | L1(\\|v\\|) | L1(p) | symmetry ρ | spread of \\|v\\| | steps | wall s | MOOD passes mean / max | share at degree 0/1/2/3 |"
     );
     let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for c in cases {

@@ -461,14 +461,14 @@ fn markdown(r: &Results, args: &Args) -> String {
     let _ = writeln!(m, "\n## Cost of each run\n");
     let _ = writeln!(
         m,
-        "| scheme | amplitude | seed | N | L2 entropy | steps | wall s | final residual | stencils widened (max) | capped (max) | share at degree 0 |"
+        "| scheme | amplitude | seed | N | L2 entropy | steps | wall s | final residual | stencils widened (max) | capped (max) | share at degree 0 | failure |"
     );
-    let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|---|---|---|");
     for row in &r.rows {
         let s = &row.case.summary;
         let _ = writeln!(
             m,
-            "| {} | {} | {} | {} | {} | {} | {:.2} | {} | {} | {} | {:.4} |{}",
+            "| {} | {} | {} | {} | {} | {} | {:.2} | {} | {} | {} | {:.4} | {} |",
             NAMES[row.degree],
             row.amplitude,
             row.seed,
@@ -482,7 +482,7 @@ fn markdown(r: &Results, args: &Args) -> String {
             s.mood.degree_share()[0],
             s.failure
                 .as_ref()
-                .map(|f| format!(" FAILED: {f}"))
+                .map(|f| format!("FAILED: {f}"))
                 .unwrap_or_default()
         );
     }

@@ -547,15 +547,15 @@ fn markdown(r: &Results, gate: bool) -> String {
         let _ = writeln!(m, "\n### Errors\n");
         let _ = writeln!(
             m,
-            "| scheme | n | N | L1(ρ) | L2(ρ) | order L2(ρ) | L2 entropy | steps | wall s | MOOD passes mean / max | share at degree 0/1/2/3 |"
+            "| scheme | n | N | L1(ρ) | L2(ρ) | order L2(ρ) | L2 entropy | steps | wall s | MOOD passes mean / max | share at degree 0/1/2/3 | failure |"
         );
-        let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|---|---|---|");
         for row in r.rows.iter().filter(|x| &x.kind == kind) {
             let s = &row.case.summary;
             let sh = s.mood.degree_share();
             let _ = writeln!(
                 m,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} / {} | {:.3} / {:.3} / {:.3} / {:.3} |{}",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} / {} | {:.3} / {:.3} / {:.3} / {:.3} | {} |",
                 scheme_name(row.degree, row.mood),
                 row.n_axis,
                 row.n,
@@ -573,7 +573,7 @@ fn markdown(r: &Results, gate: bool) -> String {
                 sh[3],
                 s.failure
                     .as_ref()
-                    .map(|f| format!(" FAILED: {f}"))
+                    .map(|f| format!("FAILED: {f}"))
                     .unwrap_or_default()
             );
         }
