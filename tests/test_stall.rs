@@ -130,3 +130,63 @@ fn robust_preset_finishes_the_moving_frame_shock() {
         );
     }
 }
+
+/// A steady march that moves away from its steady state stops on the
+/// divergence guard (`time.steady.diverge`), with the reason, instead of
+/// running to the time cap: cubic MOOD on disordered Ringleb particles (32²,
+/// amplitude 0.25 of the spacing, seed 1), whose residual passes 100× its
+/// first value within a few dozen steps. The same run on the lattice, and
+/// the disordered linear run, converge with the guard on.
+#[test]
+fn diverging_steady_run_stops_on_the_guard() {
+    let disordered = |d: usize| {
+        vec![
+            "particles.layout=perturbed".to_string(),
+            "particles.amplitude=0.25".into(),
+            "particles.seed=1".into(),
+            "time.steady.diverge=100".into(),
+            format!("scheme.degree={d}"),
+        ]
+    };
+    let (code, s, err) = run("ringleb", "diverge-d3", &disordered(3));
+    assert_eq!(code, 1, "{err}");
+    let f = s["failure"].as_str().expect("a named failure");
+    assert!(f.contains("steady state diverging"), "{f}");
+    assert!(f.contains("time.steady.diverge"), "{f}");
+    assert!(s["steps"].as_u64().unwrap() < 200, "{s}");
+
+    let (code, s, err) = run("ringleb", "diverge-d1", &disordered(1));
+    assert_eq!(code, 0, "{err}");
+    assert!(s["failure"].is_null(), "{s}");
+    assert_eq!(s["steady"]["converged"], true, "{s}");
+
+    let lattice = [
+        "time.steady.diverge=100".to_string(),
+        "scheme.degree=3".into(),
+    ];
+    let (code, s, err) = run("ringleb", "diverge-lattice", &lattice);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(s["steady"]["converged"], true, "{s}");
+}
+
+/// `time.steady.diverge` must be 0 (off) or a factor above 1; anything else
+/// is refused with the field's name and range.
+#[test]
+fn diverge_factor_out_of_range_is_refused() {
+    for bad in ["0.5", "-1", "1"] {
+        let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("stall-diverge-bad");
+        let o = Command::new(env!("CARGO_BIN_EXE_study"))
+            .args(["run", "ringleb", "--out"])
+            .arg(&dir)
+            .args(["--set", &format!("time.steady.diverge={bad}")])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .expect("spawn study");
+        assert_eq!(o.status.code(), Some(2), "{bad}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains("time.steady.diverge") && err.contains("> 1"),
+            "{bad}: {err}"
+        );
+    }
+}

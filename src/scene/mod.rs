@@ -624,6 +624,12 @@ impl Scene {
                     s.floor_ulps
                 ));
             }
+            if !(s.diverge == 0.0 || (s.diverge.is_finite() && s.diverge > 1.0)) {
+                return Err(format!(
+                    "field `time.steady.diverge`: must be 0 (off) or a finite factor > 1, got {}",
+                    s.diverge
+                ));
+            }
         }
         self.scheme
             .validate()

@@ -163,6 +163,14 @@ pub struct Steady {
     /// omitted from the stored scene when 0.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub floor_ulps: f64,
+    /// Divergence guard: the run stops with a failure when, after `min_steps`,
+    /// the residual exceeds `diverge` times the first step's residual — a
+    /// march that moves away from a steady state instead of toward it (cubic
+    /// Ringleb on disordered particles) then ends in seconds with a named
+    /// reason instead of crawling to the time cap. Default 0 (off); omitted
+    /// from the stored scene when 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub diverge: f64,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -781,6 +789,13 @@ pub fn integrate_with<const D: usize, S: Scheme<D>>(
                 rule.tol
             };
             if st.summary.steps as usize >= rule.min_steps {
+                if rule.diverge > 0.0 && res > rule.diverge * s.initial_residual {
+                    st.summary.failure = Some(format!(
+                        "step {step}, end of step, t = {t:.6e}, dt = {dt:.3e}: steady state diverging: the residual {res:.3e} exceeds time.steady.diverge = {:e} times the first step's {:.3e}",
+                        rule.diverge, s.initial_residual
+                    ));
+                    break;
+                }
                 if res < threshold {
                     s.converged = true;
                 } else if dt == dt_cfl && res * dt < rule.floor_ulps * f64::EPSILON {

@@ -22,6 +22,16 @@ use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// The divergence guard of the disordered runs (`time.steady.diverge`): a run
+/// whose entropy residual exceeds this factor times its first step's stops with
+/// a failure. Cubic MOOD on disordered particles moves away from the steady
+/// state (32², amplitude 0.25: the residual passes 100× its first value at
+/// step 18 and, unguarded, was still rising at the time cap t = 100 after
+/// 9 182 steps); the lattice runs of degrees 1–3 and the disordered ones of
+/// degrees 1–2 (32², amplitude 0.25, seed 1) finish unchanged with it. Not
+/// applied to the lattice cases, which keep the lattice study's ids.
+pub const DIVERGE: f64 = 100.0;
+
 /// One case: `amplitude = 0` is the lattice.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Row {
@@ -167,6 +177,7 @@ pub fn run(args: &Args, study: &StudyFile) -> Result<bool, String> {
                     sets.push("particles.layout=perturbed".into());
                     sets.push(format!("particles.amplitude={a}"));
                     sets.push(format!("particles.seed={seed}"));
+                    sets.push(format!("time.steady.diverge={DIVERGE:e}"));
                     format!("ringleb-d{d}-n{n}-a{a}-s{seed}")
                 } else {
                     format!("ringleb-d{d}-n{n}")
