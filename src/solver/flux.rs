@@ -6,8 +6,32 @@
 //! neighbours or time stepping, so other approximate or exact Riemann fluxes can
 //! be added as further implementations.
 
-use crate::solver::physics::{Cons, IdealGas, Vect};
+use crate::solver::physics::{Cons, IdealGas, Prim, Vect};
 use serde::{Deserialize, Serialize};
+
+/// One side of a face: the conservative state `U`, its primitive state and
+/// its sound speed `c = sqrt(γ max(p, 0)/ρ)`, the values every flux here
+/// derives from `U` (so a particle's unreconstructed state is converted once
+/// per stage instead of once per pair).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FaceState<const D: usize> {
+    /// Conservative state `U`.
+    pub u: Cons<D>,
+    /// `(ρ, u, p)` of `U` ([`IdealGas::to_prim`]).
+    pub prim: Prim<D>,
+    /// Sound speed of `prim`, the pressure clipped at zero.
+    pub c: f64,
+}
+
+impl<const D: usize> FaceState<D> {
+    /// The face state of `u`.
+    #[inline(always)]
+    pub fn new(gas: &IdealGas, u: Cons<D>) -> Self {
+        let prim = gas.to_prim(&u);
+        let c = gas.sound_speed(prim.rho, prim.p.max(0.0));
+        Self { u, prim, c }
+    }
+}
 
 /// A numerical flux `G(U_L, U_R; w, n)` consistent with `H(U, w)·n`.
 pub trait NumericalFlux {
@@ -41,15 +65,30 @@ impl NumericalFlux for Rusanov {
         w: &Vect<D>,
         n: &Vect<D>,
     ) -> Cons<D> {
-        let pl = gas.to_prim(left);
-        let pr = gas.to_prim(right);
-        let fl = gas.flux_moving_prim(left, &pl, w, n);
-        let fr = gas.flux_moving_prim(right, &pr, w, n);
+        let (l, r) = (FaceState::new(gas, *left), FaceState::new(gas, *right));
+        Rusanov::of_states(gas, &l, &r, w, n)
+    }
+}
+
+impl Rusanov {
+    /// [`Rusanov`]'s flux from the face states of `U_L` and `U_R` (the same
+    /// operations on the same values as [`NumericalFlux::flux`]).
+    #[inline(always)]
+    pub fn of_states<const D: usize>(
+        gas: &IdealGas,
+        left: &FaceState<D>,
+        right: &FaceState<D>,
+        w: &Vect<D>,
+        n: &Vect<D>,
+    ) -> Cons<D> {
+        let (pl, pr) = (&left.prim, &right.prim);
+        let fl = gas.flux_moving_prim(&left.u, pl, w, n);
+        let fr = gas.flux_moving_prim(&right.u, pr, w, n);
         let wn = w.dot(n);
-        let sl = (pl.vel.dot(n) - wn).abs() + gas.sound_speed(pl.rho, pl.p.max(0.0));
-        let sr = (pr.vel.dot(n) - wn).abs() + gas.sound_speed(pr.rho, pr.p.max(0.0));
+        let sl = (pl.vel.dot(n) - wn).abs() + left.c;
+        let sr = (pr.vel.dot(n) - wn).abs() + right.c;
         let s = sl.max(sr);
-        (fl + fr) * 0.5 - (*right - *left) * (0.5 * s)
+        (fl + fr) * 0.5 - (right.u - left.u) * (0.5 * s)
     }
 }
 
@@ -60,6 +99,24 @@ pub enum FluxKind {
     /// [`Rusanov`].
     #[default]
     Rusanov,
+}
+
+impl FluxKind {
+    /// The flux from face states (see [`FaceState`]), the same value as
+    /// [`NumericalFlux::flux`] of their conservative states.
+    #[inline(always)]
+    pub fn of_states<const D: usize>(
+        &self,
+        gas: &IdealGas,
+        left: &FaceState<D>,
+        right: &FaceState<D>,
+        w: &Vect<D>,
+        n: &Vect<D>,
+    ) -> Cons<D> {
+        match self {
+            FluxKind::Rusanov => Rusanov::of_states(gas, left, right, w, n),
+        }
+    }
 }
 
 impl NumericalFlux for FluxKind {
@@ -81,7 +138,6 @@ impl NumericalFlux for FluxKind {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solver::physics::Prim;
 
     fn state(rho: f64, u: f64, v: f64, p: f64) -> Cons<2> {
         IdealGas::default().to_cons(&Prim {
@@ -106,5 +162,10 @@ mod tests {
         let f1 = Rusanov.flux(&g, &a, &b, &w, &n);
         let f2 = Rusanov.flux(&g, &b, &a, &w, &(-n));
         assert!((f1 + f2).max_abs() < 1e-15);
+        // From face states: the same bits.
+        let (fa, fb) = (FaceState::new(&g, a), FaceState::new(&g, b));
+        let f3 = FluxKind::Rusanov.of_states(&g, &fa, &fb, &w, &n);
+        assert_eq!(f3, f1);
+        assert_eq!(fa.c, g.sound_speed(fa.prim.rho, fa.prim.p));
     }
 }

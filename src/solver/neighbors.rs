@@ -172,6 +172,10 @@ pub struct PairList {
     pub start: Vec<usize>,
     /// Pair indices per particle, increasing.
     pub of: Vec<usize>,
+    /// Per particle `p`, how many of its pairs have `p` as their `j`: with
+    /// the pairs sorted by `(i, j)` they come first in `of(p)` (their `i` is
+    /// below `p`), the pairs with `p` as their `i` after them.
+    pub lower: Vec<usize>,
 }
 
 impl PairList {
@@ -234,17 +238,26 @@ impl PairList {
         (list, grid)
     }
 
-    /// CSR incidence from a pair list.
+    /// CSR incidence from a pair list sorted by `(i, j)` with `i < j < n`
+    /// (as [`PairList::build`] and [`Verlet::pairs`] make it).
     pub fn from_pairs(pairs: Vec<Pair>, n: usize) -> Self {
+        debug_assert!(pairs.iter().all(|p| p.i < p.j && p.j < n));
+        debug_assert!(
+            pairs
+                .windows(2)
+                .all(|w| (w[0].i, w[0].j) < (w[1].i, w[1].j))
+        );
         let mut start = vec![0usize; n + 1];
+        let mut lower = vec![0usize; n];
         for p in &pairs {
             start[p.i + 1] += 1;
             start[p.j + 1] += 1;
+            lower[p.j] += 1;
         }
         for k in 0..n {
             start[k + 1] += start[k];
         }
-        let mut fill = start.clone();
+        let mut fill = start[..n].to_vec();
         let mut of = vec![0usize; start[n]];
         for (k, p) in pairs.iter().enumerate() {
             of[fill[p.i]] = k;
@@ -252,12 +265,33 @@ impl PairList {
             of[fill[p.j]] = k;
             fill[p.j] += 1;
         }
-        Self { pairs, start, of }
+        Self {
+            pairs,
+            start,
+            of,
+            lower,
+        }
     }
 
     /// The pair indices of particle `p`.
     pub fn of(&self, p: usize) -> &[usize] {
         &self.of[self.start[p]..self.start[p + 1]]
+    }
+
+    /// Calls `f(k, j, sign)` for every pair `k` of particle `p` in the order of
+    /// [`PairList::of`], with `(j, sign)` = [`PairList::other`]`(k, p)`: first
+    /// the pairs with `p` as their `j` (sign −1), then those with `p` as their
+    /// `i` (sign +1), each run without a branch on the side.
+    #[inline(always)]
+    pub fn for_each_of(&self, p: usize, mut f: impl FnMut(usize, usize, f64)) {
+        let of = &self.of[self.start[p]..self.start[p + 1]];
+        let (lo, hi) = of.split_at(self.lower[p].min(of.len()));
+        for &k in lo {
+            f(k, self.pairs[k].i, -1.0);
+        }
+        for &k in hi {
+            f(k, self.pairs[k].j, 1.0);
+        }
     }
 
     /// The other end of pair `k` seen from particle `p`, and the sign `+1` if `p`
@@ -590,6 +624,18 @@ mod tests {
                 let pr = list.pairs[k];
                 assert!(pr.i == p || pr.j == p);
             }
+            // `for_each_of` visits `of(p)` in order with `other`'s values.
+            let mut seen = Vec::new();
+            list.for_each_of(p, |k, j, sg| seen.push((k, j, sg)));
+            let want: Vec<(usize, usize, f64)> = list
+                .of(p)
+                .iter()
+                .map(|&k| {
+                    let (j, sg) = list.other(k, p);
+                    (k, j, sg)
+                })
+                .collect();
+            assert_eq!(seen, want, "particle {p}");
         }
     }
 }

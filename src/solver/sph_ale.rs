@@ -19,8 +19,9 @@
 
 use crate::solver::checkpoint::{self, Record};
 use crate::solver::divergence;
+use crate::solver::divergence::Divergence;
 use crate::solver::exec;
-use crate::solver::flux::NumericalFlux;
+use crate::solver::flux::{FaceState, FluxKind};
 use crate::solver::kernel::{CubicSpline, Kernel};
 use crate::solver::mls::{self, MlsOperator, MlsSettings};
 use crate::solver::neighbors::{Pair, PairList, Verlet};
@@ -75,7 +76,29 @@ pub struct Geometry<const D: usize> {
     /// a particle are recomputed ([`SphAle::start_stage`]); within a step the
     /// positions do not change.
     pub mono_pos: Vec<Vect<D>>,
+    /// The particles whose coefficients of each degree a flux pass over all
+    /// pairs at the degrees `cap` needs, and which degrees any needs
+    /// (filled by the first such pass, [`SphAle::compute_fluxes`]).
+    need_cap: Option<NeedMarks>,
+    /// Moving particles with `d_max ≥ 1`: the positions the stencils were
+    /// fitted at (for [`FitReuse`]); empty otherwise.
+    fit_pos: Vec<Vect<D>>,
 }
+
+/// The stencils and MLS operators of the previous stage of the current
+/// step (moving particles), for the particles whose fit would be the same.
+#[derive(Clone, Debug)]
+struct FitReuse<const D: usize> {
+    pos: Vec<Vect<D>>,
+    h: Vec<f64>,
+    st_start: Vec<usize>,
+    stencil: Vec<usize>,
+    ops: Vec<Vec<Option<MlsOperator<D>>>>,
+    cap: Vec<usize>,
+}
+
+/// Per degree, the particles a flux pass needs coefficients of, and whether any.
+type NeedMarks = (Vec<Vec<bool>>, [bool; mls::MAX_DEGREE + 1]);
 
 /// The midpoint monomials of pair `pk` at positions `pos` into `out`
 /// (`2 (M − 1)` values, [`Geometry::mono`]): exactly what
@@ -131,6 +154,8 @@ pub struct SphAle<const D: usize> {
     /// Positions and volumes the cached geometry was built from (for a checkpoint).
     cache_source: Option<(Vec<Vect<D>>, Vec<f64>)>,
     verlet: Option<Verlet>,
+    /// Fits of the previous stage of this step (moving particles).
+    reuse: Option<FitReuse<D>>,
     /// Work done so far.
     pub work: Work,
     /// Wall time per phase so far.
@@ -151,6 +176,9 @@ pub struct StageStart<const D: usize> {
     pub dvol: Vec<f64>,
     /// `H_i·g_i` (independent of the degrees).
     pub hg: Vec<Cons<D>>,
+    /// The face state of each particle's unreconstructed variables (a face
+    /// of degree 0, or of a particle without coefficients of the face's degree).
+    pub face: Vec<FaceState<D>>,
     /// Per degree k ≥ 1, the MLS coefficients `c_k` of each particle (stride `basis_len`),
     /// computed lazily.
     coef: Vec<Vec<Cons<D>>>,
@@ -174,6 +202,7 @@ impl<const D: usize> SphAle<D> {
             cached: None,
             cache_source: None,
             verlet: None,
+            reuse: None,
             work: Work::default(),
             phases: Phases::default(),
         })
@@ -248,10 +277,7 @@ impl<const D: usize> SphAle<D> {
         }
         let g: Vec<Vect<D>> = exec::map(n, |i| {
             let mut s = Vect::<D>::zeros();
-            for &kk in pairs.of(i) {
-                let (_, sg) = pairs.other(kk, i);
-                s += nn[kk] * (sg * a[kk]);
-            }
+            pairs.for_each_of(i, |kk, _, sg| s += nn[kk] * (sg * a[kk]));
             s
         });
         // MLS stencils: the particle itself and its neighbours within R·h_i
@@ -283,10 +309,9 @@ impl<const D: usize> SphAle<D> {
                 if p.fixed[i] || radius > 1.0 {
                     verlet.for_each_within(&p.pos, i, limit, |j, d2| cand.push((d2, j)));
                 } else {
-                    for &kk in pairs.of(i) {
-                        let (j, _) = pairs.other(kk, i);
+                    pairs.for_each_of(i, |_, j, _| {
                         cand.push(((p.pos[j] - p.pos[i]).norm_squared(), j));
-                    }
+                    });
                 }
                 let base = v.len();
                 let mut rr = radius * h[i] * (1.0 + 1e-9);
@@ -321,12 +346,30 @@ impl<const D: usize> SphAle<D> {
         let settings = self.mls;
         let derivs = self.params.mls_derivatives;
         // At d_max = 0 there is nothing to fit (no allocation per particle).
+        // Moving particles: a particle whose smoothing length and stencil
+        // (members and their positions, bitwise) are those of the previous
+        // stage of this step has the same fit; it takes that stage's operators
+        // (`None` below) instead of fitting again.
+        let prev = self.reuse.take().filter(|r| r.h.len() == n);
+        let unchanged = |i: usize| {
+            let Some(r) = &prev else {
+                return false;
+            };
+            let st = stencil_of(i);
+            let bits = |a: &Vect<D>, b: &Vect<D>| (0..D).all(|c| a[c].to_bits() == b[c].to_bits());
+            r.h[i].to_bits() == h[i].to_bits()
+                && &r.stencil[r.st_start[i]..r.st_start[i + 1]] == st
+                && st.iter().all(|&j| bits(&r.pos[j], &p.pos[j]))
+        };
         let fits = if dmax == 0 {
-            vec![(Vec::new(), 0, 0); n]
+            vec![Some((Vec::new(), 0, 0)); n]
         } else {
             exec::flat_map(n, |i, offs: &mut Vec<Vect<D>>, _: &mut Vec<()>| {
                 if dmax == 0 {
-                    return (Vec::new(), 0, 0);
+                    return Some((Vec::new(), 0, 0));
+                }
+                if unchanged(i) {
+                    return None;
                 }
                 let mut ops = vec![None; dmax + 1];
                 offs.clear();
@@ -345,14 +388,20 @@ impl<const D: usize> SphAle<D> {
                     }
                     Err(_) => 0,
                 };
-                (ops, achieved, offs.len() as u64)
+                Some((ops, achieved, offs.len() as u64))
             })
             .2
         };
         let mut ops = Vec::with_capacity(n);
         let mut cap = Vec::with_capacity(n);
         let mut capped = 0;
-        for (i, (o, c, cost)) in fits.into_iter().enumerate() {
+        let mut prev = prev;
+        for (i, fit) in fits.into_iter().enumerate() {
+            let (o, c, cost) = match (fit, prev.as_mut()) {
+                (Some(f), _) => f,
+                (None, Some(r)) => (std::mem::take(&mut r.ops[i]), r.cap[i], 0),
+                (None, None) => unreachable!("a reused fit has a previous stage"),
+            };
             ops.push(o);
             cap.push(c);
             self.work.stencil_evaluations += cost;
@@ -385,6 +434,11 @@ impl<const D: usize> SphAle<D> {
         } else {
             p.pos.clone()
         };
+        let fit_pos = if self.motion == Motion::Lagrangian && dmax > 0 {
+            p.pos.clone()
+        } else {
+            Vec::new()
+        };
         Geometry {
             pairs,
             a,
@@ -402,6 +456,8 @@ impl<const D: usize> SphAle<D> {
             extended,
             mono,
             mono_pos,
+            need_cap: None,
+            fit_pos,
         }
     }
 
@@ -450,11 +506,10 @@ impl<const D: usize> SphAle<D> {
                     let w0 = CubicSpline.value(0.0, geom.h[i], D);
                     let mut num = vel[i] * (p.vol[i] * w0);
                     let mut den = p.vol[i] * w0;
-                    for &k in geom.pairs.of(i) {
-                        let (j, _) = geom.pairs.other(k, i);
+                    geom.pairs.for_each_of(i, |k, j, _| {
                         num += vel[j] * (p.vol[j] * geom.w[k]);
                         den += p.vol[j] * geom.w[k];
-                    }
+                    });
                     num / den
                 })
             }
@@ -466,15 +521,16 @@ impl<const D: usize> SphAle<D> {
                     return 0.0;
                 }
                 let mut s = 0.0;
-                for &k in geom.pairs.of(i) {
-                    let (j, sg) = geom.pairs.other(k, i);
+                geom.pairs.for_each_of(i, |k, j, sg| {
                     let wij = (w[i] + w[j]) * 0.5;
                     s += geom.a[k] * sg * (wij - w[i]).dot(&geom.n[k]);
-                }
+                });
                 s
             }),
         };
         let hg: Vec<Cons<D>> = exec::map(n, |i| gas.flux_moving(&u[i], &w[i], &geom.g[i]));
+        let recon = self.params.reconstruct;
+        let face = exec::map(n, |i| FaceState::new(&gas, to_cons(&gas, recon, &x[i])));
         let dmax = self.params.degree;
         self.phases.rates += clock.lap();
         StageStart {
@@ -484,6 +540,7 @@ impl<const D: usize> SphAle<D> {
             w,
             dvol,
             hg,
+            face,
             coef: (0..=dmax).map(|_| Vec::new()).collect(),
             have: (0..=dmax).map(|_| vec![false; n]).collect(),
         }
@@ -524,7 +581,24 @@ impl<const D: usize> SphAle<D> {
     pub fn end_stage(&mut self, s: StageStart<D>) {
         if self.motion == Motion::Eulerian {
             self.cached = Some(s.geom);
+        } else if !s.geom.fit_pos.is_empty() {
+            let g = s.geom;
+            self.reuse = Some(FitReuse {
+                pos: g.fit_pos,
+                h: g.h,
+                st_start: g.st_start,
+                stencil: g.stencil,
+                ops: g.ops,
+                cap: g.cap,
+            });
         }
+    }
+
+    /// Starts a time step: the fits of the previous step are not reused (so
+    /// that a run continued from a checkpoint, which starts a step without
+    /// them, does the same work as the uninterrupted run).
+    pub fn start_step(&mut self) {
+        self.reuse = None;
     }
 
     /// Writes the Verlet candidate lists of moving particles and the geometry
@@ -689,30 +763,6 @@ impl<const D: usize> SphAle<D> {
         self.phases.flux += clock.lap();
     }
 
-    /// Reconstructed variables of particle `i` at offset `δ` with degree `k`
-    /// (eq. 10 extended to the cubic term: `X_i + Σ_{k≥1} c_k p_k(δ/h_i)`).
-    #[inline(always)]
-    fn reconstruct(s: &StageStart<D>, i: usize, k: usize, delta: &Vect<D>) -> Cons<D> {
-        if k == 0 || !s.have[k][i] {
-            return s.x[i];
-        }
-        let m = mls::basis_len(D, k);
-        let mut t = [0.0; mls::MAX_BASIS_LEN];
-        mls::basis_values::<D>(&(delta / s.geom.h[i]), m, &mut t);
-        taylor_sum(s.x[i], &s.coef[k][i * m + 1..(i + 1) * m], &t[1..m])
-    }
-
-    /// [`Self::reconstruct`] with the monomials `t[k − 1] = p_k(δ/h_i)`,
-    /// `k = 1..M`, given (the cached [`Geometry::mono`] of fixed particles).
-    #[inline(always)]
-    fn reconstruct_with(s: &StageStart<D>, i: usize, k: usize, t: &[f64]) -> Cons<D> {
-        if k == 0 || !s.have[k][i] {
-            return s.x[i];
-        }
-        let m = mls::basis_len(D, k);
-        taylor_sum(s.x[i], &s.coef[k][i * m + 1..(i + 1) * m], &t[..m - 1])
-    }
-
     /// Computes the fluxes of the listed pairs (`None`: all pairs) with face degree
     /// `min(PPD_i, PPD_j)`.
     pub fn compute_fluxes(
@@ -730,21 +780,30 @@ impl<const D: usize> SphAle<D> {
         // (the fits of one degree do not depend on those of another).
         let dmax = self.params.degree;
         if dmax > 0 {
-            let mut need = vec![vec![false; n]; dmax + 1];
-            let mut any = [false; mls::MAX_DEGREE + 1];
-            let mut mark = |pk: usize| {
-                let pr = s.geom.pairs.pairs[pk];
-                let k = ppd[pr.i].min(ppd[pr.j]);
-                if k > 0 {
-                    need[k][pr.i] = true;
-                    need[k][pr.j] = true;
-                    any[k] = true;
+            // A pass over all pairs at the initial degrees (the first pass of
+            // every stage) marks the same particles as long as the geometry
+            // stays: fixed particles mark once.
+            let at_cap = pairs.is_none() && ppd == &s.geom.cap[..];
+            let cached = if at_cap { s.geom.need_cap.take() } else { None };
+            let (need, any) = cached.unwrap_or_else(|| {
+                let mut need = vec![vec![false; n]; dmax + 1];
+                let mut any = [false; mls::MAX_DEGREE + 1];
+                let all = &s.geom.pairs.pairs;
+                let mut mark = |pk: usize| {
+                    let pr = all[pk];
+                    let k = ppd[pr.i].min(ppd[pr.j]);
+                    if k > 0 {
+                        need[k][pr.i] = true;
+                        need[k][pr.j] = true;
+                        any[k] = true;
+                    }
+                };
+                match pairs {
+                    Some(list) => list.iter().for_each(|&pk| mark(pk)),
+                    None => (0..npairs).for_each(&mut mark),
                 }
-            };
-            match pairs {
-                Some(list) => list.iter().for_each(|&pk| mark(pk)),
-                None => (0..npairs).for_each(&mut mark),
-            }
+                (need, any)
+            });
             for k in 1..=dmax {
                 if any[k] {
                     self.phases.flux += clock.lap();
@@ -752,47 +811,41 @@ impl<const D: usize> SphAle<D> {
                     clock = Lap::start();
                 }
             }
+            if at_cap {
+                s.geom.need_cap = Some((need, any));
+            }
         }
-        let fk = self.params.flux;
-        let gas = self.gas;
-        let recon = self.params.reconstruct;
-        let div = self.params.divergence;
         let s_ref = &*s;
         let stride = if s_ref.geom.mono.is_empty() {
             0
         } else {
             2 * (mls::basis_len(D, self.params.degree) - 1)
         };
+        let pass = PairPass {
+            faces: Faces::new(s_ref, self.gas, self.params.reconstruct),
+            fk: self.params.flux,
+            div: self.params.divergence,
+            ppd,
+            w: &s_ref.w,
+            u: &s_ref.u,
+            pos: &p.pos,
+            h: &s_ref.geom.h,
+        };
+        let (all, normals, mono) = (&s_ref.geom.pairs.pairs, &s_ref.geom.n, &s_ref.geom.mono);
         let one = |pk: usize| {
-            let pr = s_ref.geom.pairs.pairs[pk];
-            let k = ppd[pr.i].min(ppd[pr.j]);
-            let (xl, xr) = if stride > 0 {
-                let t = &s_ref.geom.mono[pk * stride..(pk + 1) * stride];
-                let (tl, tr) = t.split_at(stride / 2);
-                (
-                    Self::reconstruct_with(s_ref, pr.i, k, tl),
-                    Self::reconstruct_with(s_ref, pr.j, k, tr),
-                )
-            } else if k == 0 {
-                (s_ref.x[pr.i], s_ref.x[pr.j])
-            } else {
-                let half = (p.pos[pr.j] - p.pos[pr.i]) * 0.5;
-                (
-                    Self::reconstruct(s_ref, pr.i, k, &half),
-                    Self::reconstruct(s_ref, pr.j, k, &(-half)),
-                )
-            };
-            let wij = (s_ref.w[pr.i] + s_ref.w[pr.j]) * 0.5;
-            let (ul, ur) = (to_cons(&gas, recon, &xl), to_cons(&gas, recon, &xr));
-            let g = fk.flux(&gas, &ul, &ur, &wij, &s_ref.geom.n[pk]);
-            // Pair quadrature (`scheme.divergence`; none by default).
-            let (ui, uj) = (&s_ref.u[pr.i], &s_ref.u[pr.j]);
-            match div.correction(&gas, k, &ul, &ur, ui, uj, &wij, &s_ref.geom.n[pk]) {
-                Some(c) => g + c,
-                None => g,
-            }
+            let t = (stride > 0).then(|| mono[pk * stride..(pk + 1) * stride].split_at(stride / 2));
+            pass.flux(all[pk], &normals[pk], t)
         };
         match pairs {
+            None if stride > 0 && !exec::parallel(npairs) => {
+                // Fixed particles on one thread: stream through the pairs,
+                // their normals and cached monomials in step.
+                let rows = all.iter().zip(normals).zip(mono.chunks_exact(stride));
+                for (f, ((pr, nk), t)) in flux.iter_mut().zip(rows) {
+                    *f = pass.flux(*pr, nk, Some(t.split_at(stride / 2)));
+                }
+                self.work.flux_evaluations += npairs as u64;
+            }
             None => {
                 exec::fill(flux, one);
                 self.work.flux_evaluations += npairs as u64;
@@ -812,10 +865,10 @@ impl<const D: usize> SphAle<D> {
     pub fn rates(&self, s: &StageStart<D>, particles: &[usize], flux: &[Cons<D>]) -> Vec<Cons<D>> {
         exec::map_slice(particles, |&i| {
             let mut acc = s.hg[i];
-            for &k in s.geom.pairs.of(i) {
-                let (_, sg) = s.geom.pairs.other(k, i);
-                acc -= flux[k] * (sg * s.geom.a[k]);
-            }
+            let a = &s.geom.a;
+            s.geom
+                .pairs
+                .for_each_of(i, |k, _, sg| acc -= flux[k] * (sg * a[k]));
             acc
         })
     }
@@ -844,6 +897,135 @@ impl<const D: usize> SphAle<D> {
                 .filter(fluid)
                 .map(dt)
                 .fold(f64::INFINITY, f64::min)
+        }
+    }
+}
+
+/// The stage's per-degree MLS coefficients and unreconstructed face states,
+/// looked up once per flux pass instead of once per pair end.
+struct Faces<'a, const D: usize> {
+    gas: IdealGas,
+    recon: ReconVars,
+    /// Reconstructed variables at the particles.
+    x: &'a [Cons<D>],
+    /// [`StageStart::face`].
+    face: &'a [FaceState<D>],
+    /// Basis length per degree.
+    m: [usize; mls::MAX_DEGREE + 1],
+    /// [`StageStart::coef`] per degree (empty where not computed).
+    coef: [&'a [Cons<D>]; mls::MAX_DEGREE + 1],
+    /// [`StageStart::have`] per degree.
+    have: [&'a [bool]; mls::MAX_DEGREE + 1],
+}
+
+impl<'a, const D: usize> Faces<'a, D> {
+    fn new(s: &'a StageStart<D>, gas: IdealGas, recon: ReconVars) -> Self {
+        let mut m = [0; mls::MAX_DEGREE + 1];
+        let mut coef: [&[Cons<D>]; mls::MAX_DEGREE + 1] = [&[]; mls::MAX_DEGREE + 1];
+        let mut have: [&[bool]; mls::MAX_DEGREE + 1] = [&[]; mls::MAX_DEGREE + 1];
+        for k in 1..s.coef.len().min(mls::MAX_DEGREE + 1) {
+            m[k] = mls::basis_len(D, k);
+            coef[k] = &s.coef[k];
+            have[k] = &s.have[k];
+        }
+        Self {
+            gas,
+            recon,
+            x: &s.x,
+            face: &s.face,
+            m,
+            coef,
+            have,
+        }
+    }
+
+    /// The face state of particle `i` with degree `k` and the monomials
+    /// `t[l − 1] = p_l(δ/h_i)`, `l = 1..M`, given (the cached [`Geometry::mono`]
+    /// of fixed particles): [`Faces::at`] without evaluating them. `None`
+    /// stands for the unreconstructed [`Faces::face`]`[i]`.
+    #[inline(always)]
+    fn with(&self, i: usize, k: usize, t: &[f64]) -> Option<FaceState<D>> {
+        if k == 0 || !self.have[k][i] {
+            return None;
+        }
+        let m = self.m[k];
+        let x = taylor_sum(
+            self.x[i],
+            &self.coef[k][i * m + 1..(i + 1) * m],
+            &t[..m - 1],
+        );
+        Some(FaceState::new(
+            &self.gas,
+            to_cons(&self.gas, self.recon, &x),
+        ))
+    }
+
+    /// The face state of particle `i` with degree `k` at offset `δ`: the
+    /// reconstructed variables `X_i + Σ_{l≥1} c_l p_l(δ/h_i)` (eq. 10 extended
+    /// to the cubic term), or `None` for `X_i` ([`Faces::face`]) at degree 0 and
+    /// without coefficients of degree `k`.
+    #[inline(always)]
+    fn at(&self, i: usize, k: usize, delta: &Vect<D>, h: f64) -> Option<FaceState<D>> {
+        if k == 0 || !self.have[k][i] {
+            return None;
+        }
+        let m = self.m[k];
+        let mut t = [0.0; mls::MAX_BASIS_LEN];
+        mls::basis_values::<D>(&(delta / h), m, &mut t);
+        let x = taylor_sum(self.x[i], &self.coef[k][i * m + 1..(i + 1) * m], &t[1..m]);
+        Some(FaceState::new(
+            &self.gas,
+            to_cons(&self.gas, self.recon, &x),
+        ))
+    }
+}
+
+/// What one pass of pair fluxes reads; [`PairPass::flux`] is the work per pair.
+struct PairPass<'a, const D: usize> {
+    faces: Faces<'a, D>,
+    fk: FluxKind,
+    div: Divergence,
+    /// Per-particle polynomial degrees.
+    ppd: &'a [usize],
+    /// Particle velocities `w_i`.
+    w: &'a [Vect<D>],
+    /// States per unit volume `U_i`.
+    u: &'a [Cons<D>],
+    /// Positions and smoothing lengths (the monomials of moving particles).
+    pos: &'a [Vect<D>],
+    h: &'a [f64],
+}
+
+impl<const D: usize> PairPass<'_, D> {
+    /// The flux `G_ij` of pair `pr` with normal `n_ij` at face degree
+    /// `k = min(PPD_i, PPD_j)` (eq. 8 with the states of eq. 10), given the
+    /// pair's cached midpoint monomials of both sides (fixed particles) or
+    /// evaluating them.
+    #[inline(always)]
+    fn flux(&self, pr: Pair, nk: &Vect<D>, mono: Option<(&[f64], &[f64])>) -> Cons<D> {
+        let f = &self.faces;
+        let k = self.ppd[pr.i].min(self.ppd[pr.j]);
+        let (l, r) = match mono {
+            Some((tl, tr)) => (f.with(pr.i, k, tl), f.with(pr.j, k, tr)),
+            None if k == 0 => (None, None),
+            None => {
+                let half = (self.pos[pr.j] - self.pos[pr.i]) * 0.5;
+                (
+                    f.at(pr.i, k, &half, self.h[pr.i]),
+                    f.at(pr.j, k, &(-half), self.h[pr.j]),
+                )
+            }
+        };
+        let l = l.as_ref().unwrap_or(&f.face[pr.i]);
+        let r = r.as_ref().unwrap_or(&f.face[pr.j]);
+        let wij = (self.w[pr.i] + self.w[pr.j]) * 0.5;
+        let gas = &f.gas;
+        let g = self.fk.of_states(gas, l, r, &wij, nk);
+        // Pair quadrature (`scheme.divergence`; none by default).
+        let (ui, uj) = (&self.u[pr.i], &self.u[pr.j]);
+        match self.div.correction(gas, k, &l.u, &r.u, ui, uj, &wij, nk) {
+            Some(c) => g + c,
+            None => g,
         }
     }
 }
@@ -1011,6 +1193,84 @@ mod tests {
         assert_eq!(s.geom.mono_pos, p.pos);
     }
 
+    /// Moving particles: a stage reuses the previous stage's fit of every
+    /// particle whose stencil and smoothing length did not change (bitwise),
+    /// refits the others, and ends up with the operators a fresh fit gives;
+    /// a new step fits everything again.
+    #[test]
+    fn unchanged_stencils_reuse_the_previous_stages_fits() {
+        let mut seed = 777u64;
+        let mut rnd = move || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let n = 10;
+        let mut p = Particles::<2> {
+            pos: Vec::new(),
+            vol: Vec::new(),
+            q: Vec::new(),
+            fixed: Vec::new(),
+        };
+        for i in 0..n {
+            for j in 0..n {
+                let x = Vect::<2>::new(
+                    (i as f64 + 0.5 + 0.3 * rnd()) / 10.0,
+                    (j as f64 + 0.5 + 0.3 * rnd()) / 10.0,
+                );
+                p.pos.push(x);
+                p.vol.push(0.01);
+                p.q.push(Cons {
+                    rho: 0.01,
+                    mom: Vect::<2>::zeros(),
+                    energy: 0.025,
+                });
+                p.fixed.push(false);
+            }
+        }
+        let params = SchemeParams {
+            degree: 2,
+            ..Default::default()
+        };
+        let new_op = || SphAle::<2>::new(IdealGas::default(), params.clone(), Motion::Lagrangian);
+        let words = |g: &Geometry<2>| -> Vec<Vec<Vec<f64>>> {
+            g.ops
+                .iter()
+                .map(|o| o.iter().flatten().map(|op| op.to_f64s()).collect())
+                .collect()
+        };
+        let mut op = new_op().unwrap();
+        let s = op.start_stage(&p);
+        let first = op.work.stencil_evaluations;
+        assert!(first > 0);
+        op.end_stage(s);
+        // Same positions: every fit reused.
+        let s = op.start_stage(&p);
+        assert_eq!(op.work.stencil_evaluations, first);
+        let reused = words(&s.geom);
+        op.end_stage(s);
+        // One particle moved by an ulp: the stencils holding it refit.
+        let k = 44;
+        p.pos[k][1] = f64::from_bits(p.pos[k][1].to_bits() + 1);
+        let s = op.start_stage(&p);
+        let refit = op.work.stencil_evaluations - first;
+        let holders: u64 = (0..p.len())
+            .filter(|&i| s.geom.stencil(i).contains(&k))
+            .map(|i| s.geom.stencil(i).len() as u64)
+            .sum();
+        assert_eq!(refit, holders);
+        let mut fresh = new_op().unwrap();
+        let f = fresh.start_stage(&p);
+        assert_eq!(words(&s.geom), words(&f.geom));
+        assert_eq!(s.geom.cap, f.geom.cap);
+        assert_ne!(words(&s.geom), reused);
+        op.end_stage(s);
+        // A new step fits everything.
+        op.start_step();
+        let before = op.work.stencil_evaluations;
+        let _ = op.start_stage(&p);
+        assert_eq!(op.work.stencil_evaluations - before, first);
+    }
+
     /// The fit's coefficients and the reconstruction's monomials share one basis
     /// order ([`mls::basis_values`]): a cubic density on a disordered 2D cloud is
     /// reconstructed exactly (to round-off) at every pair midpoint by degree 3,
@@ -1072,7 +1332,8 @@ mod tests {
                     continue;
                 }
                 let half = (p.pos[b] - p.pos[a]) * 0.5;
-                let got = SphAle::reconstruct(&s, a, 3, &half).rho;
+                let faces = Faces::new(&s, op.gas, ReconVars::Conservative);
+                let got = faces.at(a, 3, &half, s.geom.h[a]).unwrap().u.rho;
                 worst = worst.max((got - cubic(&(p.pos[a] + half))).abs());
                 checked += 1;
             }
@@ -1083,7 +1344,10 @@ mod tests {
         op.ensure_coefficients(&mut s, 1, &need, &p.pos);
         let pr = s.geom.pairs.pairs[s.geom.pairs.pairs.len() / 2];
         let half = (p.pos[pr.j] - p.pos[pr.i]) * 0.5;
-        let lin = SphAle::reconstruct(&s, pr.i, 1, &half).rho;
+        let faces = Faces::new(&s, op.gas, ReconVars::Conservative);
+        let lin = faces
+            .at(pr.i, 1, &half, s.geom.h[pr.i])
+            .map_or(s.x[pr.i].rho, |f| f.u.rho);
         assert!((lin - cubic(&(p.pos[pr.i] + half))).abs() > 1e-6);
     }
 }

@@ -327,6 +327,7 @@ impl<const D: usize> Scheme<D> for SphAleMood<D> {
     fn stage(&mut self, stage: usize, y: &Particles<D>, dt: f64) -> Result<Particles<D>, String> {
         if stage == 1 {
             self.dt = dt;
+            self.op.start_step();
         }
         let Some(g) = self.ghost.clone() else {
             return forward_euler(&mut self.op, y, dt, &mut self.stats).map_err(|e| e.to_string());
