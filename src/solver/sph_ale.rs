@@ -733,7 +733,10 @@ impl<const D: usize> SphAle<D> {
         let geom = &s.geom;
         let x = &s.x;
         let have = &s.have[k];
-        let sum = |(i, c): (usize, &mut [Cons<D>])| {
+        // `c_kk = Σ_j w_kk,j X_j` over the stencil in its order. With more
+        // than three coefficients the stencil's variables are gathered once
+        // into `xs` (a buffer per block) instead of looked up for each.
+        let sum = |xs: &mut Vec<Cons<D>>, (i, c): (usize, &mut [Cons<D>])| {
             if !need[i] || have[i] {
                 return (have[i], 0);
             }
@@ -741,20 +744,40 @@ impl<const D: usize> SphAle<D> {
                 return (false, 0);
             };
             let st = geom.stencil(i);
+            let gather = m > 4;
+            if gather {
+                xs.clear();
+                xs.extend(st.iter().map(|&j| x[j]));
+            }
             for (kk, ck) in c.iter_mut().enumerate().skip(1) {
                 let row = op.row(kk).unwrap_or(&[]);
                 let mut acc = Cons::zero();
-                for (wt, &j) in row.iter().zip(st) {
-                    acc += x[j] * *wt;
+                if gather {
+                    for (wt, xj) in row.iter().zip(xs.iter()) {
+                        acc += *xj * *wt;
+                    }
+                } else {
+                    for (wt, &j) in row.iter().zip(st) {
+                        acc += x[j] * *wt;
+                    }
                 }
                 *ck = acc;
             }
             (true, st.len() as u64)
         };
         let done: Vec<(bool, u64)> = if exec::parallel(n) {
-            s.coef[k].par_chunks_mut(m).enumerate().map(sum).collect()
+            s.coef[k]
+                .par_chunks_mut(m)
+                .enumerate()
+                .map_init(Vec::new, sum)
+                .collect()
         } else {
-            s.coef[k].chunks_mut(m).enumerate().map(sum).collect()
+            let mut xs = Vec::new();
+            s.coef[k]
+                .chunks_mut(m)
+                .enumerate()
+                .map(|item| sum(&mut xs, item))
+                .collect()
         };
         for (i, (h, cost)) in done.into_iter().enumerate() {
             s.have[k][i] = h;
