@@ -5,13 +5,17 @@
 //! ```text
 //! cargo run --release --bin study -- bench [--cases sod,lattice,blast --quick
 //!     --sizes 10000,100000 --steps N --repeats R --threads-list 1,2 --degree 0,3
-//!     --motion eulerian,lagrangian --field wave --blast-generators G --out DIR]
+//!     --motion eulerian,lagrangian --field wave --blast-generators G
+//!     --set scheme.KEY=VALUE … --out DIR]
 //! ```
 //!
 //! (`cargo run --release --bin bench -- …` is the same command.) A bad argument
 //! is an error naming it. `--quick` keeps N = 10⁴, one repeat and skips the
 //! blast case (about a minute on a loaded 2-core machine; the default takes a
-//! few minutes).
+//! few minutes). `--set scheme.KEY=VALUE` (repeatable) overrides a scheme field
+//! of every case's scene, as `study run --set` does (e.g. the detector chain,
+//! `--set 'scheme.detectors=["pad","region","dmp","plateau","smooth"]'`); only
+//! `scheme.*` keys are accepted, and not `scheme.degree` (`--degree` sets it).
 //!
 //! **Cases.**
 //! - `sod`: the 1D Sod tube of issue 14, 640 | 80 equal-mass Lagrangian particles
@@ -60,7 +64,7 @@
 //! identical across repeats and thread counts.
 
 use crate::scene::setup;
-use crate::scene::{Scene, scenes_dir};
+use crate::scene::{Scene, apply_overrides, scenes_dir};
 use crate::solver::mood::SphAleMood;
 use crate::solver::mood::detectors::MoodStats;
 use crate::solver::particles::{Motion, Particles, Phases, Work};
@@ -116,9 +120,30 @@ pub struct Args {
     /// Generators of the blast case's random particle set (default the paper's 74651). Range 3..=10000000.
     #[arg(long, value_name = "G", default_value_t = PAPER_GENERATORS, value_parser = parse_generators)]
     blast_generators: usize,
+    /// Override a scheme field of every case's scene (repeatable), as `study run --set`:
+    /// `scheme.KEY=VALUE` with a JSON value, e.g.
+    /// `--set 'scheme.detectors=["pad","region","dmp","plateau","smooth"]'`. Only
+    /// `scheme.*` keys, and not `scheme.degree` (use `--degree`).
+    #[arg(long = "set", value_name = "scheme.KEY=VALUE", value_parser = parse_scheme_set)]
+    sets: Vec<String>,
     /// Report directory (default reports/bench): report.md and results.json.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
+}
+
+/// Checks a `--set` of the bench: `scheme.KEY=VALUE`, `KEY` not `degree`.
+fn parse_scheme_set(s: &str) -> Result<String, String> {
+    let (key, _) = s
+        .split_once('=')
+        .ok_or_else(|| format!("expected scheme.KEY=VALUE, got `{s}`"))?;
+    let key = key.trim();
+    match key.strip_prefix("scheme.") {
+        None | Some("") => Err(format!(
+            "only scheme fields can be set (scheme.KEY=VALUE), got `{key}`"
+        )),
+        Some("degree") => Err("`scheme.degree` is set by --degree".into()),
+        Some(_) => Ok(s.to_string()),
+    }
 }
 
 fn parse_count(s: &str, lo: usize, hi: usize) -> Result<usize, String> {
@@ -218,8 +243,13 @@ fn per_axis(n: usize) -> usize {
 }
 
 /// The lattice scene (module docs) as a [`Scene`].
-fn lattice_scene(n_axis: usize, motion: Motion, degree: usize) -> Result<Scene, String> {
-    let doc = json!({
+fn lattice_scene(
+    n_axis: usize,
+    motion: Motion,
+    degree: usize,
+    sets: &[String],
+) -> Result<Scene, String> {
+    let mut doc = json!({
         "name": "bench-lattice",
         "description": "Throughput benchmark: [0,1]^2 lattice, uniform (1, 0.5, 0.25, 1) overlaid by bench with rho = 1 + 0.2 sin(2 pi x) sin(2 pi y); free edges.",
         "dimension": 2,
@@ -231,6 +261,7 @@ fn lattice_scene(n_axis: usize, motion: Motion, degree: usize) -> Result<Scene, 
         "scheme": {"name": "sph-ale", "sigma": 2.0, "cfl": 0.3, "flux": "rusanov", "degree": degree, "mood": true},
         "time": {"t_end": 1.0}
     });
+    apply_overrides(&mut doc, sets).map_err(|e| format!("benchmark scene: {e}"))?;
     Scene::from_value(doc).map_err(|e| format!("benchmark scene: {e}"))
 }
 
@@ -240,17 +271,19 @@ pub const SOD_LAYOUT: [&str; 2] = [
     "initial.interface=0.0",
 ];
 
-fn sod_scene(degree: usize) -> Result<Scene, String> {
+fn sod_scene(degree: usize, extra: &[String]) -> Result<Scene, String> {
     let mut sets: Vec<String> = SOD_LAYOUT.iter().map(|s| s.to_string()).collect();
     sets.push(format!("scheme.degree={degree}"));
+    sets.extend_from_slice(extra);
     Scene::load(&scenes_dir().join("sod-t1.json"), &sets)
 }
 
-fn blast_scene(generators: usize) -> Result<Scene, String> {
-    let sets = [
+fn blast_scene(generators: usize, extra: &[String]) -> Result<Scene, String> {
+    let mut sets = vec![
         format!("particles.generators={generators}"),
         "particles.set=random".to_string(),
     ];
+    sets.extend_from_slice(extra);
     Scene::load(&scenes_dir().join("bwp1.json"), &sets)
 }
 
@@ -397,8 +430,9 @@ struct Measurement {
     degree_share: [f64; 4],
     /// Particles whose MLS degree was capped below d_max (largest over stages).
     capped_max: u64,
-    /// Detector firings per step: PAD, region (→ parachute), DMP, plateau release.
-    detectors_per_step: [f64; 4],
+    /// Detector firings per step: PAD, region (→ parachute), DMP, plateau release,
+    /// smooth-extremum release (0 unless the chain has `smooth`).
+    detectors_per_step: [f64; 5],
     /// Peak resident memory of the case (set-up included), MiB.
     peak_mib: Option<f64>,
     /// The peak could not be reset: `peak_mib` is the process's peak so far.
@@ -554,8 +588,14 @@ fn measure<const D: usize>(
             mood_passes_max: stats.passes_max,
             degree_share: stats.degree_share(),
             capped_max: stats.capped_max,
-            detectors_per_step: [stats.pad, stats.region, stats.dmp, stats.plateau]
-                .map(|x| x as f64 / steps.max(1) as f64),
+            detectors_per_step: [
+                stats.pad,
+                stats.region,
+                stats.dmp,
+                stats.plateau,
+                stats.smooth,
+            ]
+            .map(|x| x as f64 / steps.max(1) as f64),
             peak_mib: peak_memory_mib(),
             peak_is_process: !peak_reset,
             load_1min: [load0, load1],
@@ -582,6 +622,9 @@ struct Report {
     cases: Vec<Kind>,
     /// Lattice initial field.
     field: Field,
+    /// Scheme overrides of every case (`--set`), left out when none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    sets: Vec<String>,
     /// 1-, 5- and 15-minute load averages at start (`/proc/loadavg`).
     load_average: Option<[f64; 3]>,
     /// 1-, 5- and 15-minute load averages at the end.
@@ -645,6 +688,17 @@ fn markdown(
         cli.blast_generators,
         cli.threads_list[0]
     );
+    if !cli.sets.is_empty() {
+        let _ = writeln!(
+            m,
+            "Scheme overrides of every case (`--set`): {}.\n",
+            cli.sets
+                .iter()
+                .map(|s| format!("`{s}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
     let _ = writeln!(
         m,
         "| case | N | motion | degree | threads | steps | CPU µs / particle-step | wall µs / particle-step | CPU ns / neighbour eval | neighbour evals/step (flux + stencil + geometry) | searches/step | phases % | MOOD passes/stage (mean, max) | peak MiB | speed-up |"
@@ -694,14 +748,14 @@ fn markdown(
     );
     let _ = writeln!(
         m,
-        "| case | motion | degree | PAD | region (→ degree 0) | DMP | plateau release | at degree d_max | MLS fits capped below d_max |"
+        "| case | motion | degree | PAD | region (→ degree 0) | DMP | plateau release | smooth release | at degree d_max | at degree 0 | MLS fits capped below d_max |"
     );
-    let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|---|---|");
     for x in ms.iter().filter(|x| x.threads == cli.threads_list[0]) {
         let d = &x.detectors_per_step;
         let _ = writeln!(
             m,
-            "| {} | {} | {} | {} | {} | {} | {} | {:.1} % | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {:.1} % | {:.1} % | {} |",
             x.case,
             x.motion,
             x.degree,
@@ -709,7 +763,9 @@ fn markdown(
             fmt_count(d[1]),
             fmt_count(d[2]),
             fmt_count(d[3]),
+            fmt_count(d[4]),
             100.0 * x.degree_share[x.degree.min(3)],
+            100.0 * x.degree_share[0],
             x.capped_max
         );
     }
@@ -756,7 +812,7 @@ impl Config {
         let reset = reset_peak_memory();
         match *self {
             Config::Sod(d) => {
-                let scene = sod_scene(d)?;
+                let scene = sod_scene(d, &cli.sets)?;
                 let particles = setup::build::<1>(&scene, None)?;
                 measure(
                     CaseSetup {
@@ -773,7 +829,7 @@ impl Config {
                 )
             }
             Config::Lattice(n, motion, d) => {
-                let scene = lattice_scene(n, motion, d)?;
+                let scene = lattice_scene(n, motion, d, &cli.sets)?;
                 let gas = IdealGas::new(scene.gamma)?;
                 let mut particles = setup::build::<2>(&scene, None)?;
                 if cli.field == Field::Wave {
@@ -794,7 +850,7 @@ impl Config {
                 )
             }
             Config::Blast => {
-                let scene = blast_scene(cli.blast_generators)?;
+                let scene = blast_scene(cli.blast_generators, &cli.sets)?;
                 let particles = setup::build::<2>(&scene, None)?;
                 measure(
                     CaseSetup {
@@ -913,6 +969,7 @@ pub fn run(cli: &Args) -> Result<(), String> {
     let rep = Report {
         cases: cli.cases.clone(),
         field: cli.field,
+        sets: cli.sets.clone(),
         load_average: load,
         load_average_end: load_end,
         total_wall_s: total,
@@ -973,7 +1030,7 @@ mod tests {
                 .build()
                 .unwrap()
                 .install(|| {
-                    let scene = lattice_scene(12, Motion::Lagrangian, 3).unwrap();
+                    let scene = lattice_scene(12, Motion::Lagrangian, 3, &[]).unwrap();
                     let gas = IdealGas::new(scene.gamma).unwrap();
                     let mut particles = setup::build::<2>(&scene, None).unwrap();
                     overlay_density(&mut particles, &gas);
@@ -1010,6 +1067,71 @@ mod tests {
             + share.rates
             + share.time_step;
         assert!((sum - 1.0).abs() < 1e-9, "phase shares sum to {sum}");
+    }
+
+    #[test]
+    fn scheme_overrides_reach_every_case() {
+        use crate::solver::mood::detectors::Detector;
+        let smooth = r#"scheme.detectors=["pad","region","dmp","plateau","smooth"]"#;
+        let c = Cli::try_parse_from(["bench", "--set", smooth, "--set", "scheme.cfl=0.2"]).unwrap();
+        assert_eq!(c.args.sets.len(), 2);
+        let sets = &c.args.sets;
+        let lat = lattice_scene(8, Motion::Eulerian, 3, sets).unwrap();
+        let sod = sod_scene(3, sets).unwrap();
+        let blast = blast_scene(50, sets).unwrap();
+        for sc in [&lat, &sod, &blast] {
+            assert_eq!(sc.scheme.detectors.0.last(), Some(&Detector::Smooth));
+            assert_eq!(sc.scheme.cfl, 0.2);
+        }
+        assert_eq!(sod.scheme.degree, 3);
+        // Without --set the scenes keep their own chains.
+        let lat0 = lattice_scene(8, Motion::Eulerian, 3, &[]).unwrap();
+        assert!(!lat0.scheme.detectors.0.contains(&Detector::Smooth));
+        // Only scheme keys, not the degree; a bad value is an error naming the field.
+        for bad in [
+            "particles.n=4",
+            "scheme.degree=2",
+            "scheme.=1",
+            "cfl=0.2",
+            "scheme.cfl",
+        ] {
+            assert!(
+                Cli::try_parse_from(["bench", "--set", bad]).is_err(),
+                "{bad}"
+            );
+        }
+        let e = lattice_scene(8, Motion::Eulerian, 3, &["scheme.cfl=-1".into()]).unwrap_err();
+        assert!(e.contains("cfl"), "{e}");
+    }
+
+    #[test]
+    fn the_smooth_detector_releases_on_the_wave() {
+        // The wave's smooth extrema: the chain with `smooth` releases DMP
+        // failures the default chain keeps, and the counters say so.
+        let smooth = vec![r#"scheme.detectors=["pad","region","dmp","plateau","smooth"]"#.into()];
+        let run = |sets: &[String]| {
+            let scene = lattice_scene(16, Motion::Eulerian, 3, sets).unwrap();
+            let gas = IdealGas::new(scene.gamma).unwrap();
+            let mut particles = setup::build::<2>(&scene, None).unwrap();
+            overlay_density(&mut particles, &gas);
+            let c = CaseSetup {
+                kind: Kind::Lattice,
+                case: "lattice 16²".into(),
+                scene,
+                particles,
+                warmup: 1,
+                steps: Steps::Count(1),
+                repeats: 1,
+                n_axis: Some(16),
+            };
+            measure(c, false).unwrap().0
+        };
+        let a = run(&[]);
+        let b = run(&smooth);
+        assert_eq!(a.detectors_per_step[4], 0.0);
+        assert!(a.detectors_per_step[2] > 0.0, "the wave fails the DMP");
+        assert!(b.detectors_per_step[4] > 0.0, "no smooth release");
+        assert!(b.detectors_per_step[2] < a.detectors_per_step[2]);
     }
 
     #[test]
