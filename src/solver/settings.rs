@@ -148,6 +148,35 @@ impl AvParams {
     }
 }
 
+/// How the DMP neighbour set 𝒱_i of a particle is chosen among its MLS stencil
+/// (`scheme.dmp_neighbours`; the DMP, region and smooth detectors use it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum DmpNeighbours {
+    /// The nearest stencil member in each quadrant of the coordinate axes (2D;
+    /// left/right in 1D, octants in 3D): the paper's §3.2.2 and Fig. 4. Default.
+    /// The quadrants do not turn with the particle set, so on a polar set the
+    /// sets of two particles on one ring are not rotated copies of each other.
+    #[default]
+    Quadrants,
+    /// The nearest stencil member in each quadrant of the local polar frame
+    /// `(e_r, e_θ)` about the origin, `e_r = r_i/|r_i|` (the axes at the origin):
+    /// the quadrant sets turned with the particle, so a rotation about the origin
+    /// maps the sets onto each other. 2D only. Not in the paper.
+    Radial,
+    /// Every other member of the MLS stencil (the particles within
+    /// `mls_radius · h_i`): invariant under any rotation, larger than the
+    /// quadrant sets (so the DMP bounds are wider). Not in the paper.
+    Stencil,
+}
+
+impl DmpNeighbours {
+    /// True for the default (kept out of serialised scenes).
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+}
+
 /// The scheme's settings (a scene's `scheme` table). Every field has a default;
 /// each field's range is checked by [`SchemeParams::validate`]. Fields that are
 /// at their default and were added after the first stored cases
@@ -213,6 +242,11 @@ pub struct SchemeParams {
     /// ([`crate::solver::divergence`]). Omitted from the stored scene when default.
     #[serde(skip_serializing_if = "Divergence::is_default")]
     pub divergence: Divergence,
+    /// How the DMP neighbour sets 𝒱_i are chosen from the MLS stencil (default
+    /// the paper's quadrants, §3.2.2 Fig. 4; [`DmpNeighbours`]). Omitted from the
+    /// stored scene when default.
+    #[serde(skip_serializing_if = "DmpNeighbours::is_default")]
+    pub dmp_neighbours: DmpNeighbours,
     /// AV-SPH settings (used when `name` is `av-sph`).
     pub av: AvParams,
 }
@@ -239,6 +273,7 @@ impl Default for SchemeParams {
             mls_rcond: MlsSettings::default().rcond_min,
             mls_derivatives: MlsDerivatives::Fit,
             divergence: Divergence::Midpoint,
+            dmp_neighbours: DmpNeighbours::Quadrants,
             av: AvParams::default(),
         }
     }

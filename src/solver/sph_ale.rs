@@ -26,7 +26,7 @@ use crate::solver::mls::{self, MlsOperator, MlsSettings};
 use crate::solver::neighbors::{Pair, PairList, Verlet};
 use crate::solver::particles::{Lap, Motion, Particles, Phases, Work};
 use crate::solver::physics::{Cons, IdealGas, Vect};
-use crate::solver::settings::{ReconVars, SchemeParams};
+use crate::solver::settings::{DmpNeighbours, ReconVars, SchemeParams};
 use rayon::prelude::*;
 
 /// Pair geometry and stencils of one particle configuration.
@@ -161,6 +161,11 @@ impl<const D: usize> SphAle<D> {
     /// A scheme with validated settings for particles that move as `motion`.
     pub fn new(gas: IdealGas, params: SchemeParams, motion: Motion) -> Result<Self, String> {
         params.validate()?;
+        if params.dmp_neighbours == DmpNeighbours::Radial && D != 2 {
+            return Err(format!(
+                "scheme.dmp_neighbours: `radial` is defined in 2D only, this is a {D}D scene (allowed here: `quadrants`, `stencil`)"
+            ));
+        }
         let mls = MlsSettings {
             shape: params.mls_shape,
             rcond_min: params.mls_rcond,
@@ -313,8 +318,9 @@ impl<const D: usize> SphAle<D> {
         let (dmp, dmp_start, _) = if dmax == 0 {
             (Vec::new(), Vec::new(), Vec::new())
         } else {
+            let kind = self.params.dmp_neighbours;
             exec::flat_map(n, |i, _: &mut (), v: &mut Vec<usize>| {
-                dmp_set(&p.pos, i, stencil_of(i), v)
+                dmp_set(&p.pos, i, stencil_of(i), kind, v)
             })
         };
         self.phases.geometry += clock.lap();
@@ -909,15 +915,41 @@ fn taylor_loop<const D: usize>(x: Cons<D>, c: &[Cons<D>], t: &[f64]) -> Cons<D> 
 /// (ties to the lower octant). A coordinate of the offset smaller than `1e−9 |δ|`
 /// counts as zero, so round-off in lattice positions does not move a neighbour
 /// across a quadrant boundary. Ties in distance go to the lower index. The set
-/// is appended to `out`.
-fn dmp_set<const D: usize>(pos: &[Vect<D>], i: usize, stencil: &[usize], out: &mut Vec<usize>) {
+/// is appended to `out`. With [`DmpNeighbours::Radial`] (2D) the offsets are
+/// taken in the local polar frame `(δ·e_r, δ·e_θ)` of `i` before the same
+/// quadrants; with [`DmpNeighbours::Stencil`] the set is the whole stencil but `i`.
+fn dmp_set<const D: usize>(
+    pos: &[Vect<D>],
+    i: usize,
+    stencil: &[usize],
+    kind: DmpNeighbours,
+    out: &mut Vec<usize>,
+) {
     assert!(D <= 3, "DMP sectors are defined for D ≤ 3");
+    if kind == DmpNeighbours::Stencil {
+        out.extend(stencil.iter().copied().filter(|&j| j != i));
+        return;
+    }
+    // The local frame of the radial sectors: e_r along r_i, e_θ a quarter turn on.
+    let frame = (kind == DmpNeighbours::Radial && D == 2).then(|| {
+        let r = pos[i].norm();
+        if r > 0.0 {
+            (pos[i][0] / r, pos[i][1] / r)
+        } else {
+            (1.0, 0.0)
+        }
+    });
     let mut best = [(f64::INFINITY, usize::MAX); 8];
     for &j in stencil {
         if j == i {
             continue;
         }
-        let d = pos[j] - pos[i];
+        let mut d = pos[j] - pos[i];
+        if let Some((c, s)) = frame {
+            let (x, y) = (d[0], d[1]);
+            d[0] = c * x + s * y;
+            d[1] = -s * x + c * y;
+        }
         let r2 = d.norm_squared();
         let tol = 1e-9 * r2.sqrt();
         let sgn = |x: f64| {
@@ -954,6 +986,69 @@ fn dmp_set<const D: usize>(pos: &[Vect<D>], i: usize, stencil: &[usize], out: &m
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The three DMP neighbour sets on a lattice around particles on the axes:
+    /// the radial frame there is a multiple of a quarter turn of the axes,
+    /// which maps the half-open quadrants onto each other, so the radial sets
+    /// are the quadrant sets; the stencil set is the stencil without `i`.
+    #[test]
+    fn dmp_sets_of_each_kind_on_a_lattice() {
+        let mut pos = Vec::new();
+        for a in -3..=3 {
+            for b in -3..=3 {
+                pos.push(Vect::<2>::new(a as f64 * 0.1, b as f64 * 0.1));
+            }
+        }
+        let all: Vec<usize> = (0..pos.len()).collect();
+        let set = |i: usize, kind: DmpNeighbours| {
+            let mut v = Vec::new();
+            dmp_set(&pos, i, &all, kind, &mut v);
+            v.sort_unstable();
+            v
+        };
+        let at = |a: i32, b: i32| ((a + 3) * 7 + (b + 3)) as usize;
+        for (a, b) in [(1, 0), (0, 1), (-2, 0), (0, -1), (0, 0)] {
+            let i = at(a, b);
+            let q = set(i, DmpNeighbours::Quadrants);
+            let mut axis = vec![at(a + 1, b), at(a - 1, b), at(a, b + 1), at(a, b - 1)];
+            axis.sort_unstable();
+            assert_eq!(q, axis, "quadrants at ({a}, {b})");
+            assert_eq!(set(i, DmpNeighbours::Radial), q, "radial at ({a}, {b})");
+            assert_eq!(set(i, DmpNeighbours::Stencil).len(), pos.len() - 1);
+            assert!(!set(i, DmpNeighbours::Stencil).contains(&i));
+        }
+        // Anywhere on the lattice the four axis neighbours are a quarter turn
+        // apart, so any turned quadrants hold one each: radial = quadrants.
+        for a in -2..=2 {
+            for b in -2..=2 {
+                let i = at(a, b);
+                let q = set(i, DmpNeighbours::Quadrants);
+                assert_eq!(q.len(), 4);
+                assert_eq!(set(i, DmpNeighbours::Radial), q, "radial at ({a}, {b})");
+            }
+        }
+        // Off a lattice they differ: i at (1, 1) (e_r at 45°), with neighbours
+        // along the axes' diagonals of its local frame.
+        let c = Vect::<2>::new(1.0, 1.0);
+        let e = Vect::<2>::new(1.0, 1.0) * (0.1 / 2f64.sqrt());
+        let f = Vect::<2>::new(-1.0, 1.0) * (0.1 / 2f64.sqrt());
+        let pts = [
+            c,
+            c + e * 1.0 + f * 0.2,
+            c + e * 0.3 + f * 1.0,
+            c + e * 1.0 - f * 0.1,
+        ];
+        let idx: Vec<usize> = (0..pts.len()).collect();
+        let (mut q, mut r) = (Vec::new(), Vec::new());
+        dmp_set(&pts, 0, &idx, DmpNeighbours::Quadrants, &mut q);
+        dmp_set(&pts, 0, &idx, DmpNeighbours::Radial, &mut r);
+        q.sort_unstable();
+        r.sort_unstable();
+        // Radial: 1 and 2 share the first local quadrant (1 nearer), 3 is alone
+        // in the fourth. Quadrants of the axes: 2 is in NW, 1 and 3 in NE (3 nearer).
+        assert_eq!(r, vec![1, 3]);
+        assert_eq!(q, vec![2, 3]);
+    }
 
     /// Fixed particles: the cached midpoint monomials follow a position that
     /// moved by an ulp (as the SSP-RK3 combination can move one), so the

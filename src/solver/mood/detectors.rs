@@ -251,14 +251,23 @@ impl DetectorChain {
                 }
                 Detector::Region => {
                     if c.lagrangian {
-                        // At most 2^D sector neighbours and the particle itself.
+                        // At most 2^D sector neighbours and the particle itself
+                        // (on the stack); a whole-stencil set (`dmp_neighbours =
+                        // "stencil"`) can be larger (on the heap).
                         let set = c.dmp_set(i);
-                        let mut pts = [Vect::<D>::zeros(); 9];
+                        let mut stack = [Vect::<D>::zeros(); 9];
+                        let mut heap = Vec::new();
+                        let pts: &mut [Vect<D>] = if set.len() < stack.len() {
+                            &mut stack[..=set.len()]
+                        } else {
+                            heap.resize(set.len() + 1, Vect::<D>::zeros());
+                            &mut heap
+                        };
                         for (q, &j) in pts.iter_mut().zip(set) {
                             *q = c.start_pos[j];
                         }
                         pts[set.len()] = c.start_pos[i];
-                        if !inside_hull(&c.cand.pos[i], &pts[..=set.len()]) {
+                        if !inside_hull(&c.cand.pos[i], pts) {
                             return Outcome::Region;
                         }
                     }
@@ -438,7 +447,7 @@ fn inside_hull<const D: usize>(x: &Vect<D>, pts: &[Vect<D>]) -> bool {
                 && x[d] <= hi + tol * (hi - lo).abs().max(1e-300)
         });
     }
-    // Gift wrapping on at most 2^D + 1 points.
+    // Monotone chain on the points (2^D + 1 of them with the quadrant sets).
     let p: Vec<(f64, f64)> = pts.iter().map(|v| (v[0], v[1])).collect();
     let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
         (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
