@@ -41,7 +41,13 @@ pub enum Preset {
     /// the variables of `dmp_vars`, and the shock sensor (`Detector::Shock`,
     /// relative jump `shock_jump`) runs first in the chain, sending particles at
     /// a compressive pressure jump to degree 0 (docs/studies.md, § the presets,
-    /// for why and what it costs). Needs `dmp` in the detector chain.
+    /// for why and what it costs); and where `divergence` is left at its
+    /// default (`midpoint`), the pair sums use
+    /// [`Divergence::RichardsonNormalised`] (the renormalised kernel gradient,
+    /// [`crate::solver::divergence::normalise`]), without which a Lagrangian
+    /// run on disordered particles can tear apart at a rarefaction
+    /// (docs/studies.md, § Sod on disordered particles). Needs `dmp` in the
+    /// detector chain.
     Robust,
 }
 
@@ -178,7 +184,8 @@ pub struct SchemeParams {
     /// Variables bounded by the DMP detector (default `[rho]`, paper eq. 16).
     pub dmp_vars: Vec<DmpVar>,
     /// Named configuration (default `paper`; `robust` adds
-    /// [`ROBUST_DMP_VARS`] to the DMP and the shock sensor to the chain). Omitted from the stored scene when default.
+    /// [`ROBUST_DMP_VARS`] to the DMP and the shock sensor to the chain, and
+    /// normalises the pair sums, [`SchemeParams::effective_divergence`]). Omitted from the stored scene when default.
     #[serde(skip_serializing_if = "Preset::is_default")]
     pub preset: Preset,
     /// Plateau threshold ε_P of the plateau detector, an **absolute** difference
@@ -312,6 +319,17 @@ impl SchemeParams {
         v
     }
 
+    /// The pair quadrature the SPH-ALE sum uses: `divergence`, except that the
+    /// `robust` preset replaces the default `midpoint` by
+    /// [`Divergence::RichardsonNormalised`] (the other values are kept as given).
+    pub fn effective_divergence(&self) -> Divergence {
+        if self.preset == Preset::Robust && self.divergence == Divergence::Midpoint {
+            Divergence::RichardsonNormalised
+        } else {
+            self.divergence
+        }
+    }
+
     /// The detector chain MOOD runs: `detectors`, with the shock sensor put in
     /// front for the `robust` preset when it is not already in the chain.
     pub fn effective_chain(&self) -> DetectorChain {
@@ -366,6 +384,29 @@ mod tests {
             .validate()
             .unwrap_err();
         assert!(e.starts_with("scheme.shock_jump:"), "{e}");
+    }
+
+    #[test]
+    fn the_robust_preset_normalises_the_pair_sums_unless_told_otherwise() {
+        let p: SchemeParams = serde_json::from_value(json!({"preset": "robust"})).unwrap();
+        assert_eq!(p.effective_divergence(), Divergence::RichardsonNormalised);
+        let p: SchemeParams =
+            serde_json::from_value(json!({"preset": "robust", "divergence": "richardson"}))
+                .unwrap();
+        assert_eq!(p.effective_divergence(), Divergence::Richardson);
+        assert_eq!(
+            SchemeParams::default().effective_divergence(),
+            Divergence::Midpoint
+        );
+        let p: SchemeParams =
+            serde_json::from_value(json!({"divergence": "richardson-normalised"})).unwrap();
+        assert_eq!(p.effective_divergence(), Divergence::RichardsonNormalised);
+        // The preset's stored form is unchanged: no `divergence` field.
+        let s = serde_json::to_string(
+            &serde_json::from_value::<SchemeParams>(json!({"preset": "robust"})).unwrap(),
+        )
+        .unwrap();
+        assert!(!s.contains("divergence"), "{s}");
     }
 
     #[test]

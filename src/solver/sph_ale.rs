@@ -242,7 +242,7 @@ impl<const D: usize> SphAle<D> {
             (a, nn, w)
         };
         self.work.geometry_evaluations += np as u64;
-        if self.params.divergence.normalises() {
+        if self.params.effective_divergence().normalises() {
             let (pos, vol) = (&p.pos, &p.vol);
             divergence::normalise(&pairs.pairs, pos, vol, &p.fixed, &mut a, &mut nn);
         }
@@ -756,7 +756,7 @@ impl<const D: usize> SphAle<D> {
         let fk = self.params.flux;
         let gas = self.gas;
         let recon = self.params.reconstruct;
-        let div = self.params.divergence;
+        let div = self.params.effective_divergence();
         let s_ref = &*s;
         let stride = if s_ref.geom.mono.is_empty() {
             0
