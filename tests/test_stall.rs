@@ -96,7 +96,8 @@ fn toro3_cubic_at_400_fails_fast() {
 
 /// The `robust` preset (the DMP on ρ and p) runs the moving-frame case that the
 /// paper's chain cannot (above) to its end, closer to the exact solution than
-/// the base scheme (measured: L1 ρ 0.119 against 0.147, L1 p 11.0 against 21.4).
+/// the base scheme (measured: L1 ρ 0.086 against 0.147, L1 p 8.16 against 21.4;
+/// before the preset normalised the pair sums, 0.119 and 11.0).
 #[test]
 fn robust_preset_finishes_the_moving_frame_shock() {
     let sets: Vec<String> = [
