@@ -276,7 +276,7 @@ impl<const D: usize> SphAle<D> {
             (a, nn, w)
         };
         self.work.geometry_evaluations += np as u64;
-        if self.params.divergence.normalises() {
+        if self.params.effective_divergence().normalises() {
             let (pos, vol) = (&p.pos, &p.vol);
             divergence::normalise(&pairs.pairs, pos, vol, &p.fixed, &mut a, &mut nn);
         }
@@ -853,7 +853,7 @@ impl<const D: usize> SphAle<D> {
         let pass = PairPass {
             faces: Faces::new(s_ref, self.gas, self.params.reconstruct),
             fk: self.params.flux,
-            div: self.params.divergence,
+            div: self.params.effective_divergence(),
             ppd,
             w: &s_ref.w,
             u: &s_ref.u,
