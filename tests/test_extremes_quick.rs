@@ -221,3 +221,58 @@ fn paper_preset_failure_is_reported_with_its_reason() {
     );
     let _ = std::fs::remove_dir_all(&tmp);
 }
+
+/// `study extremes --set` applies an override to every run (new case ids), and
+/// refuses the keys the suite sets itself with exit code 2 and the key's name.
+#[test]
+fn extremes_set_overrides_every_run_and_refuses_suite_keys() {
+    let list = |extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_study"))
+            .args(["extremes", "--quick", "--list-cases"])
+            .args(extra)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .expect("spawn study")
+    };
+    let ids = |o: &std::process::Output| -> Vec<String> {
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .skip(1)
+            .filter_map(|l| l.split_whitespace().next().map(str::to_string))
+            .filter(|id| id.contains("-n") || id.starts_with("cfl"))
+            .collect()
+    };
+    let plain = list(&[]);
+    assert!(plain.status.success());
+    let smooth = list(&[
+        "--set",
+        r#"scheme.detectors=["pad","region","dmp","plateau","smooth"]"#,
+    ]);
+    assert!(
+        smooth.status.success(),
+        "{}",
+        String::from_utf8_lossy(&smooth.stderr)
+    );
+    let (a, b) = (ids(&plain), ids(&smooth));
+    assert_eq!(a.len(), b.len());
+    assert!(!a.is_empty());
+    // Same cases, every one with a different fingerprint.
+    for (x, y) in a.iter().zip(&b) {
+        assert_ne!(x, y);
+        assert_eq!(x.rsplit_once('-').unwrap().0, y.rsplit_once('-').unwrap().0);
+    }
+    for key in [
+        "scheme.degree=2",
+        "scheme.preset=\"robust\"",
+        "time.max_steps=10",
+    ] {
+        let o = list(&["--set", key]);
+        assert_eq!(o.status.code(), Some(2), "{key}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        let name = key.split('=').next().unwrap();
+        assert!(
+            err.contains(name) && err.contains("set by the extremes suite"),
+            "{err}"
+        );
+    }
+}
