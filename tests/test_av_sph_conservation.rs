@@ -108,6 +108,8 @@ fn summary_is_filled() {
         s.neighbour_evaluations,
         s.work.geometry_evaluations + s.work.flux_evaluations
     );
+    // One cell search per pair list: t = 0, then four per step.
+    assert_eq!(s.work.neighbour_searches, 4 * s.steps + 1);
     assert!(
         s.min_rho > 0.0 && s.min_rho <= 0.125 * 1.0001,
         "min rho {}",

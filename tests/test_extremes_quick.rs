@@ -79,7 +79,13 @@ fn far_too_large_cfl_fails_cleanly() {
 
 #[test]
 fn timing_protocol_excludes_warmup_and_reports_spread() {
-    let p = sphmood::study::work_precision::measure("sod-t1", 50, 1, &[1, 0], 3).unwrap();
+    let p = sphmood::study::work_precision::measure(
+        "sod-t1",
+        50,
+        &sphmood::study::work_precision::Config::sph_ale("paper", 1, vec![1, 0]),
+        3,
+    )
+    .unwrap();
     assert!(p.warmup_s > 0.0, "the warm-up run is timed separately");
     assert!(
         p.wall_min <= p.wall_s && p.wall_s <= p.wall_max,

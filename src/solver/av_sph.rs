@@ -202,6 +202,8 @@ impl<const D: usize> AvSph<D> {
         let k = CubicSpline;
         let active: Vec<bool> = fixed.iter().map(|f| !f).collect();
         let (list, _) = PairList::build(pos, h, k.support(), &active);
+        // One cell search per pair list (counted as SPH-ALE counts its searches).
+        self.work.neighbour_searches += 1;
         let geo: Vec<(f64, Vect<D>, Vect<D>)> = list
             .pairs
             .par_iter()

@@ -351,7 +351,9 @@ pub fn run_fingerprint(scene: &Scene) -> Result<String, String> {
     case_fingerprint(scene, code_hash(scene), false)
 }
 
-fn code_hash(scene: &Scene) -> &'static str {
+/// The source hash that keys stored results of `scene`: [`AV_HASH`] for AV-SPH
+/// scenes (their module is outside [`SOLVER_HASH`]), else [`SOLVER_HASH`].
+pub fn code_hash(scene: &Scene) -> &'static str {
     if scene.scheme.name == crate::scene::SchemeName::AvSph {
         AV_HASH
     } else {

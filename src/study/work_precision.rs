@@ -1,15 +1,28 @@
-//! Speed against accuracy (issue 8): for Sod T1 (L1 density error) and Ringleb
-//! (L2 entropy error), every degree 0–3 with MOOD, several resolutions and two
-//! MOOD cascades, the error against wall time and against a machine-independent
-//! cost.
+//! Speed against accuracy (issues 8, 14): for Sod T1 (L1 density error) and
+//! Ringleb (L2 entropy error), every scheme the harness offers at several
+//! resolutions, the error against wall time and against a machine-independent
+//! cost, and the cheapest configuration that reaches a target error.
+//!
+//! The series ([`configs`]): SPH-ALE at every degree 0–3 with MOOD and the
+//! paper's detector chain (Fig. 3), with two cascades for degrees ≥ 2 (`[d, …, 0]`
+//! and `[d, 0]`); the `robust` preset (`scheme.preset`) and the paper's chain
+//! with the opt-in `smooth` detector at degrees 1–3 (full cascade); and, on
+//! Sod T1 only, AV-SPH (`scheme.name = "av-sph"`, Monaghan 1992) in its default
+//! form and without the viscous term of its time-step bound
+//! (`scheme.av.viscous_dt = false`). AV-SPH is not run on Ringleb: it needs
+//! `motion = "lagrangian"` and refuses `time.steady` (`src/solver/time.rs`), and
+//! Ringleb is a steady flow on fixed (Eulerian) particles.
 //!
 //! Timing protocol: one warm-up run (excluded), then `repeats` timed runs of the
 //! same case; the wall time is the median of the timed runs (the time loop only,
 //! not set-up or error evaluation) and its spread (min, max) is reported. The
 //! error comes from the runs (they must agree bit for bit — checked). Cost:
-//! neighbour evaluations of the run (pair fluxes, including every MOOD
-//! recomputation, plus MLS stencil points and pair geometry), so "neighbour
-//! evaluations × passes" is what it counts.
+//! neighbour evaluations of the run ([`crate::solver::particles::Work`]): one per
+//! pair and pass over the pairs — pair fluxes (SPH-ALE: including every MOOD
+//! recomputation; AV-SPH: the force pass of each stage), pair geometry (kernel
+//! values and gradients: SPH-ALE once per stage; AV-SPH once per stage and for
+//! the summation density at the end of each step) and MLS stencil points — so
+//! both schemes count their pair work the same way.
 
 use super::{named_scene, reports_dir, run_case, sci};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
@@ -42,14 +55,224 @@ pub struct Args {
     pub sweep: crate::study::sweep::SweepArgs,
 }
 
+/// `scheme.name` of the SPH-ALE scheme.
+pub const SPH_ALE: &str = "sph-ale";
+/// `scheme.name` of the AV-SPH comparison scheme.
+pub const AV_SPH: &str = "av-sph";
+/// The cases of the study, with their error measure in [`measure`].
+pub const CASES: [&str; 2] = ["sod-t1", "ringleb"];
+
+/// Sizes run for `case`: particles for Sod T1, particles per side for Ringleb.
+pub fn sizes(case: &str) -> &'static [usize] {
+    if case == "ringleb" {
+        &[24, 32, 48, 64]
+    } else {
+        &[50, 100, 200, 400, 800]
+    }
+}
+
+/// One series of the study: a scheme and its settings, run at every size of a case.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Config {
+    /// [`SPH_ALE`] or [`AV_SPH`] (`scheme.name`).
+    pub scheme: String,
+    /// SPH-ALE: the detector chain, `paper` (Fig. 3, the default preset), `robust`
+    /// (`scheme.preset = "robust"`) or `smooth` (the paper's chain followed by the
+    /// `smooth` detector); AV-SPH: `default` (docs/scenes.md § `scheme.av`) or
+    /// `no-viscous-dt` (`scheme.av.viscous_dt = false`).
+    pub variant: String,
+    /// Maximal degree (SPH-ALE; 0 for AV-SPH).
+    pub degree: usize,
+    /// MOOD cascade (SPH-ALE; empty for AV-SPH).
+    pub cascade: Vec<usize>,
+}
+
+fn dash(c: &[usize]) -> String {
+    c.iter()
+        .map(|x| x.to_string())
+        .collect::<Vec<_>>()
+        .join("-")
+}
+
+/// Legend and table name of a series.
+fn label_of(scheme: &str, variant: &str, degree: usize, cascade: &str) -> String {
+    if scheme == AV_SPH {
+        return match variant {
+            "default" => "AV-SPH".to_string(),
+            "no-viscous-dt" => "AV-SPH, no viscous dt term".to_string(),
+            v => format!("AV-SPH, {v}"),
+        };
+    }
+    if degree == 0 {
+        return "base, degree 0".to_string();
+    }
+    format!("{variant}, degree {degree} ({cascade})")
+}
+
+impl Config {
+    /// SPH-ALE with MOOD, detector chain `variant`, maximal degree and cascade.
+    pub fn sph_ale(variant: &str, degree: usize, cascade: Vec<usize>) -> Config {
+        Config {
+            scheme: SPH_ALE.into(),
+            variant: variant.into(),
+            degree,
+            cascade,
+        }
+    }
+
+    /// AV-SPH in form `variant` (`default` or `no-viscous-dt`).
+    pub fn av_sph(variant: &str) -> Config {
+        Config {
+            scheme: AV_SPH.into(),
+            variant: variant.into(),
+            degree: 0,
+            cascade: Vec::new(),
+        }
+    }
+
+    /// Whether this is the AV-SPH comparison scheme.
+    pub fn is_av_sph(&self) -> bool {
+        self.scheme == AV_SPH
+    }
+
+    /// The `--set` assignments of the configuration at `n` particles (per side).
+    pub fn sets(&self, n: usize) -> Vec<String> {
+        let mut sets = vec![format!("particles.n={n}")];
+        if self.is_av_sph() {
+            sets.push(format!("scheme.name=\"{AV_SPH}\""));
+            if self.variant == "no-viscous-dt" {
+                sets.push("scheme.av.viscous_dt=false".into());
+            }
+            return sets;
+        }
+        let cas = self
+            .cascade
+            .iter()
+            .map(|c| c.to_string())
+            .collect::<Vec<_>>()
+            .join(",");
+        sets.push(format!("scheme.degree={}", self.degree));
+        sets.push("scheme.mood=true".into());
+        sets.push(format!("scheme.cascade=[{cas}]"));
+        match self.variant.as_str() {
+            "robust" => sets.push("scheme.preset=\"robust\"".into()),
+            "smooth" => sets.push(
+                "scheme.detectors=[\"pad\",\"region\",\"dmp\",\"plateau\",\"smooth\"]".into(),
+            ),
+            _ => {}
+        }
+        sets
+    }
+
+    /// The configuration's part of a case id. The paper's chain keeps the ids of
+    /// the study's first version (`d3-c3210`), so its stored cases stay reusable.
+    pub fn slug(&self) -> String {
+        if self.is_av_sph() {
+            return match self.variant.as_str() {
+                "default" => "avsph".into(),
+                v => format!("avsph-{v}"),
+            };
+        }
+        let c: String = self.cascade.iter().map(|x| x.to_string()).collect();
+        let base = format!("d{}-c{c}", self.degree);
+        if self.variant == "paper" {
+            base
+        } else {
+            format!("{}-{base}", self.variant)
+        }
+    }
+
+    /// Legend and table name, e.g. `robust, degree 3 (3-2-1-0)`, `AV-SPH`.
+    pub fn label(&self) -> String {
+        label_of(
+            &self.scheme,
+            &self.variant,
+            self.degree,
+            &dash(&self.cascade),
+        )
+    }
+
+    /// Whether `p` is a point of this series.
+    pub fn matches(&self, p: &Point) -> bool {
+        p.scheme == self.scheme
+            && p.variant == self.variant
+            && p.degree == self.degree
+            && p.cascade == dash(&self.cascade)
+    }
+
+    /// Figure style: colour by degree (AV-SPH black or orange), marker by detector
+    /// chain (paper: filled circle, robust: open square, smooth: open triangle,
+    /// larger, so coinciding series stay visible), dashed for the direct cascade
+    /// `[d, 0]`, crosses for AV-SPH.
+    fn style(&self) -> (Style, usize, bool, f64) {
+        if self.is_av_sph() {
+            let color = if self.variant == "default" { 2 } else { 4 };
+            return (Style::LineMarkers(Marker::Cross), color, true, 1.3);
+        }
+        let color = [0, 1, 3, 5][self.degree.min(3)];
+        if self.degree >= 2 && self.cascade.len() == 2 {
+            return (Style::Dashed, color, true, 1.0);
+        }
+        match self.variant.as_str() {
+            "robust" => (Style::LineMarkers(Marker::Square), color, false, 1.5),
+            "smooth" => (Style::LineMarkers(Marker::Triangle), color, false, 2.0),
+            _ => (Style::LineMarkers(Marker::Circle), color, true, 1.0),
+        }
+    }
+}
+
+/// The series of `case`: SPH-ALE with the paper's chain at degrees 0–3 (both
+/// cascades for degrees ≥ 2), the `robust` and `smooth` chains at degrees 1–3
+/// (full cascade), and on Sod T1 the two AV-SPH forms (module doc: AV-SPH does
+/// not run on Ringleb's fixed particles).
+pub fn configs(case: &str) -> Vec<Config> {
+    let mut v = vec![
+        Config::sph_ale("paper", 0, vec![0]),
+        Config::sph_ale("paper", 1, vec![1, 0]),
+    ];
+    for d in 2..=3 {
+        v.push(Config::sph_ale("paper", d, (0..=d).rev().collect()));
+        v.push(Config::sph_ale("paper", d, vec![d, 0]));
+    }
+    for chain in ["robust", "smooth"] {
+        for d in 1..=3 {
+            v.push(Config::sph_ale(chain, d, (0..=d).rev().collect()));
+        }
+    }
+    if case != "ringleb" {
+        v.push(Config::av_sph("default"));
+        v.push(Config::av_sph("no-viscous-dt"));
+    }
+    v
+}
+
+/// The case id slug of `cfg` on `case` at size `n`.
+pub fn slug(case: &str, cfg: &Config, n: usize) -> String {
+    format!("{case}-{}-n{n}", cfg.slug())
+}
+
+fn default_scheme() -> String {
+    SPH_ALE.into()
+}
+
+fn default_variant() -> String {
+    "paper".into()
+}
+
 /// One measured configuration.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Point {
     /// `sod-t1` or `ringleb`.
     pub case: String,
-    /// Maximal degree.
+    /// [`SPH_ALE`] or [`AV_SPH`] (entries stored before issue 14 are SPH-ALE).
+    #[serde(default = "default_scheme")]
+    pub scheme: String,
+    /// [`Config::variant`] (entries stored before issue 14 are `paper`).
+    #[serde(default = "default_variant")]
+    pub variant: String,
+    /// Maximal degree (0 for AV-SPH).
     pub degree: usize,
-    /// MOOD cascade, e.g. `3-2-1-0`.
+    /// MOOD cascade, e.g. `3-2-1-0` (empty for AV-SPH).
     pub cascade: String,
     /// Particles (Ringleb: N = n²).
     pub n: usize,
@@ -65,8 +288,32 @@ pub struct Point {
     pub warmup_s: f64,
     /// Neighbour evaluations.
     pub cost: u64,
-    /// Mean MOOD passes per stage.
+    /// Time steps of the run (0 in entries stored before issue 14).
+    #[serde(default)]
+    pub steps: u64,
+    /// Mean MOOD passes per stage (0 without MOOD stages, e.g. AV-SPH).
     pub passes: f64,
+    /// 1-minute load average when the timed runs ended (`None` if unreadable or
+    /// stored before issue 14): the wall times depend on it.
+    #[serde(default)]
+    pub load: Option<f64>,
+}
+
+impl Point {
+    /// Legend and table name of the point's series ([`Config::label`]).
+    pub fn label(&self) -> String {
+        label_of(&self.scheme, &self.variant, self.degree, &self.cascade)
+    }
+
+    /// Whether the point is an AV-SPH run.
+    pub fn is_av_sph(&self) -> bool {
+        self.scheme == AV_SPH
+    }
+
+    /// `label, N = n`.
+    fn name(&self) -> String {
+        format!("{}, N = {}", self.label(), self.n)
+    }
 }
 
 /// Order-slope triangles for the error-against-cost panel. An error of order `p` in
@@ -102,52 +349,23 @@ fn cost_guides(case: &str, pts: &[&Point]) -> Vec<SlopeGuide> {
         .collect()
 }
 
-fn cascades(d: usize) -> Vec<Vec<usize>> {
-    match d {
-        0 => vec![vec![0]],
-        1 => vec![vec![1, 0]],
-        _ => vec![(0..=d).rev().collect(), vec![d, 0]],
-    }
-}
-
 /// The scene of one configuration.
-fn scene_for(
-    case: &str,
-    n: usize,
-    degree: usize,
-    cascade: &[usize],
-) -> Result<crate::scene::Scene, String> {
-    let cas = cascade
-        .iter()
-        .map(|c| c.to_string())
-        .collect::<Vec<_>>()
-        .join(",");
-    let sets = vec![
-        format!("particles.n={n}"),
-        format!("scheme.degree={degree}"),
-        "scheme.mood=true".to_string(),
-        format!("scheme.cascade=[{cas}]"),
-    ];
-    named_scene(case, &sets)
+fn scene_for(case: &str, n: usize, cfg: &Config) -> Result<crate::scene::Scene, String> {
+    named_scene(case, &cfg.sets(n))
 }
 
 /// Measures one configuration with the timing protocol of the module doc.
-pub fn measure(
-    case: &str,
-    n: usize,
-    degree: usize,
-    cascade: &[usize],
-    repeats: usize,
-) -> Result<Point, String> {
-    let scene = scene_for(case, n, degree, cascade)?;
+pub fn measure(case: &str, n: usize, cfg: &Config, repeats: usize) -> Result<Point, String> {
+    let scene = scene_for(case, n, cfg)?;
     let opts = RunOptions::default();
     let warm = run_case(&scene, &opts)?;
     let mut walls = Vec::new();
-    for _ in 0..repeats {
+    for _ in 0..repeats.max(1) {
         let r = run_case(&scene, &opts)?;
         if r.errors != warm.errors {
             return Err(format!(
-                "{case} n={n} degree {degree}: repeated runs differ — results must be deterministic"
+                "{case} n={n} {}: repeated runs differ — results must be deterministic",
+                cfg.label()
             ));
         }
         walls.push(r.summary.wall_s);
@@ -164,12 +382,10 @@ pub fn measure(
     };
     Ok(Point {
         case: case.into(),
-        degree,
-        cascade: cascade
-            .iter()
-            .map(|c| c.to_string())
-            .collect::<Vec<_>>()
-            .join("-"),
+        scheme: cfg.scheme.clone(),
+        variant: cfg.variant.clone(),
+        degree: cfg.degree,
+        cascade: dash(&cfg.cascade),
         n: if case == "ringleb" { n * n } else { n },
         error,
         wall_s: crate::study::analysis::median(&walls),
@@ -177,7 +393,9 @@ pub fn measure(
         wall_max: walls[walls.len() - 1],
         warmup_s: warm.summary.wall_s,
         cost: warm.summary.neighbour_evaluations,
+        steps: warm.summary.steps,
         passes: warm.summary.mood.passes_mean(),
+        load: crate::study::provenance::load_average().map(|l| l[0]),
     })
 }
 
@@ -198,6 +416,367 @@ fn pareto<'a>(pts: &[&'a Point], cost: impl Fn(&Point) -> f64) -> Vec<&'a Point>
         .collect()
 }
 
+/// Target errors for the "cheapest configuration" table: the values
+/// `{1, 2, 5} × 10ᵏ` between the smallest and the largest error when these span
+/// less than two decades, else the powers of ten between them (at most 10).
+pub fn targets(errors: &[f64]) -> Vec<f64> {
+    let errs: Vec<f64> = errors
+        .iter()
+        .copied()
+        .filter(|e| e.is_finite() && *e > 0.0)
+        .collect();
+    if errs.is_empty() {
+        return Vec::new();
+    }
+    let lo = errs.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = errs.iter().copied().fold(0.0, f64::max);
+    let steps: &[f64] = if hi / lo < 100.0 {
+        &[5.0, 2.0, 1.0]
+    } else {
+        &[1.0]
+    };
+    let mut out = Vec::new();
+    let mut k = hi.log10().floor() as i32;
+    while out.len() < 10 {
+        let mut below = false;
+        for &m in steps {
+            // 10^k as a literal-accurate power (1e-2, not 0.010000000000000002).
+            let t: f64 = format!("{m}e{k}").parse().unwrap_or(f64::NAN);
+            if t < lo {
+                below = true;
+                break;
+            }
+            if t <= hi {
+                out.push(t);
+            }
+        }
+        if below {
+            break;
+        }
+        k -= 1;
+    }
+    out
+}
+
+/// The cheapest points that reach an error target (see [`cheapest`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Cheapest<'a> {
+    /// Least cost over every series (ties: the faster).
+    pub by_cost: Option<&'a Point>,
+    /// Least median wall time over every series (ties: the less costly).
+    pub by_wall: Option<&'a Point>,
+    /// Least cost over the SPH-ALE series.
+    pub sph_ale_by_cost: Option<&'a Point>,
+    /// Least wall time over the SPH-ALE series.
+    pub sph_ale_by_wall: Option<&'a Point>,
+    /// Least cost over the AV-SPH series.
+    pub av_sph_by_cost: Option<&'a Point>,
+    /// Least wall time over the AV-SPH series.
+    pub av_sph_by_wall: Option<&'a Point>,
+}
+
+/// The cheapest points whose error is at most `eps` (points without an error —
+/// failed runs — never count), by cost and by wall time, overall and per scheme.
+pub fn cheapest<'a>(pts: &[&'a Point], eps: f64) -> Cheapest<'a> {
+    let ok: Vec<&'a Point> = pts
+        .iter()
+        .copied()
+        .filter(|p| p.error.is_some_and(|e| e <= eps))
+        .collect();
+    let by_cost = |f: &dyn Fn(&Point) -> bool| {
+        ok.iter()
+            .copied()
+            .filter(|p| f(p))
+            .min_by(|a, b| a.cost.cmp(&b.cost).then(a.wall_s.total_cmp(&b.wall_s)))
+    };
+    let by_wall = |f: &dyn Fn(&Point) -> bool| {
+        ok.iter()
+            .copied()
+            .filter(|p| f(p))
+            .min_by(|a, b| a.wall_s.total_cmp(&b.wall_s).then(a.cost.cmp(&b.cost)))
+    };
+    Cheapest {
+        by_cost: by_cost(&|_| true),
+        by_wall: by_wall(&|_| true),
+        sph_ale_by_cost: by_cost(&|p| !p.is_av_sph()),
+        sph_ale_by_wall: by_wall(&|p| !p.is_av_sph()),
+        av_sph_by_cost: by_cost(&|p| p.is_av_sph()),
+        av_sph_by_wall: by_wall(&|p| p.is_av_sph()),
+    }
+}
+
+/// The work-precision figure of `case` (`label`: its error measure): error
+/// against median wall time and against cost, one series per configuration of
+/// [`configs`] that has points, styled by [`Config`]'s rules; the cost panel also
+/// marks the Pareto front and carries the legend (the same series in the same
+/// styles on both panels).
+pub fn figure(case: &str, label: &str, pts: &[&Point]) -> Figure {
+    let mut s_wall = Vec::new();
+    let mut s_cost = Vec::new();
+    for cfg in configs(case) {
+        let sel: Vec<&&Point> = pts
+            .iter()
+            .filter(|p| cfg.matches(p) && p.error.is_some())
+            .collect();
+        if sel.is_empty() {
+            continue;
+        }
+        let (style, color, filled, size) = cfg.style();
+        let ys: Vec<f64> = sel.iter().map(|p| p.error.unwrap_or(1.0)).collect();
+        let mk = |x: Vec<f64>| {
+            Series::new(cfg.label(), x, ys.clone(), style)
+                .with_color(color)
+                .with_filled(filled)
+                .with_size(size)
+        };
+        s_wall.push(mk(sel.iter().map(|p| p.wall_s.max(1e-6)).collect()));
+        s_cost.push(mk(sel.iter().map(|p| p.cost as f64).collect()));
+    }
+    let mut front = pareto(pts, |p| p.cost as f64);
+    front.sort_by_key(|p| p.cost);
+    s_cost.push(
+        Series::new(
+            "Pareto front (cost)",
+            front.iter().map(|p| p.cost as f64).collect(),
+            front.iter().map(|p| p.error.unwrap_or(1.0)).collect(),
+            Style::Markers(Marker::Circle),
+        )
+        .with_color(2)
+        .with_filled(false)
+        .with_size(2.6),
+    );
+    let guides = cost_guides(case, pts);
+    let mut fig = Figure::new(
+        vec![
+            Panel::Xy {
+                axes: Axes::new(
+                    format!("{label} against wall time"),
+                    "wall time (s)",
+                    "error",
+                )
+                .log_log(),
+                series: s_wall,
+                legend: false,
+                guides: vec![],
+            },
+            Panel::Xy {
+                axes: Axes::new(
+                    format!("{label} against cost"),
+                    "neighbour evaluations",
+                    "error",
+                )
+                .log_log(),
+                series: s_cost,
+                legend: true,
+                guides,
+            },
+        ],
+        2,
+    );
+    fig.title = Some(format!(
+        "{label}: work against precision (legend on the right panel applies to both)"
+    ));
+    fig
+}
+
+fn ratio(a: f64, b: f64) -> String {
+    format!("{:.2}×", a / b)
+}
+
+/// The section of the report on `case` (everything but the provenance): the
+/// figure link, the table of points, the Pareto front, the cheapest
+/// configuration per target error and, where AV-SPH ran, where it stands.
+pub fn case_section(case: &str, label: &str, pts: &[&Point]) -> String {
+    let mut m = String::new();
+    let _ = writeln!(
+        m,
+        "## {label}\n\n![work-precision]({case}_work_precision.png)\n"
+    );
+    let _ = writeln!(
+        m,
+        "| configuration | N | error | wall s (median) | spread (min–max) | warm-up s | cost | steps | MOOD passes / stage |"
+    );
+    let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|");
+    for cfg in configs(case) {
+        for p in pts.iter().filter(|p| cfg.matches(p)) {
+            let passes = if p.is_av_sph() {
+                "—".to_string()
+            } else {
+                format!("{:.2}", p.passes)
+            };
+            let _ = writeln!(
+                m,
+                "| {} | {} | {} | {:.4} | {:.4}–{:.4} | {:.4} | {:.3e} | {} | {} |",
+                p.label(),
+                p.n,
+                sci(p.error),
+                p.wall_s,
+                p.wall_min,
+                p.wall_max,
+                p.warmup_s,
+                p.cost as f64,
+                p.steps,
+                passes
+            );
+        }
+    }
+    let mut front = pareto(pts, |p| p.cost as f64);
+    front.sort_by_key(|p| p.cost);
+    let _ = writeln!(
+        m,
+        "\nPareto front (cost, error): {}\n",
+        front
+            .iter()
+            .map(|p| p.name())
+            .collect::<Vec<_>>()
+            .join("; ")
+    );
+    let errs: Vec<f64> = pts.iter().filter_map(|p| p.error).collect();
+    let has_av = pts.iter().any(|p| p.is_av_sph());
+    let _ = writeln!(m, "### Cheapest configuration that reaches error ε\n");
+    let _ = writeln!(
+        m,
+        "Over every series above; cost is machine-independent, wall time was measured under the load noted at the top.\n"
+    );
+    let _ = writeln!(
+        m,
+        "| ε | cheapest by cost | cost | cheapest by wall time | wall s |{}",
+        if has_av {
+            " cheapest AV-SPH by cost | its cost / cheapest SPH-ALE's | its wall / fastest SPH-ALE's |"
+        } else {
+            ""
+        }
+    );
+    let _ = writeln!(
+        m,
+        "|---|---|---|---|---|{}",
+        if has_av { "---|---|---|" } else { "" }
+    );
+    let mut words = Vec::new();
+    for t in targets(&errs) {
+        let c = cheapest(pts, t);
+        let nm = |p: Option<&Point>| p.map(|p| p.name()).unwrap_or_else(|| "none".into());
+        let mut row = format!(
+            "| {t:.0e} | {} | {} | {} | {} |",
+            nm(c.by_cost),
+            c.by_cost
+                .map(|p| format!("{:.3e}", p.cost as f64))
+                .unwrap_or_else(|| "n/a".into()),
+            nm(c.by_wall),
+            c.by_wall
+                .map(|p| format!("{:.4}", p.wall_s))
+                .unwrap_or_else(|| "n/a".into()),
+        );
+        let mut sentence = match (c.by_cost, c.by_wall) {
+            (Some(a), Some(b)) if a.name() == b.name() => format!(
+                "ε = {t:.0e}: cheapest both by cost and by wall time is {} ({:.3e} evaluations, {:.4} s)",
+                a.name(),
+                a.cost as f64,
+                a.wall_s
+            ),
+            (Some(a), Some(b)) => format!(
+                "ε = {t:.0e}: cheapest by cost is {} ({:.3e} evaluations), by wall time {} ({:.4} s)",
+                a.name(),
+                a.cost as f64,
+                b.name(),
+                b.wall_s
+            ),
+            _ => format!("ε = {t:.0e}: no configuration reaches it"),
+        };
+        if has_av {
+            match (c.av_sph_by_cost, c.sph_ale_by_cost, c.sph_ale_by_wall) {
+                (Some(a), Some(s), Some(w)) => {
+                    let aw = c.av_sph_by_wall.unwrap_or(a);
+                    let _ = write!(
+                        row,
+                        " {} | {} | {} |",
+                        a.name(),
+                        ratio(a.cost as f64, s.cost as f64),
+                        ratio(aw.wall_s, w.wall_s)
+                    );
+                    let _ = write!(
+                        sentence,
+                        "; AV-SPH reaches it with {} at {} the cost of the cheapest SPH-ALE configuration ({}) and, with {}, {} the wall time of the fastest ({})",
+                        a.name(),
+                        ratio(a.cost as f64, s.cost as f64),
+                        s.name(),
+                        aw.name(),
+                        ratio(aw.wall_s, w.wall_s),
+                        w.name()
+                    );
+                }
+                (Some(a), _, _) => {
+                    let _ = write!(row, " {} | no SPH-ALE run reaches it | |", a.name());
+                    let _ = write!(
+                        sentence,
+                        "; only AV-SPH reaches it, with {} ({:.3e} evaluations)",
+                        a.name(),
+                        a.cost as f64
+                    );
+                }
+                (None, _, _) => {
+                    let _ = write!(row, " none at these sizes | | |");
+                    let _ = write!(sentence, "; AV-SPH does not reach it at these sizes");
+                }
+            }
+        }
+        let _ = writeln!(m, "{row}");
+        words.push(format!("- {sentence}."));
+    }
+    let _ = writeln!(m, "\n{}\n", words.join("\n"));
+    if has_av {
+        let _ = writeln!(m, "### AV-SPH against SPH-ALE at the same N\n");
+        let _ = writeln!(
+            m,
+            "| N | AV-SPH error | AV-SPH cost | best SPH-ALE error (configuration) | its cost | AV-SPH error / best SPH-ALE error |"
+        );
+        let _ = writeln!(m, "|---|---|---|---|---|---|");
+        for a in pts
+            .iter()
+            .filter(|p| p.is_av_sph() && p.variant == "default")
+        {
+            let n = a.n;
+            let av = Some(a);
+            let best = pts
+                .iter()
+                .filter(|p| !p.is_av_sph() && p.n == n && p.error.is_some())
+                .min_by(|a, b| a.error.unwrap_or(1.0).total_cmp(&b.error.unwrap_or(1.0)));
+            if let (Some(a), Some(b)) = (av, best) {
+                let _ = writeln!(
+                    m,
+                    "| {n} | {} | {:.3e} | {} ({}) | {:.3e} | {} |",
+                    sci(a.error),
+                    a.cost as f64,
+                    sci(b.error),
+                    b.label(),
+                    b.cost as f64,
+                    match (a.error, b.error) {
+                        (Some(x), Some(y)) => format!("{:.2}", x / y),
+                        _ => "n/a".into(),
+                    }
+                );
+            }
+        }
+        let _ = writeln!(m);
+    }
+    m
+}
+
+/// The planned cases of the study: `(case, size, configuration)` for every case
+/// of [`CASES`], every configuration of [`configs`] and every size of [`sizes`],
+/// in that order (Ringleb's size is particles per side).
+pub fn plan_cases() -> Vec<(&'static str, usize, Config)> {
+    let mut v = Vec::new();
+    for case in CASES {
+        for cfg in configs(case) {
+            for &n in sizes(case) {
+                v.push((case, n, cfg.clone()));
+            }
+        }
+    }
+    v
+}
+
 /// Runs the study and writes `reports/work-precision/`; `Ok(false)` when
 /// `--report` found cases missing.
 pub fn run(args: &Args) -> Result<bool, String> {
@@ -214,38 +793,23 @@ pub fn run(args: &Args) -> Result<bool, String> {
                 .into(),
         );
     }
-    let plan_spec: [(&str, &[usize]); 2] = [
-        ("sod-t1", &[50, 100, 200, 400, 800]),
-        ("ringleb", &[24, 32, 48, 64]),
-    ];
-    let mut at = Vec::new();
+    let at = plan_cases();
     let mut plan = Vec::new();
-    for (case, ns) in plan_spec {
-        for d in 0..=3 {
-            for c in cascades(d) {
-                for &n in ns {
-                    let slug = format!(
-                        "{case}-d{d}-c{}-n{n}",
-                        c.iter().map(|x| x.to_string()).collect::<String>()
-                    );
-                    let scene = scene_for(case, n, d, &c)?;
-                    plan.push(Planned::new(
-                        &slug,
-                        scene,
-                        false,
-                        &format!("repeats={}", args.repeats),
-                    )?);
-                    at.push((case, n, d, c.clone()));
-                }
-            }
-        }
+    for (case, n, cfg) in &at {
+        let scene = scene_for(case, *n, cfg)?;
+        plan.push(Planned::new(
+            &slug(case, cfg, *n),
+            scene,
+            false,
+            &format!("repeats={}", args.repeats),
+        )?);
     }
     let fps: Vec<String> = plan
         .iter()
         .map(|p| {
             let json = serde_json::to_string(&p.scene).map_err(|e| e.to_string())?;
             Ok(fingerprint(&[
-                super::SOLVER_HASH,
+                super::code_hash(&p.scene),
                 &args.repeats.to_string(),
                 &p.id,
                 &json,
@@ -274,9 +838,9 @@ pub fn run(args: &Args) -> Result<bool, String> {
         })
     };
     let compute = |k: usize, _progress: bool| -> Result<Point, String> {
-        let (case, n, d, c) = &at[k];
+        let (case, n, cfg) = &at[k];
         eprintln!("  {}: measuring", plan[k].id);
-        let p = measure(case, *n, *d, c, args.repeats)?;
+        let p = measure(case, *n, cfg, args.repeats)?;
         store.put(&plan[k].id, &fps[k], &p)?;
         Ok(p)
     };
@@ -293,20 +857,28 @@ pub fn run(args: &Args) -> Result<bool, String> {
     };
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let points: Vec<Point> = results.into_iter().flatten().collect();
-    let mut csv = String::from("case,degree,cascade,n,error,wall_s,cost\n");
+    let mut csv = String::from("case,scheme,variant,degree,cascade,n,error,wall_s,cost,steps\n");
     for p in &points {
+        let degree = if p.is_av_sph() {
+            String::new()
+        } else {
+            p.degree.to_string()
+        };
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{:.4},{}",
+            "{},{},{},{},{},{},{},{:.4},{},{}",
             p.case,
-            p.degree,
+            p.scheme,
+            p.variant,
+            degree,
             p.cascade,
             p.n,
             p.error
                 .map(|e| format!("{e:.6e}"))
                 .unwrap_or_else(|| "n/a".into()),
             p.wall_s,
-            p.cost
+            p.cost,
+            p.steps
         );
     }
     std::fs::write(out.join("results.csv"), csv).map_err(|e| e.to_string())?;
@@ -318,175 +890,25 @@ pub fn run(args: &Args) -> Result<bool, String> {
     );
     let _ = writeln!(
         m,
-        "Sod T1 (`studies/scenes/sod-t1.json`; error: L1 density) and Ringleb (`studies/scenes/ringleb.json`; error: L2 entropy, eq. 17), every degree 0–3 with MOOD, two cascades for degrees ≥ 2 (the full cascade d→…→0 and the direct d→0). Wall time: median of {} timed runs after a warm-up run, time loop only; spread = (min, max) of the timed runs. Cost: neighbour evaluations (pair fluxes including every MOOD recomputation, MLS stencil points, pair geometry) — machine-independent.\n",
-        args.repeats
+        "Sod T1 (`studies/scenes/sod-t1.json`; error: L1 density) and Ringleb (`studies/scenes/ringleb.json`; error: L2 entropy, eq. 17). Series: SPH-ALE with MOOD at every degree 0–3 with the paper's detector chain (`paper`; two cascades for degrees ≥ 2, the full cascade d→…→0 and the direct d→0, the latter dashed), the `robust` preset and the paper's chain with the opt-in `smooth` detector at degrees 1–3 (full cascade); on Sod T1 also AV-SPH (`scheme.name = \"av-sph\"`, default settings, and with `scheme.av.viscous_dt = false`). AV-SPH is not run on Ringleb: it needs Lagrangian motion and refuses a steady run, and Ringleb is a steady flow on fixed particles. Wall time: median of {} timed runs after a warm-up run, time loop only; spread = (min, max) of the timed runs; 1-minute load average when the configurations' timed runs ended: {}. Cost: neighbour evaluations, one per pair and pass over the pairs (pair fluxes including every MOOD recomputation, MLS stencil points, pair geometry; AV-SPH: its force pass, its pair geometry and summation density) — machine-independent, counted the same way for both schemes; an AV-SPH pair evaluation does less arithmetic than an SPH-ALE flux (no reconstruction, no Riemann solver), so at equal cost it is not equal work.\n",
+        args.repeats,
+        load_range(&points)
     );
     for (case, label) in [
         ("sod-t1", "Sod T1, L1(ρ)"),
         ("ringleb", "Ringleb, L2 entropy error"),
     ] {
         let pts: Vec<&Point> = points.iter().filter(|p| p.case == case).collect();
-        let mut s_wall = Vec::new();
-        let mut s_cost = Vec::new();
-        for (k, (d, c)) in pts
-            .iter()
-            .map(|p| (p.degree, p.cascade.clone()))
-            .collect::<std::collections::BTreeSet<_>>()
-            .into_iter()
-            .enumerate()
-        {
-            let sel: Vec<&&Point> = pts
-                .iter()
-                .filter(|p| p.degree == d && p.cascade == c && p.error.is_some())
-                .collect();
-            let name = format!("degree {d} ({c})");
-            let style = if c.len() <= 3 && d >= 2 {
-                Style::Dashed
-            } else {
-                Style::LineMarkers(Marker::Circle)
-            };
-            s_wall.push(
-                Series::new(
-                    name.clone(),
-                    sel.iter().map(|p| p.wall_s.max(1e-6)).collect(),
-                    sel.iter().map(|p| p.error.unwrap_or(1.0)).collect(),
-                    style,
-                )
-                .with_color(k % 8),
-            );
-            s_cost.push(
-                Series::new(
-                    name,
-                    sel.iter().map(|p| p.cost as f64).collect(),
-                    sel.iter().map(|p| p.error.unwrap_or(1.0)).collect(),
-                    style,
-                )
-                .with_color(k % 8),
-            );
-        }
-        let front = pareto(&pts, |p| p.cost as f64);
-        let mut fsort = front.clone();
-        fsort.sort_by_key(|p| p.cost);
-        s_cost.push(
-            Series::new(
-                "Pareto front",
-                fsort.iter().map(|p| p.cost as f64).collect(),
-                fsort.iter().map(|p| p.error.unwrap_or(1.0)).collect(),
-                Style::Markers(Marker::Square),
-            )
-            .with_color(2)
-            .with_filled(false),
-        );
-        let guides = cost_guides(case, &pts);
-        let fig = Figure::new(
-            vec![
-                Panel::Xy {
-                    axes: Axes::new(
-                        format!("{label} against wall time"),
-                        "wall time (s)",
-                        "error",
-                    )
-                    .log_log(),
-                    series: s_wall,
-                    legend: true,
-                    guides: vec![],
-                },
-                Panel::Xy {
-                    axes: Axes::new(
-                        format!("{label} against cost"),
-                        "neighbour evaluations",
-                        "error",
-                    )
-                    .log_log(),
-                    series: s_cost,
-                    legend: true,
-                    guides,
-                },
-            ],
-            2,
-        );
+        let fig = figure(case, label, &pts);
         save(&fig, &out.join(format!("{case}_work_precision"))).map_err(|e| e.to_string())?;
-        let _ = writeln!(
-            m,
-            "## {label}\n\n![work-precision]({case}_work_precision.png)\n"
-        );
-        let _ = writeln!(
-            m,
-            "| degree | cascade | N | error | wall s (median) | spread (min–max) | warm-up s | cost | MOOD passes / stage |"
-        );
-        let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|");
-        for p in &pts {
-            let _ = writeln!(
-                m,
-                "| {} | {} | {} | {} | {:.4} | {:.4}–{:.4} | {:.4} | {:.3e} | {:.2} |",
-                p.degree,
-                p.cascade,
-                p.n,
-                sci(p.error),
-                p.wall_s,
-                p.wall_min,
-                p.wall_max,
-                p.warmup_s,
-                p.cost as f64,
-                p.passes
-            );
-        }
-        let _ = writeln!(
-            m,
-            "\nPareto front (cost, error): {}\n",
-            fsort
-                .iter()
-                .map(|p| format!("degree {} ({}) N {}", p.degree, p.cascade, p.n))
-                .collect::<Vec<_>>()
-                .join("; ")
-        );
-        let errs: Vec<f64> = pts.iter().filter_map(|p| p.error).collect();
-        let lo = errs.iter().cloned().fold(f64::INFINITY, f64::min);
-        let hi = errs.iter().cloned().fold(0.0, f64::max);
-        let mut targets = Vec::new();
-        let mut e = 10f64.powf(hi.log10().floor());
-        while e >= lo && targets.len() < 8 {
-            targets.push(e);
-            e /= 10.0;
-        }
-        let _ = writeln!(m, "### Cheapest configuration that reaches error ε\n");
-        let _ = writeln!(
-            m,
-            "| ε | cheapest by cost | cost | cheapest by wall time | wall s |"
-        );
-        let _ = writeln!(m, "|---|---|---|---|---|");
-        for t in targets {
-            let ok: Vec<&&Point> = pts
-                .iter()
-                .filter(|p| p.error.is_some_and(|e| e <= t))
-                .collect();
-            let by_cost = ok.iter().min_by_key(|p| p.cost);
-            let by_wall = ok.iter().min_by(|a, b| a.wall_s.total_cmp(&b.wall_s));
-            let d = |p: Option<&&&Point>| {
-                p.map(|p| format!("degree {} ({}), N = {}", p.degree, p.cascade, p.n))
-                    .unwrap_or_else(|| "none".into())
-            };
-            let _ = writeln!(
-                m,
-                "| {:.0e} | {} | {} | {} | {} |",
-                t,
-                d(by_cost),
-                by_cost
-                    .map(|p| format!("{:.3e}", p.cost as f64))
-                    .unwrap_or_else(|| "n/a".into()),
-                d(by_wall),
-                by_wall
-                    .map(|p| format!("{:.4}", p.wall_s))
-                    .unwrap_or_else(|| "n/a".into())
-            );
-        }
-        let _ = writeln!(m);
+        m.push_str(&case_section(case, label, &pts));
     }
     let _ = writeln!(
         m,
-        "## Provenance\n\n{}- solver hash: {}\n",
+        "## Provenance\n\n{}- solver hash: {} (AV-SPH cases: {})\n",
         Provenance::collect(rayon::current_num_threads()).to_markdown(),
-        super::SOLVER_HASH
+        super::SOLVER_HASH,
+        super::AV_HASH
     );
     m.push_str(&missing_note("work-precision", &missing));
     std::fs::write(out.join("report.md"), &m).map_err(|e| e.to_string())?;
@@ -500,4 +922,23 @@ pub fn run(args: &Args) -> Result<bool, String> {
         return Ok(false);
     }
     Ok(true)
+}
+
+/// The range of the points' recorded 1-minute load averages, e.g. `1.9–8.7`.
+fn load_range(points: &[Point]) -> String {
+    let l: Vec<f64> = points.iter().filter_map(|p| p.load).collect();
+    if l.is_empty() {
+        return "not recorded".into();
+    }
+    let lo = l.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = l.iter().copied().fold(0.0, f64::max);
+    let med = crate::study::analysis::median(&l);
+    format!("{lo:.1}–{hi:.1} (median {med:.1}) on {} cores", num_cpus())
+}
+
+/// Cores of the machine (for the load average's scale).
+fn num_cpus() -> usize {
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
 }
