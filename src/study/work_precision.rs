@@ -10,7 +10,7 @@
 //! Sod T1 only, AV-SPH (`scheme.name = "av-sph"`, Monaghan 1992) in its default
 //! form and without the viscous term of its time-step bound
 //! (`scheme.av.viscous_dt = false`). AV-SPH is not run on Ringleb: it needs
-//! `motion = "lagrangian"` and refuses `time.steady` (`src/solver/time.rs`), and
+//! `motion = "lagrangian"` and refuses `time.steady` (checked in `src/study/run.rs`), and
 //! Ringleb is a steady flow on fixed (Eulerian) particles.
 //!
 //! Timing protocol: one warm-up run (excluded), then `repeats` timed runs of the
