@@ -142,6 +142,48 @@ fn robust_preset_converges_on_the_colliding_shocks_in_quick_form() {
     }
 }
 
+/// Issue 15: the suite's LeBlanc size N counts the particles on the scene's
+/// `[0, 9]` (t = 6), and that is the same discrete problem as N per unit length
+/// on `[0, 1]` to t = 2/3 (the Euler equations and the scheme are invariant
+/// under `(x, t) → (λx, λt)`): the base scheme at N = 50 takes the same steps
+/// and has the same length-normalised L1 errors up to rounding on both
+/// (src/study/extremes.rs, module docs; docs/studies.md, § LeBlanc).
+#[test]
+fn leblanc_size_is_the_same_problem_as_n_per_unit_length() {
+    use sphmood::study::extremes::{SchemeKind, scene_with, suite};
+    let cases = suite(true);
+    let case = cases
+        .iter()
+        .find(|c| c.key == "leblanc")
+        .expect("the suite has LeBlanc");
+    let run = |extra: &[&str]| {
+        let sets: Vec<String> = extra.iter().map(|s| s.to_string()).collect();
+        let scene = scene_with(case, SchemeKind::Base, 50, 20_000, &sets).unwrap();
+        let out = run_case(&scene, &RunOptions::default()).unwrap();
+        StoredCase {
+            summary: out.summary,
+            errors: out.errors,
+            profile: None,
+        }
+    };
+    let wide = run(&[]);
+    let unit = run(&[
+        "particles.max=[1.0]",
+        "initial.interface=0.3333333333333333",
+        "time.t_end=0.6666666666666666",
+    ]);
+    assert!(passed(&wide) && passed(&unit));
+    assert_eq!(wide.summary.particles, 50);
+    assert_eq!(wide.summary.steps, unit.summary.steps);
+    for v in ["rho", "u", "p"] {
+        let (a, b) = (wide.l1(v).unwrap(), unit.l1(v).unwrap());
+        assert!(
+            (a - b).abs() <= 1e-12 * a,
+            "L1 {v}: {a} on [0, 9], {b} on [0, 1]"
+        );
+    }
+}
+
 /// Issue 15: the paper preset's failure on a case reaches the user with its
 /// reason. LeBlanc at N = 50 (the quick suite's first size) with the paper's
 /// chain stops when two particles change order at the contact; run as the

@@ -14,6 +14,16 @@
 //! first, its L1 errors of `ρ`, `u` and `p` against the exact (or reference)
 //! solution are below those of the previous resolution. A case passes for a
 //! scheme when every resolution passes.
+//!
+//! A 1D size N is the number of particles across the case's own domain: N per
+//! unit length for the cases on `[0, 1]` and on the widened `[−0.5, 1.5]`
+//! (2N particles there), and N in all for LeBlanc on the scene's `[0, 9]`
+//! (t = 6). The Euler equations are invariant under `(x, t) → (λx, λt)` and so
+//! is the discrete scheme (`h ∝` spacing, `dt ∝ h`), so LeBlanc at N on `[0, 9]`
+//! is the same run as N per unit length on `[0, 1]` to t = 2/3, with the same
+//! (length-normalised) L1 errors and the same steps: its N is not 9× coarser
+//! than the other cases' (docs/studies.md, § LeBlanc, which also gives why the
+//! robust preset's L1 u still rises from N = 100 to 200 there).
 
 use super::{StoredCase, named_scene, reports_dir, sci};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
@@ -123,11 +133,14 @@ pub struct ExtremeCase {
     pub dim: usize,
     /// The override that sets the size (`particles.n` or `particles.generators`).
     pub size_key: &'static str,
-    /// Sizes, increasing (1D: particles per unit length).
+    /// Sizes, increasing (1D: particles across the case's domain before the
+    /// widening `scale` counts; per unit length for the cases on `[0, 1]`, in
+    /// all for LeBlanc on `[0, 9]`, the same discrete problem as that many per
+    /// unit length on `[0, 1]` to t = 2/3: module docs).
     pub sizes: Vec<usize>,
-    /// Particles per size unit (1D: the length of the particle domain, which is
-    /// widened where a wave would otherwise leave the Lagrangian particles
-    /// before `t_end`).
+    /// Particles per size unit (1D: how many times the unit domain `[0, 1]`
+    /// the particle domain is where it is widened so that no wave leaves the
+    /// Lagrangian particles before `t_end`; 1 otherwise).
     pub scale: usize,
     /// The reference solution.
     pub reference: Reference,
