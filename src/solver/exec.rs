@@ -8,7 +8,7 @@
 //! cost more than such loops. Tests lower the threshold with
 //! [`set_min_parallel`] to drive the parallel path on small cases.
 //! [`flat_map`] collects variable-length outputs into one flat buffer (CSR)
-//! instead of one `Vec` per item.
+//! instead of one `Vec` per item; [`map_into`] refills a caller's buffer.
 
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -53,6 +53,17 @@ pub fn map_slice<S: Sync, T: Send>(xs: &[S], f: impl Fn(&S) -> T + Sync + Send) 
         xs.par_iter().map(f).collect()
     } else {
         xs.iter().map(f).collect()
+    }
+}
+
+/// `*out = (0..n).map(f).collect()`, on the pool when [`parallel`]`(n)`,
+/// reusing `out`'s allocation (a buffer refilled every stage).
+pub fn map_into<T: Send>(out: &mut Vec<T>, n: usize, f: impl Fn(usize) -> T + Sync + Send) {
+    out.clear();
+    if parallel(n) {
+        (0..n).into_par_iter().map(f).collect_into_vec(out);
+    } else {
+        out.extend((0..n).map(f));
     }
 }
 

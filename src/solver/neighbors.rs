@@ -241,15 +241,31 @@ impl PairList {
     /// CSR incidence from a pair list sorted by `(i, j)` with `i < j < n`
     /// (as [`PairList::build`] and [`Verlet::pairs`] make it).
     pub fn from_pairs(pairs: Vec<Pair>, n: usize) -> Self {
+        let mut list = Self {
+            pairs,
+            ..Self::default()
+        };
+        list.index(n);
+        list
+    }
+
+    /// Rebuilds the CSR incidence (`start`, `of`, `lower`) of [`PairList::pairs`]
+    /// (sorted by `(i, j)`, `i < j < n`) in the list's own buffers, so that a
+    /// list refilled every stage allocates nothing once they are large enough.
+    fn index(&mut self, n: usize) {
+        let pairs = &self.pairs;
         debug_assert!(pairs.iter().all(|p| p.i < p.j && p.j < n));
         debug_assert!(
             pairs
                 .windows(2)
                 .all(|w| (w[0].i, w[0].j) < (w[1].i, w[1].j))
         );
-        let mut start = vec![0usize; n + 1];
-        let mut lower = vec![0usize; n];
-        for p in &pairs {
+        let (start, lower, of) = (&mut self.start, &mut self.lower, &mut self.of);
+        start.clear();
+        start.resize(n + 1, 0);
+        lower.clear();
+        lower.resize(n, 0);
+        for p in pairs {
             start[p.i + 1] += 1;
             start[p.j + 1] += 1;
             lower[p.j] += 1;
@@ -257,20 +273,21 @@ impl PairList {
         for k in 0..n {
             start[k + 1] += start[k];
         }
-        let mut fill = start[..n].to_vec();
-        let mut of = vec![0usize; start[n]];
+        // The offsets double as fill cursors (each `start[p]` advances to the
+        // end of `p`'s run, which is where `p + 1`'s begins), shifted back after.
+        of.clear();
+        of.resize(start[n], 0);
         for (k, p) in pairs.iter().enumerate() {
-            of[fill[p.i]] = k;
-            fill[p.i] += 1;
-            of[fill[p.j]] = k;
-            fill[p.j] += 1;
+            of[start[p.i]] = k;
+            start[p.i] += 1;
+            of[start[p.j]] = k;
+            start[p.j] += 1;
         }
-        Self {
-            pairs,
-            start,
-            of,
-            lower,
+        // Each `start[p]` now is the end of `p`'s run, the start of `p + 1`'s.
+        for k in (1..=n).rev() {
+            start[k] = start[k - 1];
         }
+        start[0] = 0;
     }
 
     /// The pair indices of particle `p`.
@@ -461,6 +478,20 @@ impl Verlet {
     /// candidates `j > i` with `|r_j − r_i|² < (support (h_i + h_j)/2)²`, skipping
     /// pairs of two inactive particles.
     pub fn pairs<const D: usize>(&self, pos: &[Vect<D>], h: &[f64], active: &[bool]) -> PairList {
+        let mut out = PairList::default();
+        self.pairs_into(pos, h, active, &mut out);
+        out
+    }
+
+    /// [`Verlet::pairs`] into `out`, reusing its buffers (a list refilled
+    /// every stage allocates nothing once they are large enough).
+    pub fn pairs_into<const D: usize>(
+        &self,
+        pos: &[Vect<D>],
+        h: &[f64],
+        active: &[bool],
+        out: &mut PairList,
+    ) {
         let n = pos.len();
         let support = self.support;
         let row = |i: usize, v: &mut Vec<Pair>| {
@@ -473,15 +504,15 @@ impl Verlet {
                 }
             }
         };
-        let pairs = if exec::parallel(n) {
-            exec::flat_map(n, |i, _: &mut (), v: &mut Vec<Pair>| row(i, v)).0
+        if exec::parallel(n) {
+            out.pairs = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<Pair>| row(i, v)).0;
         } else {
             // Each pair is listed twice among the candidates: no regrowth.
-            let mut v = Vec::with_capacity(self.cand.len() / 2);
-            (0..n).for_each(|i| row(i, &mut v));
-            v
-        };
-        PairList::from_pairs(pairs, n)
+            out.pairs.clear();
+            out.pairs.reserve(self.cand.len() / 2);
+            (0..n).for_each(|i| row(i, &mut out.pairs));
+        }
+        out.index(n);
     }
 
     /// Calls `f(j, r²)` for every particle `j ≠ i` with `|r_j − r_i|² ≤ radius²`,

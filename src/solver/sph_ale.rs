@@ -31,7 +31,7 @@ use crate::solver::settings::{DmpNeighbours, ReconVars, SchemeParams};
 use rayon::prelude::*;
 
 /// Pair geometry and stencils of one particle configuration.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct Geometry<const D: usize> {
     /// Interacting pairs within `2 h_ij`.
     pub pairs: PairList,
@@ -156,6 +156,11 @@ pub struct SphAle<const D: usize> {
     verlet: Option<Verlet>,
     /// Fits of the previous stage of this step (moving particles).
     reuse: Option<FitReuse<D>>,
+    /// The previous stage's geometry of moving particles, whose buffers the
+    /// next [`SphAle::build_geometry`] refills instead of allocating.
+    spare: Option<Geometry<D>>,
+    /// Buffers of the per-stage arrays ([`StageStart`]), reused across stages.
+    bufs: StageBufs<D>,
     /// Work done so far.
     pub work: Work,
     /// Wall time per phase so far.
@@ -185,6 +190,24 @@ pub struct StageStart<const D: usize> {
     have: Vec<Vec<bool>>,
 }
 
+/// The buffers of a [`StageStart`] (and of the fluid velocities and the
+/// active flags) kept between stages, so that a stage refills them instead of
+/// allocating its arrays again.
+#[derive(Clone, Debug, Default)]
+struct StageBufs<const D: usize> {
+    u: Vec<Cons<D>>,
+    x: Vec<Cons<D>>,
+    w: Vec<Vect<D>>,
+    vel: Vec<Vect<D>>,
+    dvol: Vec<f64>,
+    hg: Vec<Cons<D>>,
+    face: Vec<FaceState<D>>,
+    coef: Vec<Vec<Cons<D>>>,
+    have: Vec<Vec<bool>>,
+    active: Vec<bool>,
+    flux: Vec<Cons<D>>,
+}
+
 impl<const D: usize> SphAle<D> {
     /// A scheme with validated settings for particles that move as `motion`.
     pub fn new(gas: IdealGas, params: SchemeParams, motion: Motion) -> Result<Self, String> {
@@ -208,6 +231,8 @@ impl<const D: usize> SphAle<D> {
             cache_source: None,
             verlet: None,
             reuse: None,
+            spare: None,
+            bufs: StageBufs::default(),
             work: Work::default(),
             phases: Phases::default(),
         })
@@ -224,8 +249,14 @@ impl<const D: usize> SphAle<D> {
         let k = CubicSpline;
         let n = p.len();
         let sigma = self.params.sigma;
-        let h: Vec<f64> = (0..n).map(|i| p.h(i, sigma)).collect();
-        let active: Vec<bool> = p.fixed.iter().map(|f| !f).collect();
+        // The previous stage's arrays (moving particles), refilled in place.
+        let mut sp = self.spare.take().unwrap_or_default();
+        let mut h = std::mem::take(&mut sp.h);
+        h.clear();
+        h.extend((0..n).map(|i| p.h(i, sigma)));
+        let mut active = std::mem::take(&mut self.bufs.active);
+        active.clear();
+        active.extend(p.fixed.iter().map(|f| !f));
         // Candidate lists: rebuilt by a cell search only when some particle
         // may have come within reach of a non-candidate (fixed particles: once).
         let support = k.support();
@@ -241,7 +272,9 @@ impl<const D: usize> SphAle<D> {
             self.work.neighbour_searches += 1;
         }
         let verlet = self.verlet.as_ref().expect("built above");
-        let pairs = verlet.pairs(&p.pos, &h, &active);
+        let mut pairs = std::mem::take(&mut sp.pairs);
+        verlet.pairs_into(&p.pos, &h, &active, &mut pairs);
+        self.bufs.active = active;
         self.phases.neighbours += clock.lap();
         // A_ij, n_ij and W_ij per pair: pushed into their arrays on one
         // thread, collected per array on the pool.
@@ -263,10 +296,16 @@ impl<const D: usize> SphAle<D> {
             )
         } else {
             let (mut a, mut nn, mut w) = (
-                Vec::with_capacity(np),
-                Vec::with_capacity(np),
-                Vec::with_capacity(np),
+                std::mem::take(&mut sp.a),
+                std::mem::take(&mut sp.n),
+                std::mem::take(&mut sp.w),
             );
+            a.clear();
+            nn.clear();
+            w.clear();
+            a.reserve(np);
+            nn.reserve(np);
+            w.reserve(np);
             for pr in &pairs.pairs {
                 let (ak, nk, wk) = geo_of(pr);
                 a.push(ak);
@@ -280,7 +319,8 @@ impl<const D: usize> SphAle<D> {
             let (pos, vol) = (&p.pos, &p.vol);
             divergence::normalise(&pairs.pairs, pos, vol, &p.fixed, &mut a, &mut nn);
         }
-        let g: Vec<Vect<D>> = exec::map(n, |i| {
+        let mut g = std::mem::take(&mut sp.g);
+        exec::map_into(&mut g, n, |i| {
             let mut s = Vect::<D>::zeros();
             pairs.for_each_of(i, |kk, _, sg| s += nn[kk] * (sg * a[kk]));
             s
@@ -303,7 +343,10 @@ impl<const D: usize> SphAle<D> {
             0
         };
         let (stencil, st_start, ext) = if dmax == 0 {
-            (Vec::new(), vec![0; n + 1], Vec::new())
+            let mut st_start = std::mem::take(&mut sp.st_start);
+            st_start.clear();
+            st_start.resize(n + 1, 0);
+            (Vec::new(), st_start, Vec::new())
         } else {
             exec::flat_map(n, |i, cand: &mut Vec<(f64, usize)>, v: &mut Vec<usize>| {
                 let limit = k.support() * h[i];
@@ -367,13 +410,17 @@ impl<const D: usize> SphAle<D> {
                 && &r.stencil[r.st_start[i]..r.st_start[i + 1]] == st
                 && st.iter().all(|&j| bits(&r.pos[j], &p.pos[j]))
         };
-        let fits = if dmax == 0 {
-            vec![Some((Vec::new(), 0, 0)); n]
+        let mut ops = std::mem::take(&mut sp.ops);
+        let mut cap = std::mem::take(&mut sp.cap);
+        ops.clear();
+        cap.clear();
+        let mut capped = 0;
+        if dmax == 0 {
+            // No fits: every particle at degree 0, without operators.
+            ops.resize_with(n, Vec::new);
+            cap.resize(n, 0);
         } else {
-            exec::flat_map(n, |i, offs: &mut Vec<Vect<D>>, _: &mut Vec<()>| {
-                if dmax == 0 {
-                    return Some((Vec::new(), 0, 0));
-                }
+            let fits = exec::flat_map(n, |i, offs: &mut Vec<Vect<D>>, _: &mut Vec<()>| {
                 if unchanged(i) {
                     return None;
                 }
@@ -396,23 +443,20 @@ impl<const D: usize> SphAle<D> {
                 };
                 Some((ops, achieved, offs.len() as u64))
             })
-            .2
-        };
-        let mut ops = Vec::with_capacity(n);
-        let mut cap = Vec::with_capacity(n);
-        let mut capped = 0;
-        let mut prev = prev;
-        for (i, fit) in fits.into_iter().enumerate() {
-            let (o, c, cost) = match (fit, prev.as_mut()) {
-                (Some(f), _) => f,
-                (None, Some(r)) => (std::mem::take(&mut r.ops[i]), r.cap[i], 0),
-                (None, None) => unreachable!("a reused fit has a previous stage"),
-            };
-            ops.push(o);
-            cap.push(c);
-            self.work.stencil_evaluations += cost;
-            if c < dmax && !p.fixed[i] {
-                capped += 1;
+            .2;
+            let mut prev = prev;
+            for (i, fit) in fits.into_iter().enumerate() {
+                let (o, c, cost) = match (fit, prev.as_mut()) {
+                    (Some(f), _) => f,
+                    (None, Some(r)) => (std::mem::take(&mut r.ops[i]), r.cap[i], 0),
+                    (None, None) => unreachable!("a reused fit has a previous stage"),
+                };
+                ops.push(o);
+                cap.push(c);
+                self.work.stencil_evaluations += cost;
+                if c < dmax && !p.fixed[i] {
+                    capped += 1;
+                }
             }
         }
         self.phases.mls_fits += clock.lap();
@@ -484,27 +528,36 @@ impl<const D: usize> SphAle<D> {
         let mut clock = Lap::start();
         let n = p.len();
         let gas = self.gas;
-        let u: Vec<Cons<D>> = (0..n).map(|i| p.u(i)).collect();
-        let x: Vec<Cons<D>> = match self.params.reconstruct {
-            ReconVars::Conservative => u.clone(),
-            ReconVars::Primitive => u
-                .iter()
-                .map(|s| {
-                    let w = gas.to_prim(s);
-                    Cons {
-                        rho: w.rho,
-                        mom: w.vel,
-                        energy: w.p,
-                    }
-                })
-                .collect(),
-        };
-        let w: Vec<Vect<D>> = match self.motion {
-            Motion::Eulerian => vec![Vect::<D>::zeros(); n],
+        let mut b = std::mem::take(&mut self.bufs);
+        let mut u = b.u;
+        u.clear();
+        u.extend((0..n).map(|i| p.u(i)));
+        let mut x = b.x;
+        x.clear();
+        match self.params.reconstruct {
+            ReconVars::Conservative => x.extend_from_slice(&u),
+            ReconVars::Primitive => x.extend(u.iter().map(|s| {
+                let w = gas.to_prim(s);
+                Cons {
+                    rho: w.rho,
+                    mom: w.vel,
+                    energy: w.p,
+                }
+            })),
+        }
+        let mut w = b.w;
+        match self.motion {
+            Motion::Eulerian => {
+                w.clear();
+                w.resize(n, Vect::<D>::zeros());
+            }
             Motion::Lagrangian => {
                 // Fluid velocities u_j = (ρu)_j/ρ_j once per particle.
-                let vel: Vec<Vect<D>> = u.iter().map(|s| s.mom / s.rho).collect();
-                exec::map(n, |i| {
+                let vel = &mut b.vel;
+                vel.clear();
+                vel.extend(u.iter().map(|s| s.mom / s.rho));
+                let vel = &*vel;
+                exec::map_into(&mut w, n, |i| {
                     if p.fixed[i] {
                         return Vect::<D>::zeros();
                     }
@@ -519,10 +572,14 @@ impl<const D: usize> SphAle<D> {
                     num / den
                 })
             }
-        };
-        let dvol: Vec<f64> = match self.motion {
-            Motion::Eulerian => vec![0.0; n],
-            Motion::Lagrangian => exec::map(n, |i| {
+        }
+        let mut dvol = b.dvol;
+        match self.motion {
+            Motion::Eulerian => {
+                dvol.clear();
+                dvol.resize(n, 0.0);
+            }
+            Motion::Lagrangian => exec::map_into(&mut dvol, n, |i| {
                 if p.fixed[i] {
                     return 0.0;
                 }
@@ -533,11 +590,28 @@ impl<const D: usize> SphAle<D> {
                 });
                 s
             }),
-        };
-        let hg: Vec<Cons<D>> = exec::map(n, |i| gas.flux_moving(&u[i], &w[i], &geom.g[i]));
+        }
+        let mut hg = b.hg;
+        exec::map_into(&mut hg, n, |i| gas.flux_moving(&u[i], &w[i], &geom.g[i]));
         let recon = self.params.reconstruct;
-        let face = exec::map(n, |i| FaceState::new(&gas, to_cons(&gas, recon, &x[i])));
+        let mut face = b.face;
+        exec::map_into(&mut face, n, |i| {
+            FaceState::new(&gas, to_cons(&gas, recon, &x[i]))
+        });
         let dmax = self.params.degree;
+        // Coefficients are filled lazily ([`SphAle::ensure_coefficients`]).
+        let mut coef = b.coef;
+        coef.resize_with(dmax + 1, Vec::new);
+        coef.iter_mut().for_each(Vec::clear);
+        let mut have = b.have;
+        have.resize_with(dmax + 1, Vec::new);
+        for hk in &mut have {
+            hk.clear();
+            hk.resize(n, false);
+        }
+        self.bufs.vel = b.vel;
+        self.bufs.active = b.active;
+        self.bufs.flux = b.flux;
         self.phases.rates += clock.lap();
         StageStart {
             geom,
@@ -547,8 +621,8 @@ impl<const D: usize> SphAle<D> {
             dvol,
             hg,
             face,
-            coef: (0..=dmax).map(|_| Vec::new()).collect(),
-            have: (0..=dmax).map(|_| vec![false; n]).collect(),
+            coef,
+            have,
         }
     }
 
@@ -583,21 +657,71 @@ impl<const D: usize> SphAle<D> {
         self.phases.geometry += clock.lap();
     }
 
-    /// Returns the geometry to the cache when particles are fixed.
+    /// Returns the geometry to the cache when particles are fixed; keeps the
+    /// fits of moving particles for the next stage of the step ([`FitReuse`])
+    /// and the stage's arrays for the next stage to refill.
     pub fn end_stage(&mut self, s: StageStart<D>) {
+        let StageStart {
+            geom,
+            u,
+            x,
+            w,
+            dvol,
+            hg,
+            face,
+            coef,
+            have,
+        } = s;
+        let (vel, active, flux) = (
+            std::mem::take(&mut self.bufs.vel),
+            std::mem::take(&mut self.bufs.active),
+            std::mem::take(&mut self.bufs.flux),
+        );
+        self.bufs = StageBufs {
+            u,
+            x,
+            w,
+            vel,
+            dvol,
+            hg,
+            face,
+            coef,
+            have,
+            active,
+            flux,
+        };
         if self.motion == Motion::Eulerian {
-            self.cached = Some(s.geom);
-        } else if !s.geom.fit_pos.is_empty() {
-            let g = s.geom;
+            self.cached = Some(geom);
+            return;
+        }
+        let mut g = geom;
+        if !g.fit_pos.is_empty() {
+            use std::mem::take;
             self.reuse = Some(FitReuse {
-                pos: g.fit_pos,
-                h: g.h,
-                st_start: g.st_start,
-                stencil: g.stencil,
-                ops: g.ops,
-                cap: g.cap,
+                pos: take(&mut g.fit_pos),
+                h: take(&mut g.h),
+                st_start: take(&mut g.st_start),
+                stencil: take(&mut g.stencil),
+                ops: take(&mut g.ops),
+                cap: take(&mut g.cap),
             });
         }
+        g.need_cap = None;
+        self.spare = Some(g);
+    }
+
+    /// A zeroed buffer of `npairs` pair fluxes for a stage's MOOD loop (the
+    /// previous stage's, refilled; give it back with [`SphAle::keep_flux_buffer`]).
+    pub fn flux_buffer(&mut self, npairs: usize) -> Vec<Cons<D>> {
+        let mut f = std::mem::take(&mut self.bufs.flux);
+        f.clear();
+        f.resize(npairs, Cons::zero());
+        f
+    }
+
+    /// Keeps a stage's flux buffer for the next [`SphAle::flux_buffer`].
+    pub fn keep_flux_buffer(&mut self, flux: Vec<Cons<D>>) {
+        self.bufs.flux = flux;
     }
 
     /// Starts a time step: the fits of the previous step are not reused (so
@@ -713,7 +837,7 @@ impl<const D: usize> SphAle<D> {
         let m = mls::basis_len(D, k);
         let n = s.u.len();
         if s.coef[k].is_empty() {
-            s.coef[k] = vec![Cons::zero(); n * m];
+            s.coef[k].resize(n * m, Cons::zero());
         }
         // Fit missing lower-degree operators (a degree-k face of a particle whose
         // neighbour has degree k uses this particle's own degree-k fit).

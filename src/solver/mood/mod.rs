@@ -14,7 +14,7 @@ use crate::solver::checkpoint::{self, Record};
 use crate::solver::exec;
 use crate::solver::mood::detectors::{Candidate, MoodLoop, MoodStats, Outcome, admissible};
 use crate::solver::particles::{Lap, Motion, Particles, Phases, Work};
-use crate::solver::physics::{Cons, IdealGas, Prim, Vect};
+use crate::solver::physics::{IdealGas, Prim, Vect};
 use crate::solver::settings::SchemeParams;
 use crate::solver::sph_ale::{SphAle, StageStart};
 use crate::solver::time::Scheme;
@@ -99,7 +99,7 @@ fn mood_loop<const D: usize>(
     let dmax = scheme.params.degree;
     let use_mood = scheme.params.mood && dmax > 0;
     let mut ppd = scheme.initial_ppd(s);
-    let mut flux = vec![Cons::<D>::zero(); npairs];
+    let mut flux = scheme.flux_buffer(npairs);
     scheme.compute_fluxes(s, p, &ppd, None, &mut flux);
     let mut clock = Lap::start();
     let fluid: Vec<usize> = (0..n).filter(|&i| !p.fixed[i]).collect();
@@ -219,6 +219,7 @@ fn mood_loop<const D: usize>(
             }
         };
     }
+    scheme.keep_flux_buffer(flux);
     stats.stages += 1;
     stats.passes_total += passes;
     stats.passes_max = stats.passes_max.max(passes);
