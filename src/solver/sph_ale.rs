@@ -410,10 +410,14 @@ impl<const D: usize> SphAle<D> {
                 && &r.stencil[r.st_start[i]..r.st_start[i + 1]] == st
                 && st.iter().all(|&j| bits(&r.pos[j], &p.pos[j]))
         };
+        // (Moving particles at d_max ≥ 1 hand `ops` and `cap` to the next
+        // stage's [`FitReuse`], so these may be new: reserved, not grown.)
         let mut ops = std::mem::take(&mut sp.ops);
         let mut cap = std::mem::take(&mut sp.cap);
         ops.clear();
         cap.clear();
+        ops.reserve(n);
+        cap.reserve(n);
         let mut capped = 0;
         if dmax == 0 {
             // No fits: every particle at degree 0, without operators.
