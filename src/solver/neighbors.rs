@@ -275,7 +275,7 @@ impl PairList {
         }
         // The offsets double as fill cursors (each `start[p]` advances to the
         // end of `p`'s run, which is where `p + 1`'s begins), shifted back after.
-        of.clear();
+        // Every entry of `of` is written below: resized, not zeroed.
         of.resize(start[n], 0);
         for (k, p) in pairs.iter().enumerate() {
             of[start[p.i]] = k;

@@ -714,11 +714,12 @@ impl<const D: usize> SphAle<D> {
         self.spare = Some(g);
     }
 
-    /// A zeroed buffer of `npairs` pair fluxes for a stage's MOOD loop (the
-    /// previous stage's, refilled; give it back with [`SphAle::keep_flux_buffer`]).
+    /// A buffer of `npairs` pair fluxes for a stage's MOOD loop: the previous
+    /// stage's, resized, its entries stale (not zeroed: the stage's first
+    /// [`SphAle::compute_fluxes`] over all pairs writes every one before any
+    /// is read). Give it back with [`SphAle::keep_flux_buffer`].
     pub fn flux_buffer(&mut self, npairs: usize) -> Vec<Cons<D>> {
         let mut f = std::mem::take(&mut self.bufs.flux);
-        f.clear();
         f.resize(npairs, Cons::zero());
         f
     }

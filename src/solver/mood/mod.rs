@@ -102,7 +102,8 @@ fn mood_loop<const D: usize>(
     let mut flux = scheme.flux_buffer(npairs);
     scheme.compute_fluxes(s, p, &ppd, None, &mut flux);
     let mut clock = Lap::start();
-    let fluid: Vec<usize> = (0..n).filter(|&i| !p.fixed[i]).collect();
+    let mut fluid: Vec<usize> = Vec::with_capacity(n);
+    fluid.extend((0..n).filter(|&i| !p.fixed[i]));
     let mut cand = p.clone();
     for &i in &fluid {
         cand.pos[i] = p.pos[i] + s.w[i] * dt;
