@@ -67,6 +67,16 @@ pub fn map_into<T: Send>(out: &mut Vec<T>, n: usize, f: impl Fn(usize) -> T + Sy
     }
 }
 
+/// `(0..n).all(f)`, on the pool when [`parallel`]`(n)` (a conjunction: the
+/// same answer in any order).
+pub fn all(n: usize, f: impl Fn(usize) -> bool + Sync + Send) -> bool {
+    if parallel(n) {
+        (0..n).into_par_iter().all(f)
+    } else {
+        (0..n).all(f)
+    }
+}
+
 /// `out[i] = f(i)` for every `i`, on the pool when [`parallel`]`(out.len())`.
 pub fn fill<T: Send>(out: &mut [T], f: impl Fn(usize) -> T + Sync + Send) {
     if parallel(out.len()) {

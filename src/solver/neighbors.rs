@@ -47,7 +47,7 @@ impl<const D: usize> CellGrid<D> {
             start: vec![0; ncell + 1],
             order: vec![0; pos.len()],
         };
-        let ids: Vec<usize> = pos.iter().map(|p| grid.cell_id(&grid.coords(p))).collect();
+        let ids: Vec<usize> = exec::map_slice(pos, |p| grid.cell_id(&grid.coords(p)));
         for &c in &ids {
             grid.start[c + 1] += 1;
         }
@@ -398,6 +398,35 @@ impl Verlet {
             hmin.max(0.25 * hmax)
         };
         let grid = CellGrid::new(pos, (support * hcell + skin).max(1e-300));
+        // On the pool with smoothing lengths within a factor 2 (one ring of
+        // cells for every query, whatever its radius up to support·h_max +
+        // skin): each row on its own, the same set as the closure below.
+        if exec::parallel(n) && hmax <= 2.0 * hmin {
+            let (cand, start, _) = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<usize>| {
+                let base = v.len();
+                let hi = h[i];
+                let ri = support * hi + skin;
+                // `j` is in row `i` when the closure would put it there: found
+                // from `i` (h_j ≤ h_i, within support·h_i + skin) or from `j`
+                // (h_i ≤ h_j, within support·h_j + skin; the same squared
+                // distance, bit for bit, as `(r_i − r_j)²`).
+                grid.for_each_within(pos, &pos[i], support * hmax + skin, |j, d2| {
+                    let rj = support * h[j] + skin;
+                    if j != i && ((h[j] <= hi && d2 <= ri * ri) || (hi <= h[j] && d2 <= rj * rj)) {
+                        v.push(j);
+                    }
+                });
+                v[base..].sort_unstable();
+            });
+            return Self {
+                start,
+                cand,
+                pos0: pos.iter().flat_map(|p| p.iter().copied()).collect(),
+                h0: h.to_vec(),
+                skin,
+                support,
+            };
+        }
         // From each i, the j within support·h_i + skin with h_j ≤ h_i (ties:
         // both directions); the symmetric closure then covers support·max h.
         let (found, _, _) = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<(usize, usize)>| {
@@ -458,7 +487,8 @@ impl Verlet {
         }
         // A hair below skin/2, so that round-off in the distances cannot matter.
         let half = 0.49 * self.skin;
-        pos.iter().zip(h).enumerate().all(|(i, (p, &hi))| {
+        exec::all(pos.len(), |i| {
+            let (p, hi) = (&pos[i], h[i]);
             let mut d2 = 0.0;
             for c in 0..D {
                 let e = p[c] - self.pos0[i * D + c];
@@ -505,13 +535,33 @@ impl Verlet {
             }
         };
         if exec::parallel(n) {
-            out.pairs = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<Pair>| row(i, v)).0;
-        } else {
-            // Each pair is listed twice among the candidates: no regrowth.
-            out.pairs.clear();
-            out.pairs.reserve(self.cand.len() / 2);
-            (0..n).for_each(|i| row(i, &mut out.pairs));
+            let (pairs, rows, _) = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<Pair>| row(i, v));
+            out.pairs = pairs;
+            // The incidence of `index`, per particle on its own: the pairs
+            // `(c, p)` with `p` as their `j` (`c` a candidate below `p`, the
+            // lists are symmetric; found in row `c`, sorted by `j`), in
+            // increasing `c` and so increasing pair index, then row `p`.
+            let pairs = &out.pairs;
+            let (of, start, lower) = exec::flat_map(n, |p, _: &mut (), v: &mut Vec<usize>| {
+                let base = v.len();
+                let cand = self.of(p);
+                for &c in &cand[..cand.partition_point(|&c| c < p)] {
+                    let r = &pairs[rows[c]..rows[c + 1]];
+                    if let Ok(x) = r.binary_search_by_key(&p, |q| q.j) {
+                        v.push(rows[c] + x);
+                    }
+                }
+                let lower = v.len() - base;
+                v.extend(rows[p]..rows[p + 1]);
+                lower
+            });
+            (out.of, out.start, out.lower) = (of, start, lower);
+            return;
         }
+        // Each pair is listed twice among the candidates: no regrowth.
+        out.pairs.clear();
+        out.pairs.reserve(self.cand.len() / 2);
+        (0..n).for_each(|i| row(i, &mut out.pairs));
         out.index(n);
     }
 
@@ -618,6 +668,43 @@ mod tests {
         h[5] += 0.26 * skin;
         assert!(!v.valid(&pos0, &h));
         assert!(!v.valid(&pos0[1..], &h0[1..]));
+    }
+
+    /// Above the parallel threshold the candidate rows and the pair incidence
+    /// are built per particle on the pool: the same lists, bit for bit, as on
+    /// one thread and as the cell search, for nearly uniform and for widely
+    /// varying smoothing lengths.
+    #[test]
+    fn verlet_lists_and_pairs_are_the_same_on_one_and_two_threads() {
+        let mut s = 7u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let n = exec::MIN_PARALLEL + 904;
+        let pos: Vec<Vect<2>> = (0..n).map(|_| Vect::<2>::new(rnd(), rnd())).collect();
+        let active: Vec<bool> = (0..n).map(|i| i % 11 != 0).collect();
+        for spread in [0.5, 3.0] {
+            let h: Vec<f64> = (0..n).map(|_| 0.006 * (1.0 + spread * rnd())).collect();
+            let on = |k: usize| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(k)
+                    .build()
+                    .unwrap()
+                    .install(|| {
+                        let v = Verlet::build(&pos, &h, 2.0, 0.004);
+                        let p = v.pairs(&pos, &h, &active);
+                        (v.to_words(), p.pairs, p.start, p.of, p.lower)
+                    })
+            };
+            let (a, b) = (on(1), on(2));
+            assert_eq!(a, b, "spread {spread}");
+            let (cell, _) = PairList::build(&pos, &h, 2.0, &active);
+            assert_eq!((cell.pairs, cell.start, cell.of), (b.1, b.2, b.3));
+            assert_eq!(cell.lower, b.4);
+        }
     }
 
     /// Every pair within the support `2 h_ij`, by testing all pairs.

@@ -288,12 +288,21 @@ impl<const D: usize> SphAle<D> {
             (2.0 * p.vol[pr.i] * p.vol[pr.j] * grad, d / r, wv)
         };
         let (mut a, mut nn, w) = if exec::parallel(np) {
-            let geo: Vec<(f64, Vect<D>, f64)> = exec::map_slice(&pairs.pairs, geo_of);
-            (
-                geo.iter().map(|g| g.0).collect::<Vec<f64>>(),
-                geo.iter().map(|g| g.1).collect::<Vec<Vect<D>>>(),
-                geo.iter().map(|g| g.2).collect::<Vec<f64>>(),
-            )
+            // Each pair's entries written in place, in the kept buffers.
+            let (mut a, mut nn, mut w) = (
+                std::mem::take(&mut sp.a),
+                std::mem::take(&mut sp.n),
+                std::mem::take(&mut sp.w),
+            );
+            a.resize(np, 0.0);
+            nn.resize(np, Vect::<D>::zeros());
+            w.resize(np, 0.0);
+            a.par_iter_mut()
+                .zip(nn.par_iter_mut())
+                .zip(w.par_iter_mut())
+                .zip(pairs.pairs.par_iter())
+                .for_each(|(((ak, nk), wk), pr)| (*ak, *nk, *wk) = geo_of(pr));
+            (a, nn, w)
         } else {
             let (mut a, mut nn, mut w) = (
                 std::mem::take(&mut sp.a),
