@@ -487,8 +487,7 @@ impl Verlet {
         }
         // A hair below skin/2, so that round-off in the distances cannot matter.
         let half = 0.49 * self.skin;
-        exec::all(pos.len(), |i| {
-            let (p, hi) = (&pos[i], h[i]);
+        let within_half = |i: usize, p: &Vect<D>, hi: f64| {
             let mut d2 = 0.0;
             for c in 0..D {
                 let e = p[c] - self.pos0[i * D + c];
@@ -496,7 +495,14 @@ impl Verlet {
             }
             let grow = self.support * (hi - self.h0[i]).max(0.0);
             d2.sqrt() + grow <= half
-        })
+        };
+        if exec::parallel(pos.len()) {
+            return exec::all(pos.len(), |i| within_half(i, &pos[i], h[i]));
+        }
+        pos.iter()
+            .zip(h)
+            .enumerate()
+            .all(|(i, (p, &hi))| within_half(i, p, hi))
     }
 
     /// The candidates of particle `i`, increasing.
@@ -523,6 +529,9 @@ impl Verlet {
         out: &mut PairList,
     ) {
         let n = pos.len();
+        if exec::parallel(n) {
+            return self.pairs_into_pool(pos, h, active, out);
+        }
         let support = self.support;
         let row = |i: usize, v: &mut Vec<Pair>| {
             // The candidates are increasing: those above i form a tail.
@@ -534,34 +543,38 @@ impl Verlet {
                 }
             }
         };
-        if exec::parallel(n) {
-            let (pairs, rows, _) = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<Pair>| row(i, v));
-            out.pairs = pairs;
-            // The incidence of `index`, per particle on its own: the pairs
-            // `(c, p)` with `p` as their `j` (`c` a candidate below `p`, the
-            // lists are symmetric; found in row `c`, sorted by `j`), in
-            // increasing `c` and so increasing pair index, then row `p`.
-            let pairs = &out.pairs;
-            let (of, start, lower) = exec::flat_map(n, |p, _: &mut (), v: &mut Vec<usize>| {
-                let base = v.len();
-                let cand = self.of(p);
-                for &c in &cand[..cand.partition_point(|&c| c < p)] {
-                    let r = &pairs[rows[c]..rows[c + 1]];
-                    if let Ok(x) = r.binary_search_by_key(&p, |q| q.j) {
-                        v.push(rows[c] + x);
-                    }
-                }
-                let lower = v.len() - base;
-                v.extend(rows[p]..rows[p + 1]);
-                lower
-            });
-            (out.of, out.start, out.lower) = (of, start, lower);
-            return;
-        }
         // Each pair is listed twice among the candidates: no regrowth.
         out.pairs.clear();
         out.pairs.reserve(self.cand.len() / 2);
         (0..n).for_each(|i| row(i, &mut out.pairs));
+        out.index(n);
+    }
+
+    /// [`Verlet::pairs_into`] on the thread pool: each particle's row of
+    /// pairs on its own, concatenated in particle order (the same list, bit
+    /// for bit), then the incidence. (Building the incidence per particle as
+    /// well, its pairs as `j` found by a binary search in the rows of its
+    /// lower candidates, was slower on two threads than this sequential pass.)
+    #[inline(never)]
+    fn pairs_into_pool<const D: usize>(
+        &self,
+        pos: &[Vect<D>],
+        h: &[f64],
+        active: &[bool],
+        out: &mut PairList,
+    ) {
+        let n = pos.len();
+        let support = self.support;
+        out.pairs = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<Pair>| {
+            let cand = self.of(i);
+            let above = cand.partition_point(|&j| j <= i);
+            for &j in &cand[above..] {
+                if interacts(i, j, (pos[j] - pos[i]).norm_squared(), h, active, support) {
+                    v.push(Pair { i, j });
+                }
+            }
+        })
+        .0;
         out.index(n);
     }
 
