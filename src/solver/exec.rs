@@ -130,6 +130,46 @@ pub fn flat_map<T: Send, R: Send, S: Default>(
     (flat, start, vals)
 }
 
+/// The outputs of [`flat_map`] written into `flat` (cleared first, its
+/// allocation reused: a buffer refilled every stage); returns the CSR offsets.
+pub fn flat_map_into<T: Send, S: Default>(
+    flat: &mut Vec<T>,
+    n: usize,
+    f: impl Fn(usize, &mut S, &mut Vec<T>) + Sync + Send,
+) -> Vec<usize> {
+    flat.clear();
+    let mut start = Vec::with_capacity(n + 1);
+    start.push(0);
+    if parallel(n) {
+        let blocks: Vec<(Vec<T>, Vec<usize>)> = (0..n.div_ceil(BLOCK))
+            .into_par_iter()
+            .map(|b| {
+                let (lo, hi) = (b * BLOCK, ((b + 1) * BLOCK).min(n));
+                let (mut o, mut s) = (Vec::new(), Vec::with_capacity(hi - lo));
+                let mut scratch = S::default();
+                for i in lo..hi {
+                    f(i, &mut scratch, &mut o);
+                    s.push(o.len());
+                }
+                (o, s)
+            })
+            .collect();
+        flat.reserve(blocks.iter().map(|b| b.0.len()).sum());
+        for (o, s) in blocks {
+            let base = flat.len();
+            start.extend(s.iter().map(|&e| base + e));
+            flat.extend(o);
+        }
+    } else {
+        let mut scratch = S::default();
+        for i in 0..n {
+            f(i, &mut scratch, flat);
+            start.push(flat.len());
+        }
+    }
+    start
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -152,6 +192,18 @@ mod tests {
         };
         let (a, b) = (on(1), on(2));
         assert_eq!(a, b);
+        let mut buf = vec![99; 5];
+        let into = |k: usize, buf: &mut Vec<usize>| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(k)
+                .build()
+                .unwrap()
+                .install(|| flat_map_into(buf, n, |i, s, out| _ = f(i, s, out)))
+        };
+        assert_eq!(into(2, &mut buf), a.1);
+        assert_eq!(buf, a.0);
+        assert_eq!(into(1, &mut buf), a.1);
+        assert_eq!(buf, a.0);
         assert_eq!(a.1.len(), n + 1);
         assert_eq!(a.1[n], a.0.len());
         assert_eq!(&a.0[a.1[9]..a.1[10]], &[0, 9]);

@@ -565,7 +565,7 @@ impl Verlet {
     ) {
         let n = pos.len();
         let support = self.support;
-        out.pairs = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<Pair>| {
+        exec::flat_map_into(&mut out.pairs, n, |i, _: &mut (), v: &mut Vec<Pair>| {
             let cand = self.of(i);
             let above = cand.partition_point(|&j| j <= i);
             for &j in &cand[above..] {
@@ -573,8 +573,7 @@ impl Verlet {
                     v.push(Pair { i, j });
                 }
             }
-        })
-        .0;
+        });
         out.index(n);
     }
 
