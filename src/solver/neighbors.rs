@@ -47,7 +47,7 @@ impl<const D: usize> CellGrid<D> {
             start: vec![0; ncell + 1],
             order: vec![0; pos.len()],
         };
-        let ids: Vec<usize> = pos.iter().map(|p| grid.cell_id(&grid.coords(p))).collect();
+        let ids: Vec<usize> = exec::map_slice(pos, |p| grid.cell_id(&grid.coords(p)));
         for &c in &ids {
             grid.start[c + 1] += 1;
         }
@@ -398,6 +398,35 @@ impl Verlet {
             hmin.max(0.25 * hmax)
         };
         let grid = CellGrid::new(pos, (support * hcell + skin).max(1e-300));
+        // On the pool with smoothing lengths within a factor 2 (one ring of
+        // cells for every query, whatever its radius up to support·h_max +
+        // skin): each row on its own, the same set as the closure below.
+        if exec::parallel(n) && hmax <= 2.0 * hmin {
+            let (cand, start, _) = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<usize>| {
+                let base = v.len();
+                let hi = h[i];
+                let ri = support * hi + skin;
+                // `j` is in row `i` when the closure would put it there: found
+                // from `i` (h_j ≤ h_i, within support·h_i + skin) or from `j`
+                // (h_i ≤ h_j, within support·h_j + skin; the same squared
+                // distance, bit for bit, as `(r_i − r_j)²`).
+                grid.for_each_within(pos, &pos[i], support * hmax + skin, |j, d2| {
+                    let rj = support * h[j] + skin;
+                    if j != i && ((h[j] <= hi && d2 <= ri * ri) || (hi <= h[j] && d2 <= rj * rj)) {
+                        v.push(j);
+                    }
+                });
+                v[base..].sort_unstable();
+            });
+            return Self {
+                start,
+                cand,
+                pos0: pos.iter().flat_map(|p| p.iter().copied()).collect(),
+                h0: h.to_vec(),
+                skin,
+                support,
+            };
+        }
         // From each i, the j within support·h_i + skin with h_j ≤ h_i (ties:
         // both directions); the symmetric closure then covers support·max h.
         let (found, _, _) = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<(usize, usize)>| {
@@ -458,7 +487,7 @@ impl Verlet {
         }
         // A hair below skin/2, so that round-off in the distances cannot matter.
         let half = 0.49 * self.skin;
-        pos.iter().zip(h).enumerate().all(|(i, (p, &hi))| {
+        let within_half = |i: usize, p: &Vect<D>, hi: f64| {
             let mut d2 = 0.0;
             for c in 0..D {
                 let e = p[c] - self.pos0[i * D + c];
@@ -466,7 +495,14 @@ impl Verlet {
             }
             let grow = self.support * (hi - self.h0[i]).max(0.0);
             d2.sqrt() + grow <= half
-        })
+        };
+        if exec::parallel(pos.len()) {
+            return exec::all(pos.len(), |i| within_half(i, &pos[i], h[i]));
+        }
+        pos.iter()
+            .zip(h)
+            .enumerate()
+            .all(|(i, (p, &hi))| within_half(i, p, hi))
     }
 
     /// The candidates of particle `i`, increasing.
@@ -493,6 +529,9 @@ impl Verlet {
         out: &mut PairList,
     ) {
         let n = pos.len();
+        if exec::parallel(n) {
+            return self.pairs_into_pool(pos, h, active, out);
+        }
         let support = self.support;
         let row = |i: usize, v: &mut Vec<Pair>| {
             // The candidates are increasing: those above i form a tail.
@@ -504,14 +543,37 @@ impl Verlet {
                 }
             }
         };
-        if exec::parallel(n) {
-            out.pairs = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<Pair>| row(i, v)).0;
-        } else {
-            // Each pair is listed twice among the candidates: no regrowth.
-            out.pairs.clear();
-            out.pairs.reserve(self.cand.len() / 2);
-            (0..n).for_each(|i| row(i, &mut out.pairs));
-        }
+        // Each pair is listed twice among the candidates: no regrowth.
+        out.pairs.clear();
+        out.pairs.reserve(self.cand.len() / 2);
+        (0..n).for_each(|i| row(i, &mut out.pairs));
+        out.index(n);
+    }
+
+    /// [`Verlet::pairs_into`] on the thread pool: each particle's row of
+    /// pairs on its own, concatenated in particle order (the same list, bit
+    /// for bit), then the incidence. (Building the incidence per particle as
+    /// well, its pairs as `j` found by a binary search in the rows of its
+    /// lower candidates, was slower on two threads than this sequential pass.)
+    #[inline(never)]
+    fn pairs_into_pool<const D: usize>(
+        &self,
+        pos: &[Vect<D>],
+        h: &[f64],
+        active: &[bool],
+        out: &mut PairList,
+    ) {
+        let n = pos.len();
+        let support = self.support;
+        exec::flat_map_into(&mut out.pairs, n, |i, _: &mut (), v: &mut Vec<Pair>| {
+            let cand = self.of(i);
+            let above = cand.partition_point(|&j| j <= i);
+            for &j in &cand[above..] {
+                if interacts(i, j, (pos[j] - pos[i]).norm_squared(), h, active, support) {
+                    v.push(Pair { i, j });
+                }
+            }
+        });
         out.index(n);
     }
 
@@ -618,6 +680,43 @@ mod tests {
         h[5] += 0.26 * skin;
         assert!(!v.valid(&pos0, &h));
         assert!(!v.valid(&pos0[1..], &h0[1..]));
+    }
+
+    /// Above the parallel threshold the candidate rows and the pair incidence
+    /// are built per particle on the pool: the same lists, bit for bit, as on
+    /// one thread and as the cell search, for nearly uniform and for widely
+    /// varying smoothing lengths.
+    #[test]
+    fn verlet_lists_and_pairs_are_the_same_on_one_and_two_threads() {
+        let mut s = 7u64;
+        let mut rnd = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let n = exec::MIN_PARALLEL + 904;
+        let pos: Vec<Vect<2>> = (0..n).map(|_| Vect::<2>::new(rnd(), rnd())).collect();
+        let active: Vec<bool> = (0..n).map(|i| i % 11 != 0).collect();
+        for spread in [0.5, 3.0] {
+            let h: Vec<f64> = (0..n).map(|_| 0.006 * (1.0 + spread * rnd())).collect();
+            let on = |k: usize| {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(k)
+                    .build()
+                    .unwrap()
+                    .install(|| {
+                        let v = Verlet::build(&pos, &h, 2.0, 0.004);
+                        let p = v.pairs(&pos, &h, &active);
+                        (v.to_words(), p.pairs, p.start, p.of, p.lower)
+                    })
+            };
+            let (a, b) = (on(1), on(2));
+            assert_eq!(a, b, "spread {spread}");
+            let (cell, _) = PairList::build(&pos, &h, 2.0, &active);
+            assert_eq!((cell.pairs, cell.start, cell.of), (b.1, b.2, b.3));
+            assert_eq!(cell.lower, b.4);
+        }
     }
 
     /// Every pair within the support `2 h_ij`, by testing all pairs.
