@@ -600,6 +600,18 @@ impl Verlet {
 mod tests {
     use super::*;
 
+    /// A deterministic pseudo-random sequence in [0, 1) (64-bit LCG) for the
+    /// test clouds.
+    fn lcg(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     #[test]
     fn pairs_match_brute_force() {
         brute_force_check(0.02);
@@ -630,13 +642,7 @@ mod tests {
     /// about skin/2, and say they are stale once one drifted further.
     #[test]
     fn verlet_lists_match_the_cell_search_until_they_are_stale() {
-        let mut s = 99u64;
-        let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = lcg(99);
         let n = 500;
         let pos0: Vec<Vect<2>> = (0..n).map(|_| Vect::<2>::new(rnd(), rnd())).collect();
         let h0: Vec<f64> = (0..n).map(|_| 0.01 + 0.03 * rnd()).collect();
@@ -682,19 +688,14 @@ mod tests {
         assert!(!v.valid(&pos0[1..], &h0[1..]));
     }
 
-    /// Above the parallel threshold the candidate rows and the pair incidence
-    /// are built per particle on the pool: the same lists, bit for bit, as on
-    /// one thread and as the cell search, for nearly uniform and for widely
-    /// varying smoothing lengths.
+    /// Above the parallel threshold the candidate rows and the pair list are
+    /// built per particle on the pool (the pair incidence by one pass over
+    /// them): the same lists and incidence, bit for bit, as on one thread and
+    /// as the cell search, for nearly uniform and for widely varying smoothing
+    /// lengths.
     #[test]
     fn verlet_lists_and_pairs_are_the_same_on_one_and_two_threads() {
-        let mut s = 7u64;
-        let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = lcg(7);
         let n = exec::MIN_PARALLEL + 904;
         let pos: Vec<Vect<2>> = (0..n).map(|_| Vect::<2>::new(rnd(), rnd())).collect();
         let active: Vec<bool> = (0..n).map(|i| i % 11 != 0).collect();
@@ -736,13 +737,7 @@ mod tests {
 
     fn brute_force_check(h0: f64) {
         // A deterministic pseudo-random 2D cloud with variable h.
-        let mut s = 12345u64;
-        let mut rnd = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = lcg(12345);
         let n = 400;
         let pos: Vec<Vect<2>> = (0..n).map(|_| Vect::<2>::new(rnd(), rnd() * 0.5)).collect();
         let h: Vec<f64> = (0..n).map(|_| h0 + 0.04 * rnd()).collect();
