@@ -6,11 +6,12 @@
 //! (the known failure: BWP1 random cubic with the paper's density-only DMP).
 
 use sphmood::solver::mood::detectors::{DmpVar, MoodStats};
-use sphmood::solver::mood::{SphAleMood, forward_euler};
+use sphmood::solver::mood::forward_euler;
 use sphmood::solver::particles::{Motion, Particles};
 use sphmood::solver::physics::{IdealGas, Prim, Vect};
 use sphmood::solver::settings::SchemeParams;
 use sphmood::solver::sph_ale::SphAle;
+use sphmood::solver::sph_ale::SphAleMood;
 use sphmood::solver::time::ssp_rk3_step;
 use sphmood::study::StoredCase;
 

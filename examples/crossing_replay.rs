@@ -20,9 +20,9 @@
 //!  initial.interface=0.8 time.t_end=0.012`.
 
 use sphmood::scene::setup::build;
-use sphmood::solver::mood::SphAleMood;
 use sphmood::solver::particles::Particles;
 use sphmood::solver::physics::IdealGas;
+use sphmood::solver::sph_ale::SphAleMood;
 use sphmood::solver::time::{Scheme, ssp_rk3_step};
 use sphmood::study::named_scene;
 

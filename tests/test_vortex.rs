@@ -3,8 +3,8 @@
 //! time, and the vortex's parameters are checked when a scene is loaded.
 
 use sphmood::scene::{Scene, scenes_dir};
-use sphmood::solver::mood::SphAleMood;
 use sphmood::solver::physics::{IdealGas, Prim, Vect};
+use sphmood::solver::sph_ale::SphAleMood;
 use sphmood::solver::time::Scheme;
 use std::sync::{Arc, Mutex};
 

@@ -2,7 +2,8 @@
 //! volume-integrated conservative states in struct-of-arrays form
 //! ([`Particles`], paper §2: `V_i`, `V_i U_i`, `r_i`), how particles move
 //! ([`Motion`], eq. 5), the machine-independent work counters ([`Work`]) and
-//! the per-phase wall times ([`Phases`]).
+//! the per-phase wall times ([`Phases`]) and the MOOD statistics of a run
+//! ([`MoodStats`], counted by `crate::solver::mood`).
 
 use crate::solver::physics::{Cons, Vect};
 use serde::{Deserialize, Serialize};
@@ -144,5 +145,69 @@ impl Lap {
         let dt = now.duration_since(self.0).as_secs_f64();
         self.0 = now;
         dt
+    }
+}
+
+/// MOOD and reconstruction statistics accumulated over a run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MoodStats {
+    /// Number of forward-Euler stages.
+    pub stages: u64,
+    /// Sum over stages of MOOD passes (candidate evaluations; 1 = accepted at once).
+    pub passes_total: u64,
+    /// Largest number of passes in one stage.
+    pub passes_max: u64,
+    /// Particle-stages that finished at degree 0, 1, 2, 3.
+    pub degree_counts: [u64; 4],
+    /// Particles whose MLS fit was capped below `d_max` (largest over stages).
+    pub capped_max: u64,
+    /// Particles whose MLS stencil was widened (largest over stages).
+    pub extended_max: u64,
+    /// Times the physical-admissibility detector fired (PAD).
+    pub pad: u64,
+    /// Times the discrete-maximum-principle detector fired and was not released.
+    pub dmp: u64,
+    /// Times the plateau detector released a DMP failure.
+    pub plateau: u64,
+    /// Times the smooth-extremum detector released a DMP failure (left out
+    /// of the serialised form when 0, so default runs' summaries are unchanged).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub smooth: u64,
+    /// Times a candidate position left the region of its DMP neighbours (→ degree 0).
+    pub region: u64,
+    /// Bounded loop only: candidates of particles at degree > 0 that changed
+    /// after their examination because a neighbour was lowered, and were kept
+    /// without a new one (counted once per pass in which that happened).
+    #[serde(default)]
+    pub unchecked: u64,
+    /// Times the shock sensor sent a particle to the parachute.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub shock: u64,
+}
+
+fn is_zero(v: &u64) -> bool {
+    *v == 0
+}
+
+impl MoodStats {
+    /// Mean passes per stage.
+    pub fn passes_mean(&self) -> f64 {
+        if self.stages == 0 {
+            0.0
+        } else {
+            self.passes_total as f64 / self.stages as f64
+        }
+    }
+
+    /// Share of particle-stages finished at each degree.
+    pub fn degree_share(&self) -> [f64; 4] {
+        let t: u64 = self.degree_counts.iter().sum();
+        let mut s = [0.0; 4];
+        if t > 0 {
+            for (k, c) in self.degree_counts.iter().enumerate() {
+                s[k] = *c as f64 / t as f64;
+            }
+        }
+        s
     }
 }

@@ -18,8 +18,7 @@
 //! and the summary records it (no NaN is ever written as a result).
 
 use crate::solver::checkpoint::{self, Record};
-use crate::solver::mood::detectors::MoodStats;
-use crate::solver::particles::{Particles, Phases, Work};
+use crate::solver::particles::{MoodStats, Particles, Phases, Work};
 use crate::solver::physics::{Cons, IdealGas};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;

@@ -8,9 +8,9 @@ use crate::scene::setup::layout_box;
 use crate::scene::{Scene, SchemeName};
 use crate::solver::av_sph::AvSph;
 use crate::solver::checkpoint::Record;
-use crate::solver::mood::{GhostState, SphAleMood};
 use crate::solver::particles::{Motion, Particles};
 use crate::solver::physics::IdealGas;
+use crate::solver::sph_ale::{GhostState, SphAleMood};
 use crate::solver::time::{Checkpointing, Outcome, Scheme, StepReport, integrate_with};
 /// What a run returns, defined by the solver's time loop.
 pub use crate::solver::time::{Drift, RunResult, RunSummary, SteadyInfo};

@@ -9,9 +9,12 @@
 //!
 //! Adding a detector: a variant of [`Detector`] (its doc comment states the
 //! criterion, the paper's equation and the settings it reads), its arm in
-//! [`DetectorChain::examine`], an [`Outcome`] and its counter in
-//! [`MoodStats`] — all in this file — and its entry in `docs/scenes.md`.
+//! [`DetectorChain::examine`], an [`Outcome`] and its count in
+//! [`MoodStats::count`] — all in this file —, the counter's field in
+//! [`MoodStats`] (in `crate::solver::particles`, so that the time loop reads
+//! the statistics without importing MOOD) and its entry in `docs/scenes.md`.
 
+pub use crate::solver::particles::MoodStats;
 use crate::solver::particles::Particles;
 use crate::solver::physics::{Cons, IdealGas, Vect};
 use serde::{Deserialize, Serialize};
@@ -349,47 +352,6 @@ fn shocked<const D: usize>(c: &Candidate<'_, D>, i: usize) -> bool {
     })
 }
 
-/// MOOD and reconstruction statistics accumulated over a run.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct MoodStats {
-    /// Number of forward-Euler stages.
-    pub stages: u64,
-    /// Sum over stages of MOOD passes (candidate evaluations; 1 = accepted at once).
-    pub passes_total: u64,
-    /// Largest number of passes in one stage.
-    pub passes_max: u64,
-    /// Particle-stages that finished at degree 0, 1, 2, 3.
-    pub degree_counts: [u64; 4],
-    /// Particles whose MLS fit was capped below `d_max` (largest over stages).
-    pub capped_max: u64,
-    /// Particles whose MLS stencil was widened (largest over stages).
-    pub extended_max: u64,
-    /// Times the physical-admissibility detector fired (PAD).
-    pub pad: u64,
-    /// Times the discrete-maximum-principle detector fired and was not released.
-    pub dmp: u64,
-    /// Times the plateau detector released a DMP failure.
-    pub plateau: u64,
-    /// Times the smooth-extremum detector released a DMP failure (left out
-    /// of the serialised form when 0, so default runs' summaries are unchanged).
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub smooth: u64,
-    /// Times a candidate position left the region of its DMP neighbours (→ degree 0).
-    pub region: u64,
-    /// Bounded loop only: candidates of particles at degree > 0 that changed
-    /// after their examination because a neighbour was lowered, and were kept
-    /// without a new one (counted once per pass in which that happened).
-    #[serde(default)]
-    pub unchecked: u64,
-    /// Times the shock sensor sent a particle to the parachute.
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub shock: u64,
-}
-
-fn is_zero(v: &u64) -> bool {
-    *v == 0
-}
-
 impl MoodStats {
     /// Counts one detector outcome (accepted candidates count nothing).
     pub fn count(&mut self, o: Outcome) {
@@ -402,27 +364,6 @@ impl MoodStats {
             Outcome::Dmp => self.dmp += 1,
             Outcome::Shock => self.shock += 1,
         }
-    }
-
-    /// Mean passes per stage.
-    pub fn passes_mean(&self) -> f64 {
-        if self.stages == 0 {
-            0.0
-        } else {
-            self.passes_total as f64 / self.stages as f64
-        }
-    }
-
-    /// Share of particle-stages finished at each degree.
-    pub fn degree_share(&self) -> [f64; 4] {
-        let t: u64 = self.degree_counts.iter().sum();
-        let mut s = [0.0; 4];
-        if t > 0 {
-            for (k, c) in self.degree_counts.iter().enumerate() {
-                s[k] = *c as f64 / t as f64;
-            }
-        }
-        s
     }
 }
 

@@ -9,18 +9,21 @@
 //! parachute) is always accepted by the detectors, so the loop ends; a parachute
 //! candidate that is still not physically admissible is a run failure, reported,
 //! never hidden.
+//!
+//! The pass runs over any operator that implements [`Operator`] (what MOOD
+//! needs of it: a stage's geometry and velocities, the fluxes of a set of pairs
+//! at given degrees, the rates of a set of particles); the SPH-ALE operator
+//! implements it in `crate::solver::sph_ale`. This folder imports nothing above
+//! it: its settings come as a [`MoodParams`] the operator builds.
 
-use crate::solver::checkpoint::{self, Record};
 use crate::solver::exec;
-use crate::solver::mood::detectors::{Candidate, MoodLoop, MoodStats, Outcome, admissible};
-use crate::solver::particles::{Lap, Motion, Particles, Phases, Work};
-use crate::solver::physics::{IdealGas, Prim, Vect};
-use crate::solver::settings::SchemeParams;
-use crate::solver::sph_ale::{SphAle, StageStart};
-use crate::solver::time::Scheme;
+use crate::solver::mood::detectors::{
+    Candidate, DetectorChain, DmpVar, MoodLoop, MoodStats, Outcome, admissible,
+};
+use crate::solver::neighbors::PairList;
+use crate::solver::particles::{Lap, Particles, Phases};
+use crate::solver::physics::{Cons, IdealGas, Vect};
 use rayon::prelude::*;
-use std::borrow::Cow;
-use std::sync::Arc;
 
 pub mod detectors;
 pub mod smooth;
@@ -72,160 +75,358 @@ impl std::fmt::Display for StageFailure {
     }
 }
 
+/// What the MOOD pass reads of the scheme's settings (`scheme.mood`,
+/// `scheme.degree`, `scheme.cascade`, `scheme.detectors`, `scheme.dmp_vars`,
+/// `scheme.plateau_eps`, `scheme.shock_jump`, `scheme.mood_loop`), resolved by
+/// the operator (presets applied).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MoodParams {
+    /// The pass runs (`scheme.mood` and `d_max > 0`); off, the first candidate stands.
+    pub enabled: bool,
+    /// Highest degree `d_max` (bounds the number of passes).
+    pub degree: usize,
+    /// The degree cascade, strictly decreasing, ending at 0.
+    pub cascade: Vec<usize>,
+    /// The detector chain.
+    pub chain: DetectorChain,
+    /// Variables of the DMP.
+    pub dmp_vars: Vec<DmpVar>,
+    /// Plateau threshold ε_P.
+    pub plateau_eps: f64,
+    /// Relative pressure jump κ of the shock sensor.
+    pub shock_jump: f64,
+    /// Which candidates are examined again after a pass.
+    pub mood_loop: MoodLoop,
+    /// Particles move (the region detector applies).
+    pub lagrangian: bool,
+}
+
+impl MoodParams {
+    /// The next lower degree of the cascade below `d` (0 if none).
+    pub fn lower(&self, d: usize) -> usize {
+        self.cascade.iter().copied().find(|&c| c < d).unwrap_or(0)
+    }
+}
+
+/// What an operator's stage shows the MOOD pass: the stage-start data the
+/// candidate and the detectors read.
+pub struct StageView<'a, const D: usize> {
+    /// Stage-start states per unit volume `U_i`.
+    pub u: &'a [Cons<D>],
+    /// Particle velocities `w_i`.
+    pub w: &'a [Vect<D>],
+    /// `dV_i/dt`.
+    pub dvol: &'a [f64],
+    /// The interacting pairs (the flux of pair `k` is `flux[k]`).
+    pub pairs: &'a PairList,
+    /// DMP neighbour sets 𝒱_i (CSR offsets into `dmp`; empty when none).
+    pub dmp_start: &'a [usize],
+    /// DMP set members.
+    pub dmp: &'a [usize],
+    /// Highest degree each particle's stencil supports (the initial degree map).
+    pub cap: &'a [usize],
+    /// Particles whose fit was capped below `d_max`.
+    pub capped: usize,
+    /// Particles whose stencil was widened.
+    pub extended: usize,
+}
+
+/// What the MOOD pass needs of a stage operator `L` (paper eq. 3): the stage
+/// start, the fluxes of a set of pairs at given particle degrees (the face
+/// degree of pair `ij` is `min(PPD_i, PPD_j)`), and the rates
+/// `d(V_i U_i)/dt` of a set of particles from those fluxes.
+pub trait Operator<const D: usize> {
+    /// The operator's per-stage data.
+    type Stage;
+    /// Gas law.
+    fn gas(&self) -> IdealGas;
+    /// The pass's settings.
+    fn mood_params(&self) -> MoodParams;
+    /// Starts a stage at the particles `p`.
+    fn start_stage(&mut self, p: &Particles<D>) -> Self::Stage;
+    /// Ends a stage (the operator may keep its buffers).
+    fn end_stage(&mut self, s: Self::Stage);
+    /// The stage-start data MOOD reads.
+    fn view<'a>(&self, s: &'a Self::Stage) -> StageView<'a, D>;
+    /// A flux buffer of `npairs` entries; given back with [`Operator::keep_flux_buffer`].
+    fn flux_buffer(&mut self, npairs: usize) -> Vec<Cons<D>>;
+    /// Keeps a stage's flux buffer for the next stage.
+    fn keep_flux_buffer(&mut self, flux: Vec<Cons<D>>);
+    /// Fluxes of the listed pairs (`None`: all) at the degrees `ppd`.
+    fn compute_fluxes(
+        &mut self,
+        s: &mut Self::Stage,
+        p: &Particles<D>,
+        ppd: &[usize],
+        pairs: Option<&[usize]>,
+        flux: &mut [Cons<D>],
+    );
+    /// `d(V_i U_i)/dt` of the listed particles from the pair fluxes.
+    fn rates(&self, s: &Self::Stage, particles: &[usize], flux: &[Cons<D>]) -> Vec<Cons<D>>;
+    /// The operator's phase timers (MOOD adds its own time and the rates').
+    fn phases_mut(&mut self) -> &mut Phases;
+}
+
 /// One forward-Euler stage `Y* = Y + dt L(Y)` with the MOOD loop (SCHEME.md §4):
 /// returns the accepted candidate, or the failure of a parachute candidate.
-pub fn forward_euler<const D: usize>(
-    scheme: &mut SphAle<D>,
+pub fn forward_euler<const D: usize, O: Operator<D>>(
+    op: &mut O,
     p: &Particles<D>,
     dt: f64,
     stats: &mut MoodStats,
 ) -> Result<Particles<D>, StageFailure> {
-    let mut s = scheme.start_stage(p);
-    let result = mood_loop(scheme, &mut s, p, dt, stats);
-    scheme.end_stage(s);
+    let mut s = op.start_stage(p);
+    let result = mood_loop(op, &mut s, p, dt, stats);
+    op.end_stage(s);
     result
 }
 
-fn mood_loop<const D: usize>(
-    scheme: &mut SphAle<D>,
-    s: &mut StageStart<D>,
+/// The state of one stage's MOOD loop.
+struct Pass<const D: usize> {
+    params: MoodParams,
+    gas: IdealGas,
+    /// Degree of each particle (PPD map).
+    ppd: Vec<usize>,
+    flux: Vec<Cons<D>>,
+    /// The non-fixed particles.
+    fluid: Vec<usize>,
+    cand: Particles<D>,
+    /// Candidate evaluations so far (1: the first).
+    passes: u64,
+}
+
+/// The loop over a stage, in steps: (1) the candidate at the initial degrees;
+/// then while MOOD is on, (2) the detector chain on the particles to check,
+/// lowering the degrees of those it rejects, (3) the fluxes of their pairs and
+/// the candidates those change, (4) the particles to check next; finally (5)
+/// the statistics and the admissibility of the accepted candidate.
+fn mood_loop<const D: usize, O: Operator<D>>(
+    op: &mut O,
+    s: &mut O::Stage,
     p: &Particles<D>,
     dt: f64,
     stats: &mut MoodStats,
 ) -> Result<Particles<D>, StageFailure> {
+    let mut pass = first_candidate(op, s, p, dt);
+    let mut check: Vec<usize> = pass.fluid.clone();
+    while pass.params.enabled {
+        let mut clock = Lap::start();
+        let mut failed = detect(&mut pass, &op.view(s), p, &check, stats);
+        if failed.is_empty() {
+            op.phases_mut().mood += clock.lap();
+            break;
+        }
+        pass.passes += 1;
+        debug_assert!(
+            pass.passes as usize <= 1 + p.len() * pass.params.degree,
+            "MOOD loop exceeded its bound: {} passes",
+            pass.passes
+        );
+        let changed = recompute(op, s, &mut pass, p, dt, &failed, clock);
+        check = next_check(&pass, changed, &mut failed, stats);
+    }
+    op.keep_flux_buffer(std::mem::take(&mut pass.flux));
+    finish(pass, &op.view(s), p, stats)
+}
+
+/// Step 1: the fluxes of all pairs at the initial degrees and the candidate
+/// `Y + dt L(Y)` of every fluid particle.
+fn first_candidate<const D: usize, O: Operator<D>>(
+    op: &mut O,
+    s: &mut O::Stage,
+    p: &Particles<D>,
+    dt: f64,
+) -> Pass<D> {
     let n = p.len();
-    let npairs = s.geom.pairs.pairs.len();
-    let gas = scheme.gas;
-    let dmax = scheme.params.degree;
-    let use_mood = scheme.params.mood && dmax > 0;
-    let mut ppd = scheme.initial_ppd(s);
-    let mut flux = scheme.flux_buffer(npairs);
-    scheme.compute_fluxes(s, p, &ppd, None, &mut flux);
+    let (npairs, ppd) = {
+        let v = op.view(s);
+        (v.pairs.pairs.len(), v.cap.to_vec())
+    };
+    let mut flux = op.flux_buffer(npairs);
+    op.compute_fluxes(s, p, &ppd, None, &mut flux);
     let mut clock = Lap::start();
     let mut fluid: Vec<usize> = Vec::with_capacity(n);
     fluid.extend((0..n).filter(|&i| !p.fixed[i]));
     let mut cand = p.clone();
+    let v = op.view(s);
     for &i in &fluid {
-        cand.pos[i] = p.pos[i] + s.w[i] * dt;
-        cand.vol[i] = p.vol[i] + s.dvol[i] * dt;
+        cand.pos[i] = p.pos[i] + v.w[i] * dt;
+        cand.vol[i] = p.vol[i] + v.dvol[i] * dt;
     }
-    let rates = scheme.rates(s, &fluid, &flux);
+    let rates = op.rates(s, &fluid, &flux);
     for (&i, r) in fluid.iter().zip(&rates) {
         cand.q[i] = p.q[i] + *r * dt;
     }
-    scheme.phases.rates += clock.lap();
-    let mut passes: u64 = 1;
-    let mut check: Vec<usize> = fluid.clone();
-    let lagrangian = scheme.motion == Motion::Lagrangian;
-    let dmp_vars = scheme.params.effective_dmp_vars();
-    let chain = scheme.params.effective_chain();
-    while use_mood {
-        let mut clock = Lap::start();
-        let chain = &chain;
-        let view = Candidate {
-            gas: &gas,
-            start_u: &s.u,
-            start_pos: &p.pos,
-            cand: &cand,
-            dmp_start: &s.geom.dmp_start,
-            dmp: &s.geom.dmp,
-            lagrangian,
-            dmp_vars: &dmp_vars,
-            plateau_eps: scheme.params.plateau_eps,
-            shock_jump: scheme.params.shock_jump,
-        };
-        let examine = |&i: &usize| (ppd[i] > 0).then(|| (i, chain.examine(&view, i)));
-        let rejected = |x: &(usize, Outcome)| x.1 != Outcome::Accepted;
-        let outcomes: Vec<(usize, Outcome)> = if exec::parallel(check.len()) {
-            check
-                .par_iter()
-                .filter_map(examine)
-                .filter(rejected)
-                .collect()
-        } else {
-            check.iter().filter_map(examine).filter(rejected).collect()
-        };
-        let mut failed = Vec::new();
-        for (i, o) in outcomes {
-            stats.count(o);
-            match o {
-                Outcome::Accepted | Outcome::Plateau | Outcome::Smooth => {}
-                Outcome::Pad | Outcome::Dmp => {
-                    // Schedule rule: a particle failing at detection round p
-                    // (1-based) drops at least to the cascade's p-th lower
-                    // degree, so after `cascade.len() − 1` rounds every failing
-                    // particle is at the parachute.
-                    let cascade = &scheme.cascade;
-                    let floor = cascade[(passes as usize).min(cascade.len() - 1)];
-                    ppd[i] = scheme.lower(ppd[i]).min(floor);
-                    failed.push(i);
-                }
-                Outcome::Region | Outcome::Shock => {
-                    ppd[i] = 0;
-                    failed.push(i);
-                }
+    op.phases_mut().rates += clock.lap();
+    Pass {
+        params: op.mood_params(),
+        gas: op.gas(),
+        ppd,
+        flux,
+        fluid,
+        cand,
+        passes: 1,
+    }
+}
+
+/// Step 2: the detector chain on the candidates of `check` at degree > 0;
+/// lowers the degree of each rejected particle (along the cascade, or to the
+/// parachute) and returns them.
+fn detect<const D: usize>(
+    pass: &mut Pass<D>,
+    v: &StageView<'_, D>,
+    p: &Particles<D>,
+    check: &[usize],
+    stats: &mut MoodStats,
+) -> Vec<usize> {
+    let prm = &pass.params;
+    let view = Candidate {
+        gas: &pass.gas,
+        start_u: v.u,
+        start_pos: &p.pos,
+        cand: &pass.cand,
+        dmp_start: v.dmp_start,
+        dmp: v.dmp,
+        lagrangian: prm.lagrangian,
+        dmp_vars: &prm.dmp_vars,
+        plateau_eps: prm.plateau_eps,
+        shock_jump: prm.shock_jump,
+    };
+    let chain = &prm.chain;
+    let ppd = &pass.ppd;
+    let examine = |&i: &usize| (ppd[i] > 0).then(|| (i, chain.examine(&view, i)));
+    let rejected = |x: &(usize, Outcome)| x.1 != Outcome::Accepted;
+    let outcomes: Vec<(usize, Outcome)> = if exec::parallel(check.len()) {
+        check
+            .par_iter()
+            .filter_map(examine)
+            .filter(rejected)
+            .collect()
+    } else {
+        check.iter().filter_map(examine).filter(rejected).collect()
+    };
+    let mut failed = Vec::new();
+    for (i, o) in outcomes {
+        stats.count(o);
+        match o {
+            Outcome::Accepted | Outcome::Plateau | Outcome::Smooth => {}
+            Outcome::Pad | Outcome::Dmp => {
+                // Schedule rule: a particle failing at detection round p
+                // (1-based) drops at least to the cascade's p-th lower
+                // degree, so after `cascade.len() − 1` rounds every failing
+                // particle is at the parachute.
+                let cascade = &prm.cascade;
+                let floor = cascade[(pass.passes as usize).min(cascade.len() - 1)];
+                pass.ppd[i] = prm.lower(pass.ppd[i]).min(floor);
+                failed.push(i);
+            }
+            Outcome::Region | Outcome::Shock => {
+                pass.ppd[i] = 0;
+                failed.push(i);
             }
         }
-        if failed.is_empty() {
-            scheme.phases.mood += clock.lap();
-            break;
-        }
-        passes += 1;
-        debug_assert!(
-            passes as usize <= 1 + n * dmax,
-            "MOOD loop exceeded its bound: {passes} passes"
-        );
-        let mut dirty: Vec<usize> = failed
+    }
+    failed
+}
+
+/// Step 3: the fluxes of the pairs of the `failed` particles at their new
+/// degrees, and the candidates of the fluid particles those pairs touch
+/// (returned, sorted). `clock` times MOOD's own work since step 2.
+fn recompute<const D: usize, O: Operator<D>>(
+    op: &mut O,
+    s: &mut O::Stage,
+    pass: &mut Pass<D>,
+    p: &Particles<D>,
+    dt: f64,
+    failed: &[usize],
+    mut clock: Lap,
+) -> Vec<usize> {
+    let mut dirty: Vec<usize> = {
+        let pairs = op.view(s).pairs;
+        failed
             .iter()
-            .flat_map(|&i| s.geom.pairs.of(i).iter().copied())
-            .collect();
-        dirty.sort_unstable();
-        dirty.dedup();
-        scheme.phases.mood += clock.lap();
-        scheme.compute_fluxes(s, p, &ppd, Some(&dirty), &mut flux);
-        clock = Lap::start();
-        let mut changed: Vec<usize> = dirty
+            .flat_map(|&i| pairs.of(i).iter().copied())
+            .collect()
+    };
+    dirty.sort_unstable();
+    dirty.dedup();
+    op.phases_mut().mood += clock.lap();
+    op.compute_fluxes(s, p, &pass.ppd, Some(&dirty), &mut pass.flux);
+    clock = Lap::start();
+    let mut changed: Vec<usize> = {
+        let pairs = op.view(s).pairs;
+        dirty
             .iter()
             .flat_map(|&k| {
-                let pr = s.geom.pairs.pairs[k];
+                let pr = pairs.pairs[k];
                 [pr.i, pr.j]
             })
             .filter(|&i| !p.fixed[i])
-            .collect();
-        changed.sort_unstable();
-        changed.dedup();
-        scheme.phases.mood += clock.lap();
-        let rates = scheme.rates(s, &changed, &flux);
-        for (&i, r) in changed.iter().zip(&rates) {
-            cand.q[i] = p.q[i] + *r * dt;
-        }
-        scheme.phases.rates += clock.lap();
-        check = match scheme.params.mood_loop {
-            MoodLoop::Recheck => changed,
-            MoodLoop::Bounded => {
-                // Only the particles lowered at this pass are examined again;
-                // with the schedule rule they are at cascade[passes − 1] or
-                // lower, so pass len(cascade) examines only degree-0 particles.
-                failed.sort_unstable();
-                stats.unchecked += changed
-                    .iter()
-                    .filter(|&&i| ppd[i] > 0 && failed.binary_search(&i).is_err())
-                    .count() as u64;
-                debug_assert!(
-                    passes as usize <= scheme.cascade.len(),
-                    "bounded MOOD loop exceeded len(cascade) = {} passes: {passes}",
-                    scheme.cascade.len()
-                );
-                failed
-            }
-        };
+            .collect()
+    };
+    changed.sort_unstable();
+    changed.dedup();
+    op.phases_mut().mood += clock.lap();
+    let rates = op.rates(s, &changed, &pass.flux);
+    for (&i, r) in changed.iter().zip(&rates) {
+        pass.cand.q[i] = p.q[i] + *r * dt;
     }
-    scheme.keep_flux_buffer(flux);
+    op.phases_mut().rates += clock.lap();
+    changed
+}
+
+/// Step 4: the particles the chain examines at the next pass: every changed
+/// candidate (the paper's loop), or only those lowered at this pass (bounded).
+fn next_check<const D: usize>(
+    pass: &Pass<D>,
+    changed: Vec<usize>,
+    failed: &mut Vec<usize>,
+    stats: &mut MoodStats,
+) -> Vec<usize> {
+    match pass.params.mood_loop {
+        MoodLoop::Recheck => changed,
+        MoodLoop::Bounded => {
+            // Only the particles lowered at this pass are examined again;
+            // with the schedule rule they are at cascade[passes − 1] or
+            // lower, so pass len(cascade) examines only degree-0 particles.
+            failed.sort_unstable();
+            stats.unchecked += changed
+                .iter()
+                .filter(|&&i| pass.ppd[i] > 0 && failed.binary_search(&i).is_err())
+                .count() as u64;
+            debug_assert!(
+                pass.passes as usize <= pass.params.cascade.len(),
+                "bounded MOOD loop exceeded len(cascade) = {} passes: {}",
+                pass.params.cascade.len(),
+                pass.passes
+            );
+            std::mem::take(failed)
+        }
+    }
+}
+
+/// Step 5: the stage's statistics, and the accepted candidate, or the failure
+/// of the first fluid particle whose candidate is not physically admissible.
+fn finish<const D: usize>(
+    pass: Pass<D>,
+    v: &StageView<'_, D>,
+    p: &Particles<D>,
+    stats: &mut MoodStats,
+) -> Result<Particles<D>, StageFailure> {
+    let Pass {
+        params,
+        gas,
+        ppd,
+        fluid,
+        cand,
+        passes,
+        ..
+    } = pass;
     stats.stages += 1;
     stats.passes_total += passes;
     stats.passes_max = stats.passes_max.max(passes);
-    stats.capped_max = stats.capped_max.max(s.geom.capped as u64);
-    stats.extended_max = stats.extended_max.max(s.geom.extended as u64);
+    stats.capped_max = stats.capped_max.max(v.capped as u64);
+    stats.extended_max = stats.extended_max.max(v.extended as u64);
     for &i in &fluid {
         stats.degree_counts[ppd[i].min(3)] += 1;
     }
@@ -239,191 +440,9 @@ fn mood_loop<const D: usize>(
                 rho: u.rho,
                 p: gas.pressure(&u),
                 vol: cand.vol[i],
-                mood: use_mood,
+                mood: params.enabled,
             });
         }
     }
     Ok(cand)
-}
-
-/// A time-dependent state of the fixed (ghost) particles, `(r_i, t) ↦ (ρ, u, p)`:
-/// a boundary that holds an unsteady exact solution (the advected isentropic
-/// vortex, docs/studies.md).
-pub type GhostState<const D: usize> =
-    Arc<dyn Fn(&Vect<D>, f64) -> Result<Prim<D>, String> + Send + Sync>;
-
-/// SPH-ALE with its a posteriori MOOD pass on every stage: the scheme the time
-/// loop ([`crate::solver::time::integrate`]) drives for `scheme.name = sph-ale`
-/// (degree 0: Vila's base scheme, on which the pass is idle).
-#[derive(Clone)]
-pub struct SphAleMood<const D: usize> {
-    /// The SPH-ALE operator.
-    pub op: SphAle<D>,
-    /// MOOD statistics of the stages so far.
-    pub stats: MoodStats,
-    /// State of the fixed particles at each stage's time, if they follow one.
-    ghost: Option<GhostState<D>>,
-    /// Time at the start of the current step, and the current step's size.
-    t: f64,
-    dt: f64,
-}
-
-impl<const D: usize> std::fmt::Debug for SphAleMood<D> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("SphAleMood")
-            .field("op", &self.op)
-            .field("stats", &self.stats)
-            .field("ghost", &self.ghost.as_ref().map(|_| "time-dependent"))
-            .field("t", &self.t)
-            .finish()
-    }
-}
-
-impl<const D: usize> SphAleMood<D> {
-    /// The scheme with validated settings for particles that move as `motion`.
-    pub fn new(gas: IdealGas, params: SchemeParams, motion: Motion) -> Result<Self, String> {
-        Ok(Self {
-            op: SphAle::new(gas, params, motion)?,
-            stats: MoodStats::default(),
-            ghost: None,
-            t: 0.0,
-            dt: 0.0,
-        })
-    }
-
-    /// The same scheme with the fixed particles set to `ghost(r_i, t_s)` before
-    /// each stage, `t_s` the stage's time in SSP-RK3 (`tⁿ`, `tⁿ + Δt`,
-    /// `tⁿ + Δt/2` for stages 1–3, SCHEME.md §2); the run starts at `t = 0`.
-    pub fn with_ghost_state(mut self, ghost: GhostState<D>) -> Self {
-        self.ghost = Some(ghost);
-        self
-    }
-
-    /// `y` with its fixed particles at the ghost state of time `t` (volumes kept).
-    fn ghosts_at(
-        &self,
-        y: &Particles<D>,
-        t: f64,
-        g: &GhostState<D>,
-    ) -> Result<Particles<D>, String> {
-        let mut out = y.clone();
-        for i in (0..out.len()).filter(|&i| out.fixed[i]) {
-            let w =
-                g(&out.pos[i], t).map_err(|e| format!("ghost particle {i} at t = {t:e}: {e}"))?;
-            out.q[i] = self.op.gas.to_cons(&w) * out.vol[i];
-        }
-        Ok(out)
-    }
-}
-
-impl<const D: usize> Scheme<D> for SphAleMood<D> {
-    type State = Particles<D>;
-
-    fn time_step(&mut self, y: &Particles<D>) -> Result<f64, String> {
-        let mut clock = Lap::start();
-        let dt = self.op.time_step(y);
-        self.op.phases.time_step += clock.lap();
-        Ok(dt)
-    }
-
-    fn stage(&mut self, stage: usize, y: &Particles<D>, dt: f64) -> Result<Particles<D>, String> {
-        if stage == 1 {
-            self.dt = dt;
-            self.op.start_step();
-        }
-        let Some(g) = self.ghost.clone() else {
-            return forward_euler(&mut self.op, y, dt, &mut self.stats).map_err(|e| e.to_string());
-        };
-        // Shu–Osher SSP-RK3 evaluates L at Y0 (tⁿ), Y1 (tⁿ + Δt) and Y2 (tⁿ + Δt/2).
-        let ts = self.t
-            + match stage {
-                1 => 0.0,
-                2 => dt,
-                _ => 0.5 * dt,
-            };
-        let y = self.ghosts_at(y, ts, &g)?;
-        forward_euler(&mut self.op, &y, dt, &mut self.stats).map_err(|e| e.to_string())
-    }
-
-    fn end_step(&mut self, y: Particles<D>) -> Result<Particles<D>, String> {
-        self.t += self.dt;
-        Ok(y)
-    }
-
-    /// `a·X + b·Y` on `(V_i U_i, V_i, r_i)` of the non-fixed particles.
-    fn combine(&self, a: f64, x: &Particles<D>, b: f64, y: Particles<D>) -> Particles<D> {
-        let mut out = y;
-        for i in 0..out.len() {
-            if out.fixed[i] {
-                out.pos[i] = x.pos[i];
-                out.vol[i] = x.vol[i];
-                out.q[i] = x.q[i];
-            } else {
-                out.pos[i] = x.pos[i] * a + out.pos[i] * b;
-                out.vol[i] = a * x.vol[i] + b * out.vol[i];
-                out.q[i] = x.q[i] * a + out.q[i] * b;
-            }
-        }
-        out
-    }
-
-    fn particles<'a>(&self, y: &'a Particles<D>) -> Cow<'a, Particles<D>> {
-        Cow::Borrowed(y)
-    }
-
-    fn min_states(&self, y: &Particles<D>) -> (f64, f64) {
-        let gas = self.op.gas;
-        let mut r = f64::INFINITY;
-        let mut pr = f64::INFINITY;
-        for i in 0..y.len() {
-            if !y.fixed[i] {
-                let u = y.u(i);
-                r = r.min(u.rho);
-                pr = pr.min(gas.pressure(&u));
-            }
-        }
-        (r, pr)
-    }
-
-    fn counts(&self, y: &Particles<D>) -> (usize, usize) {
-        let fixed = y.fixed.iter().filter(|f| **f).count();
-        (y.len() - fixed, fixed)
-    }
-
-    fn work(&self) -> Work {
-        self.op.work
-    }
-
-    fn phases(&self) -> Phases {
-        self.op.phases
-    }
-
-    fn mood_stats(&self) -> MoodStats {
-        self.stats.clone()
-    }
-
-    /// The particles, work counters, MOOD statistics, phase timers and (fixed
-    /// particles) the geometry cache ([`SphAle::save_cache`]).
-    fn save(&self, y: &Particles<D>, rec: &mut Record) -> Result<(), String> {
-        rec.put_text("scheme.name", "sph-ale");
-        checkpoint::put_particles(rec, "scheme.particles", y);
-        checkpoint::put_work(rec, "scheme.work", &self.op.work);
-        rec.put_json("scheme.mood", &self.stats)?;
-        rec.put_json("scheme.phases", &self.op.phases)?;
-        self.op.save_cache(rec);
-        Ok(())
-    }
-
-    fn restore(&mut self, rec: &Record) -> Result<Particles<D>, String> {
-        let name = rec.text("scheme.name")?;
-        if name != "sph-ale" {
-            return Err(format!("written by scheme `{name}`, this run is sph-ale"));
-        }
-        let p = checkpoint::particles::<D>(rec, "scheme.particles")?;
-        self.op.phases = rec.json("scheme.phases")?;
-        self.op.restore_cache(rec, &p)?;
-        self.op.work = checkpoint::work(rec, "scheme.work")?;
-        self.stats = rec.json("scheme.mood")?;
-        Ok(p)
-    }
 }

@@ -30,6 +30,9 @@ use crate::solver::physics::{Cons, IdealGas, Vect};
 use crate::solver::settings::{DmpNeighbours, ReconVars, SchemeParams};
 use rayon::prelude::*;
 
+mod scheme;
+pub use scheme::{GhostState, SphAleMood};
+
 /// Pair geometry and stencils of one particle configuration.
 #[derive(Clone, Debug, Default)]
 pub struct Geometry<const D: usize> {
