@@ -11,7 +11,7 @@ use sphmood::solver::particles::{Motion, Particles};
 use sphmood::solver::physics::{IdealGas, Prim, Vect};
 use sphmood::solver::settings::SchemeParams;
 use sphmood::solver::sph_ale::SphAle;
-use sphmood::solver::sph_ale::SphAleMood;
+use sphmood::solver::sph_ale::scheme::SphAleMood;
 use sphmood::solver::time::ssp_rk3_step;
 use sphmood::study::StoredCase;
 

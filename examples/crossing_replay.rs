@@ -22,7 +22,7 @@
 use sphmood::scene::setup::build;
 use sphmood::solver::particles::Particles;
 use sphmood::solver::physics::IdealGas;
-use sphmood::solver::sph_ale::SphAleMood;
+use sphmood::solver::sph_ale::scheme::SphAleMood;
 use sphmood::solver::time::{Scheme, ssp_rk3_step};
 use sphmood::study::named_scene;
 

@@ -10,7 +10,7 @@ use sphmood::scene::setup;
 use sphmood::solver::mood::detectors::MoodStats;
 use sphmood::solver::particles::Particles;
 use sphmood::solver::physics::{IdealGas, Vect};
-use sphmood::solver::sph_ale::SphAleMood;
+use sphmood::solver::sph_ale::scheme::SphAleMood;
 use sphmood::solver::time::{Scheme, ssp_rk3_step};
 use std::path::Path;
 

@@ -4,7 +4,7 @@
 
 use sphmood::scene::{Scene, scenes_dir};
 use sphmood::solver::physics::{IdealGas, Prim, Vect};
-use sphmood::solver::sph_ale::SphAleMood;
+use sphmood::solver::sph_ale::scheme::SphAleMood;
 use sphmood::solver::time::Scheme;
 use std::sync::{Arc, Mutex};
 

@@ -977,27 +977,8 @@ fn fit_in<const D: usize, const M: usize>(
         }
     }
 
-    // Step 5. R⁻¹ (upper triangular, column by column) and the exact
-    // Frobenius-norm reciprocal condition number.
-    let r = |i: usize, k: usize| a[k * n + i];
-    // r_inv[j m + i] = (R⁻¹)_ij: column j of R⁻¹ solves R x = e_j (entries
-    // below the diagonal are never read).
-    for (j, x) in r_inv.chunks_exact_mut(m).enumerate() {
-        x[j] = 1.0 / r(j, j);
-        for i in (0..j).rev() {
-            let s: f64 = (i + 1..=j).map(|l| r(i, l) * x[l]).sum();
-            x[i] = -s / r(i, i);
-        }
-    }
-    let r_norm2: f64 = (0..m)
-        .flat_map(|k| (0..=k).map(move |i| (i, k)))
-        .map(|(i, k)| r(i, k).powi(2))
-        .sum();
-    let r_inv_norm2: f64 = (0..m)
-        .flat_map(|k| (0..=k).map(move |i| (i, k)))
-        .map(|(i, k)| r_inv[k * m + i].powi(2))
-        .sum();
-    let rcond = 1.0 / (r_norm2 * r_inv_norm2).sqrt();
+    // Step 5. R⁻¹ and the exact Frobenius-norm reciprocal condition number.
+    let rcond = r_inverse(a, n, m, r_inv);
     // An overflowing R⁻¹ gives rcond = 0; NaN cannot occur but is rejected too.
     let rcond = if rcond.is_nan() { 0.0 } else { rcond };
     if rcond < settings.rcond_min {
@@ -1042,6 +1023,33 @@ fn fit_in<const D: usize, const M: usize>(
         rcond,
         weights,
     })
+}
+
+/// Step 5 of [`fit_in`]: `R⁻¹` of the QR factor stored on and above the
+/// diagonal of `a` (column-major `n × m`) into `r_inv` (upper triangular,
+/// column by column), and the exact Frobenius-norm reciprocal condition
+/// number `1/(‖R‖_F ‖R⁻¹‖_F)`.
+#[inline]
+fn r_inverse(a: &[f64], n: usize, m: usize, r_inv: &mut [f64]) -> f64 {
+    let r = |i: usize, k: usize| a[k * n + i];
+    // r_inv[j m + i] = (R⁻¹)_ij: column j of R⁻¹ solves R x = e_j (entries
+    // below the diagonal are never read).
+    for (j, x) in r_inv.chunks_exact_mut(m).enumerate() {
+        x[j] = 1.0 / r(j, j);
+        for i in (0..j).rev() {
+            let s: f64 = (i + 1..=j).map(|l| r(i, l) * x[l]).sum();
+            x[i] = -s / r(i, i);
+        }
+    }
+    let r_norm2: f64 = (0..m)
+        .flat_map(|k| (0..=k).map(move |i| (i, k)))
+        .map(|(i, k)| r(i, k).powi(2))
+        .sum();
+    let r_inv_norm2: f64 = (0..m)
+        .flat_map(|k| (0..=k).map(move |i| (i, k)))
+        .map(|(i, k)| r_inv[k * m + i].powi(2))
+        .sum();
+    1.0 / (r_norm2 * r_inv_norm2).sqrt()
 }
 
 #[cfg(test)]

@@ -136,60 +136,7 @@ pub fn shape_operator<const D: usize>(
         basis[j * m..(j + 1) * m].copy_from_slice(&pv[..m]);
     }
 
-    // Weight jets (eq. 14 in scaled units): w = (e^{−κ|x_j − x|²} − e^{−b}) / (1 − e^{−b}),
-    // κ = (s_x h / d_m)², b = s_x².
-    let d_m = mls::truncation_distance(offsets.iter().map(|d| d.norm_squared()));
-    let b = shape * shape;
-    let kappa = if d_m > 0.0 {
-        (shape * h / d_m).powi(2)
-    } else {
-        0.0
-    };
-    let den = -(-b).exp_m1();
-    let lin: [usize; D] = std::array::from_fn(|a| {
-        let mut e = [0; D];
-        e[a] = 1;
-        mls::basis_index(e).unwrap_or(0)
-    });
-    let sq: [Option<usize>; D] = std::array::from_fn(|a| {
-        let mut e = [0; D];
-        e[a] = 2;
-        (degree >= 2).then(|| mls::basis_index(e)).flatten()
-    });
-    let mut wjet = vec![0.0; n * m];
-    let mut q = vec![0.0; m];
-    let mut term = vec![0.0; m];
-    let mut next = vec![0.0; m];
-    for (j, x) in xs.iter().enumerate() {
-        let w = &mut wjet[j * m..(j + 1) * m];
-        if kappa == 0.0 {
-            w[0] = 1.0;
-            continue;
-        }
-        // −q(x) = −κ(−2 x_j·x + |x|²), no constant term.
-        q.iter_mut().for_each(|v| *v = 0.0);
-        for a in 0..D {
-            q[lin[a]] = 2.0 * kappa * x[a];
-            if let Some(s) = sq[a] {
-                q[s] = -kappa;
-            }
-        }
-        // exp(−q) = Σ_{k ≤ d} (−q)^k / k!.
-        let a0 = kappa * x.norm_squared();
-        let e0 = (-a0).exp();
-        term.iter_mut().for_each(|v| *v = 0.0);
-        term[0] = 1.0;
-        for k in 1..=degree {
-            jet_mul(&table, &term, &q, &mut next);
-            for (t, nv) in term.iter_mut().zip(&next) {
-                *t = nv / k as f64;
-            }
-            for (wv, t) in w.iter_mut().zip(&term) {
-                *wv += e0 * t / den;
-            }
-        }
-        w[0] = ((-a0).exp_m1() - (-b).exp_m1()) / den;
-    }
+    let wjet = weight_jets(offsets, &xs, h, shape, degree, m, &table);
 
     // Moment-matrix jets M[k][l] (length m each), and M_0 equilibrated.
     let mut mjet = vec![0.0; m * m * m];
@@ -216,30 +163,7 @@ pub fn shape_operator<const D: usize>(
     let m0 = DMatrix::from_fn(m, m, |k, l| scale[k] * mjet[(k * m + l) * m] * scale[l]);
     let chol = m0.cholesky().ok_or_else(|| ill.clone())?;
 
-    // γ(x) = M(x)⁻¹ p(x), degree by degree: gamma[β][k].
-    let mut gamma = vec![vec![0.0; m]; m];
-    for beta in 0..m {
-        let mut rhs = DVector::zeros(m);
-        rhs[beta] = 1.0;
-        for &(a, bb, c) in &table {
-            if c != beta || bb == 0 {
-                continue;
-            }
-            for k in 0..m {
-                let s: f64 = (0..m)
-                    .map(|l| mjet[(k * m + l) * m + bb] * gamma[a][l])
-                    .sum();
-                rhs[k] -= s;
-            }
-        }
-        for k in 0..m {
-            rhs[k] *= scale[k];
-        }
-        let y = chol.solve(&rhs);
-        for k in 0..m {
-            gamma[beta][k] = scale[k] * y[k];
-        }
-    }
+    let gamma = gamma_jets(&mjet, &scale, &chol, &table, m);
 
     // Ψ_j = w_j(x) · P_jᵀ γ(x); row k of the operator = coefficient k of Ψ_j.
     let mut weights = vec![0.0; m * n];
@@ -259,6 +183,113 @@ pub fn shape_operator<const D: usize>(
         return Err(ill);
     }
     Ok(op.with_weights(weights))
+}
+
+/// Shape-operator step 1: the weight jets of the stencil points, `m` Taylor
+/// coefficients of `w_j(x)` per point `j` (eq. 14 in scaled units):
+/// `w = (e^{−κ|x_j − x|²} − e^{−b}) / (1 − e^{−b})`, `κ = (s_x h / d_m)²`,
+/// `b = s_x²`.
+fn weight_jets<const D: usize>(
+    offsets: &[SVector<f64, D>],
+    xs: &[SVector<f64, D>],
+    h: f64,
+    shape: f64,
+    degree: usize,
+    m: usize,
+    table: &[(usize, usize, usize)],
+) -> Vec<f64> {
+    // Weight jets (eq. 14 in scaled units): w = (e^{−κ|x_j − x|²} − e^{−b}) / (1 − e^{−b}),
+    // κ = (s_x h / d_m)², b = s_x².
+    let d_m = mls::truncation_distance(offsets.iter().map(|d| d.norm_squared()));
+    let b = shape * shape;
+    let kappa = if d_m > 0.0 {
+        (shape * h / d_m).powi(2)
+    } else {
+        0.0
+    };
+    let den = -(-b).exp_m1();
+    let lin: [usize; D] = std::array::from_fn(|a| {
+        let mut e = [0; D];
+        e[a] = 1;
+        mls::basis_index(e).unwrap_or(0)
+    });
+    let sq: [Option<usize>; D] = std::array::from_fn(|a| {
+        let mut e = [0; D];
+        e[a] = 2;
+        (degree >= 2).then(|| mls::basis_index(e)).flatten()
+    });
+    let n = xs.len();
+    let mut wjet = vec![0.0; n * m];
+    let mut q = vec![0.0; m];
+    let mut term = vec![0.0; m];
+    let mut next = vec![0.0; m];
+    for (j, x) in xs.iter().enumerate() {
+        let w = &mut wjet[j * m..(j + 1) * m];
+        if kappa == 0.0 {
+            w[0] = 1.0;
+            continue;
+        }
+        // −q(x) = −κ(−2 x_j·x + |x|²), no constant term.
+        q.iter_mut().for_each(|v| *v = 0.0);
+        for a in 0..D {
+            q[lin[a]] = 2.0 * kappa * x[a];
+            if let Some(s) = sq[a] {
+                q[s] = -kappa;
+            }
+        }
+        // exp(−q) = Σ_{k ≤ d} (−q)^k / k!.
+        let a0 = kappa * x.norm_squared();
+        let e0 = (-a0).exp();
+        term.iter_mut().for_each(|v| *v = 0.0);
+        term[0] = 1.0;
+        for k in 1..=degree {
+            jet_mul(table, &term, &q, &mut next);
+            for (t, nv) in term.iter_mut().zip(&next) {
+                *t = nv / k as f64;
+            }
+            for (wv, t) in w.iter_mut().zip(&term) {
+                *wv += e0 * t / den;
+            }
+        }
+        w[0] = ((-a0).exp_m1() - (-b).exp_m1()) / den;
+    }
+    wjet
+}
+
+/// Shape-operator step 3: `γ(x) = M(x)⁻¹ p(x)` degree by degree from the
+/// moment-matrix jets `mjet` and the Cholesky factor of the equilibrated
+/// `M_0` (`scale` its equilibration): `gamma[β][k]`.
+fn gamma_jets(
+    mjet: &[f64],
+    scale: &[f64],
+    chol: &nalgebra::Cholesky<f64, nalgebra::Dyn>,
+    table: &[(usize, usize, usize)],
+    m: usize,
+) -> Vec<Vec<f64>> {
+    let mut gamma = vec![vec![0.0; m]; m];
+    for beta in 0..m {
+        let mut rhs = DVector::zeros(m);
+        rhs[beta] = 1.0;
+        for &(a, bb, c) in table {
+            if c != beta || bb == 0 {
+                continue;
+            }
+            for k in 0..m {
+                let s: f64 = (0..m)
+                    .map(|l| mjet[(k * m + l) * m + bb] * gamma[a][l])
+                    .sum();
+                rhs[k] -= s;
+            }
+        }
+        for k in 0..m {
+            rhs[k] *= scale[k];
+        }
+        let y = chol.solve(&rhs);
+        for k in 0..m {
+            gamma[beta][k] = scale[k] * y[k];
+        }
+    }
+    gamma
 }
 
 #[cfg(test)]

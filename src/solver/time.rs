@@ -668,7 +668,7 @@ pub enum Outcome<const D: usize> {
 /// stages and include rebuilding caches) differ.
 pub fn integrate_with<const D: usize, S: Scheme<D>>(
     scheme: &mut S,
-    mut y: S::State,
+    y: S::State,
     gas: &IdealGas,
     time: &TimeSpec,
     observe: &mut dyn FnMut(&StepReport) -> Result<(), String>,
@@ -681,23 +681,7 @@ pub fn integrate_with<const D: usize, S: Scheme<D>>(
     }
     let t_end = time.t_end;
     let start = Instant::now();
-    let mut loop_state = match ck.resume {
-        None => LoopState::initial(scheme, &y, time),
-        Some(rec) => {
-            let l = LoopState::<D>::load(rec, time).map_err(|e| format!("checkpoint: {e}"))?;
-            y = scheme
-                .restore(rec)
-                .map_err(|e| format!("checkpoint: {e}"))?;
-            let n = scheme.particles(&y).len();
-            if l.vol0.len() != n {
-                return Err(format!(
-                    "checkpoint: {} initial volumes for {n} particles",
-                    l.vol0.len()
-                ));
-            }
-            l
-        }
-    };
+    let (mut loop_state, mut y) = start_or_resume(scheme, y, time, &ck)?;
     let mut last_checkpoint = start;
     let st = &mut loop_state;
     while st.t < t_end {
@@ -711,41 +695,15 @@ pub fn integrate_with<const D: usize, S: Scheme<D>>(
             break;
         }
         let step = st.summary.steps + 1;
-        let mut dt = match scheme.time_step(&y) {
-            Ok(dt) => dt,
+        // Step 1: the step size, landing exactly on t_end.
+        let (dt, dt_cfl) = match step_size(scheme, &y, gas, time, st, step) {
+            Ok(dts) => dts,
             Err(e) => {
-                st.summary.failure = Some(format!("step {step}, stage 1, t = {t:.6e}: {e}"));
+                st.summary.failure = Some(e);
                 break;
             }
         };
-        if !(dt.is_finite() && dt > 0.0) {
-            st.summary.failure = Some(format!(
-                "step {step}: t = {t:.6e}: time step is {dt:e} (non-finite or non-positive)"
-            ));
-            break;
-        }
-        let dt0 = *st.dt_first.get_or_insert(dt);
-        if dt < time.dt_floor * dt0 {
-            let p = scheme.particles(&y);
-            let who = step_limiter(gas, &p)
-                .map(|i| {
-                    format!(
-                        "; the step is limited by {}",
-                        describe(gas, &p, i, Some(st.vol0[i]))
-                    )
-                })
-                .unwrap_or_default();
-            st.summary.failure = Some(format!(
-                "step {step}, t = {t:.6e}: time step collapsed: dt = {dt:.3e} fell below time.dt_floor = {:e} of the first step's {dt0:.3e}{who}",
-                time.dt_floor
-            ));
-            break;
-        }
-        // Land exactly on t_end; avoid a sliver step just before it.
-        let dt_cfl = dt;
-        if st.t + dt >= t_end || st.t + 1.000001 * dt >= t_end {
-            dt = t_end - st.t;
-        }
+        // Step 2: the SSP-RK3 step and the end-of-step checks.
         let next = match ssp_rk3_step(scheme, &y, dt) {
             Ok(next) => next,
             Err((at, e)) => {
@@ -763,48 +721,17 @@ pub fn integrate_with<const D: usize, S: Scheme<D>>(
             ));
             break;
         }
-        let mut residual = None;
-        if let (Some(s), Some(rule)) = (st.steady.as_mut(), time.steady.as_ref()) {
-            let (p0, p1) = (scheme.particles(&y), scheme.particles(&next));
-            let phi = |u: &Cons<D>| match rule.variable {
-                ResidualVar::Density => u.rho,
-                ResidualVar::Entropy => gas.entropy(u.rho, gas.pressure(u)),
-            };
-            let res = (0..p0.len())
-                .filter(|&i| !p0.fixed[i])
-                .map(|i| {
-                    let a = phi(&p0.u(i));
-                    ((phi(&p1.u(i)) - a) / (dt * a.abs())).abs()
-                })
-                .fold(0.0, f64::max);
-            s.residual = res;
-            residual = Some(res);
-            if st.summary.steps == 0 {
-                s.initial_residual = res;
+        // Step 3: the steady-state residual and rule.
+        let residual = match steady_check(scheme, &y, &next, gas, time, st, dt, dt_cfl) {
+            Ok(r) => r,
+            Err(e) => {
+                st.summary.failure = Some(format!(
+                    "step {step}, end of step, t = {t:.6e}, dt = {dt:.3e}: {e}"
+                ));
+                break;
             }
-            let threshold = if rule.relative {
-                rule.tol * s.initial_residual
-            } else {
-                rule.tol
-            };
-            if st.summary.steps as usize >= rule.min_steps {
-                if rule.diverge > 0.0 && res > rule.diverge * s.initial_residual {
-                    st.summary.failure = Some(format!(
-                        "step {step}, end of step, t = {t:.6e}, dt = {dt:.3e}: steady state diverging: the residual {res:.3e} exceeds time.steady.diverge = {:e} times the first step's {:.3e}",
-                        rule.diverge, s.initial_residual
-                    ));
-                    break;
-                }
-                if res < threshold {
-                    s.converged = true;
-                } else if dt == dt_cfl && res * dt < rule.floor_ulps * f64::EPSILON {
-                    // (Not on a step shortened to land on the time cap,
-                    // whose small dt says nothing about round-off.)
-                    s.converged = true;
-                    s.at_floor = true;
-                }
-            }
-        }
+        };
+        // Step 4: accept the step and record it.
         let t_step = st.t + dt;
         y = next;
         st.t = if dt == t_end - st.t { t_end } else { t_step };
@@ -824,7 +751,8 @@ pub fn integrate_with<const D: usize, S: Scheme<D>>(
         if st.steady.is_some_and(|s| s.converged) {
             break;
         }
-        // One clock read per step, and only when checkpoints are timed.
+        // Step 5: a checkpoint when due or asked to stop. One clock read per
+        // step, and only when checkpoints are timed.
         let stop = ck.stop.is_some_and(|f| f.load(Ordering::Relaxed))
             || ck.stop_after.is_some_and(|n| st.summary.steps >= n);
         let due = stop
@@ -847,6 +775,144 @@ pub fn integrate_with<const D: usize, S: Scheme<D>>(
             last_checkpoint = Instant::now();
         }
     }
+    Ok(finish(scheme, &y, st, start))
+}
+
+/// The loop state and particles a run starts from: the initial state, or the
+/// checkpoint `ck.resume`.
+fn start_or_resume<const D: usize, S: Scheme<D>>(
+    scheme: &mut S,
+    y: S::State,
+    time: &TimeSpec,
+    ck: &Checkpointing<'_>,
+) -> Result<(LoopState<D>, S::State), String> {
+    let Some(rec) = ck.resume else {
+        return Ok((LoopState::initial(scheme, &y, time), y));
+    };
+    let l = LoopState::<D>::load(rec, time).map_err(|e| format!("checkpoint: {e}"))?;
+    let y = scheme
+        .restore(rec)
+        .map_err(|e| format!("checkpoint: {e}"))?;
+    let n = scheme.particles(&y).len();
+    if l.vol0.len() != n {
+        return Err(format!(
+            "checkpoint: {} initial volumes for {n} particles",
+            l.vol0.len()
+        ));
+    }
+    Ok((l, y))
+}
+
+/// The step's size `dt` (shortened to land on `t_end`, with no sliver step
+/// just before it) and the scheme's stable step `dt_cfl`; `Err`: the run's
+/// failure (a scheme error, a non-finite step, or a collapse below
+/// `time.dt_floor` of the first step's).
+fn step_size<const D: usize, S: Scheme<D>>(
+    scheme: &mut S,
+    y: &S::State,
+    gas: &IdealGas,
+    time: &TimeSpec,
+    st: &mut LoopState<D>,
+    step: u64,
+) -> Result<(f64, f64), String> {
+    let t = st.t;
+    let t_end = time.t_end;
+    let dt = scheme
+        .time_step(y)
+        .map_err(|e| format!("step {step}, stage 1, t = {t:.6e}: {e}"))?;
+    if !(dt.is_finite() && dt > 0.0) {
+        return Err(format!(
+            "step {step}: t = {t:.6e}: time step is {dt:e} (non-finite or non-positive)"
+        ));
+    }
+    let dt0 = *st.dt_first.get_or_insert(dt);
+    if dt < time.dt_floor * dt0 {
+        let p = scheme.particles(y);
+        let who = step_limiter(gas, &p)
+            .map(|i| {
+                format!(
+                    "; the step is limited by {}",
+                    describe(gas, &p, i, Some(st.vol0[i]))
+                )
+            })
+            .unwrap_or_default();
+        return Err(format!(
+            "step {step}, t = {t:.6e}: time step collapsed: dt = {dt:.3e} fell below time.dt_floor = {:e} of the first step's {dt0:.3e}{who}",
+            time.dt_floor
+        ));
+    }
+    if st.t + dt >= t_end || st.t + 1.000001 * dt >= t_end {
+        return Ok((t_end - st.t, dt));
+    }
+    Ok((dt, dt))
+}
+
+/// Steady runs: the residual of the step from `y` to `next` (the largest
+/// relative rate of change of the rule's variable over the fluid particles),
+/// and whether it meets `time.steady` (`st.steady` updated); `Err`: the
+/// residual diverges. `None` for transient runs.
+#[allow(clippy::too_many_arguments)]
+fn steady_check<const D: usize, S: Scheme<D>>(
+    scheme: &S,
+    y: &S::State,
+    next: &S::State,
+    gas: &IdealGas,
+    time: &TimeSpec,
+    st: &mut LoopState<D>,
+    dt: f64,
+    dt_cfl: f64,
+) -> Result<Option<f64>, String> {
+    let (Some(s), Some(rule)) = (st.steady.as_mut(), time.steady.as_ref()) else {
+        return Ok(None);
+    };
+    let (p0, p1) = (scheme.particles(y), scheme.particles(next));
+    let phi = |u: &Cons<D>| match rule.variable {
+        ResidualVar::Density => u.rho,
+        ResidualVar::Entropy => gas.entropy(u.rho, gas.pressure(u)),
+    };
+    let res = (0..p0.len())
+        .filter(|&i| !p0.fixed[i])
+        .map(|i| {
+            let a = phi(&p0.u(i));
+            ((phi(&p1.u(i)) - a) / (dt * a.abs())).abs()
+        })
+        .fold(0.0, f64::max);
+    s.residual = res;
+    if st.summary.steps == 0 {
+        s.initial_residual = res;
+    }
+    let threshold = if rule.relative {
+        rule.tol * s.initial_residual
+    } else {
+        rule.tol
+    };
+    if st.summary.steps as usize >= rule.min_steps {
+        if rule.diverge > 0.0 && res > rule.diverge * s.initial_residual {
+            return Err(format!(
+                "steady state diverging: the residual {res:.3e} exceeds time.steady.diverge = {:e} times the first step's {:.3e}",
+                rule.diverge, s.initial_residual
+            ));
+        }
+        if res < threshold {
+            s.converged = true;
+        } else if dt == dt_cfl && res * dt < rule.floor_ulps * f64::EPSILON {
+            // (Not on a step shortened to land on the time cap,
+            // whose small dt says nothing about round-off.)
+            s.converged = true;
+            s.at_floor = true;
+        }
+    }
+    Ok(Some(res))
+}
+
+/// The run's result at the end of the loop: the final particles and the
+/// summary with the scheme's counters.
+fn finish<const D: usize, S: Scheme<D>>(
+    scheme: &S,
+    y: &S::State,
+    st: &mut LoopState<D>,
+    start: Instant,
+) -> Outcome<D> {
     if let Some(s) = st.steady.as_mut() {
         if !s.converged && st.summary.failure.is_none() {
             s.hit_cap = true;
@@ -857,17 +923,17 @@ pub fn integrate_with<const D: usize, S: Scheme<D>>(
     if st.summary.steps == 0 {
         st.summary.dt_min = 0.0;
     }
-    let particles = scheme.particles(&y).into_owned();
+    let particles = scheme.particles(y).into_owned();
     st.summary.work = scheme.work();
     st.summary.neighbour_evaluations = st.summary.work.neighbour_evaluations();
     st.summary.phases = scheme.phases();
     st.summary.drift = Drift::between(&st.totals0, &particles.totals());
     st.summary.mood = scheme.mood_stats();
     st.summary.steady = st.steady;
-    Ok(Outcome::Finished(Box::new(RunResult {
+    Outcome::Finished(Box::new(RunResult {
         particles,
         summary: std::mem::take(&mut st.summary),
-    })))
+    }))
 }
 
 #[cfg(test)]

@@ -68,7 +68,7 @@ use crate::scene::{Scene, apply_overrides, scenes_dir};
 use crate::solver::mood::detectors::MoodStats;
 use crate::solver::particles::{Motion, Particles, Phases, Work};
 use crate::solver::physics::{IdealGas, Prim, Vect};
-use crate::solver::sph_ale::SphAleMood;
+use crate::solver::sph_ale::scheme::SphAleMood;
 use crate::solver::time::{Scheme, integrate, ssp_rk3_step};
 use crate::study::analysis::median;
 use crate::study::provenance::{Provenance, load_average};

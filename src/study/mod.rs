@@ -26,7 +26,7 @@ use crate::scene::setup::build;
 use crate::scene::{Boundary, Initial, Scene};
 use crate::solver::particles::Particles;
 use crate::solver::physics::{IdealGas, Prim, Vect};
-use crate::solver::sph_ale::GhostState;
+use crate::solver::sph_ale::scheme::GhostState;
 use crate::solver::time::RunSummary;
 use crate::study::analysis::{Norms, weighted_norms};
 use crate::study::provenance::Provenance;

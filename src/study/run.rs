@@ -10,7 +10,7 @@ use crate::solver::av_sph::AvSph;
 use crate::solver::checkpoint::Record;
 use crate::solver::particles::{Motion, Particles};
 use crate::solver::physics::IdealGas;
-use crate::solver::sph_ale::{GhostState, SphAleMood};
+use crate::solver::sph_ale::scheme::{GhostState, SphAleMood};
 use crate::solver::time::{Checkpointing, Outcome, Scheme, StepReport, integrate_with};
 /// What a run returns, defined by the solver's time loop.
 pub use crate::solver::time::{Drift, RunResult, RunSummary, SteadyInfo};

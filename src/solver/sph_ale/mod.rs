@@ -30,8 +30,7 @@ use crate::solver::physics::{Cons, IdealGas, Vect};
 use crate::solver::settings::{DmpNeighbours, ReconVars, SchemeParams};
 use rayon::prelude::*;
 
-mod scheme;
-pub use scheme::{GhostState, SphAleMood};
+pub mod scheme;
 
 /// Pair geometry and stencils of one particle configuration.
 #[derive(Clone, Debug, Default)]
@@ -119,6 +118,131 @@ fn pair_monomials<const D: usize>(
     out[..mm - 1].copy_from_slice(&t[1..mm]);
     mls::basis_values::<D>(&(-half / h[pr.j]), mm, &mut t);
     out[mm - 1..2 * (mm - 1)].copy_from_slice(&t[1..mm]);
+}
+
+/// Geometry step 2: `A_ij = 2 V_i V_j |∇W_ij|`, `n_ij` and `W_ij` per pair
+/// (eq. 3–5), written in place into `sp`'s buffers (on the pool when large).
+fn pair_geometry<const D: usize>(
+    p: &Particles<D>,
+    h: &[f64],
+    pairs: &PairList,
+    sp: &mut Geometry<D>,
+) -> (Vec<f64>, Vec<Vect<D>>, Vec<f64>) {
+    let k = CubicSpline;
+    let np = pairs.pairs.len();
+    let geo_of = |pr: &Pair| {
+        let d = p.pos[pr.j] - p.pos[pr.i];
+        let r = d.norm();
+        let hij = 0.5 * (h[pr.i] + h[pr.j]);
+        let (wv, dw) = k.value_and_d_dr(r, hij, D);
+        let grad = -dw;
+        (2.0 * p.vol[pr.i] * p.vol[pr.j] * grad, d / r, wv)
+    };
+    let (mut a, mut nn, mut w) = (
+        std::mem::take(&mut sp.a),
+        std::mem::take(&mut sp.n),
+        std::mem::take(&mut sp.w),
+    );
+    a.resize(np, 0.0);
+    nn.resize(np, Vect::<D>::zeros());
+    w.resize(np, 0.0);
+    let write = |(((ak, nk), wk), pr): (((&mut f64, &mut Vect<D>), &mut f64), &Pair)| {
+        (*ak, *nk, *wk) = geo_of(pr)
+    };
+    if exec::parallel(np) {
+        a.par_iter_mut()
+            .zip(nn.par_iter_mut())
+            .zip(w.par_iter_mut())
+            .zip(pairs.pairs.par_iter())
+            .for_each(write);
+    } else {
+        a.iter_mut()
+            .zip(nn.iter_mut())
+            .zip(w.iter_mut())
+            .zip(pairs.pairs.iter())
+            .for_each(write);
+    }
+    (a, nn, w)
+}
+
+/// Geometry step 4 (`d_max ≥ 1`): the MLS stencils (CSR: members, offsets)
+/// and the number of fluid particles whose stencil was widened. A stencil is
+/// the particle itself and its neighbours within `R·h_i` (boundary points
+/// included with a relative tolerance, so lattice points at exactly `R·h_i`
+/// count). A stencil with too few points for `d_max` (fewer than
+/// `basis_len + 1`) grows by factors of 1.25 up to the kernel support `2 h_i`
+/// ("more neighbours", SCHEME.md §3); what still fails is capped by the fit.
+/// Candidates of a moving particle with `R ≤ 1` are its pair neighbours
+/// (`R·h_i ≤ h_i + h_j`, so none is missed at the nominal radius); fixed
+/// particles (ghosts have no ghost–ghost pairs) and `R > 1` query the
+/// candidate lists (the set a cell search within `2 h_i` gives).
+fn stencils<const D: usize>(
+    p: &Particles<D>,
+    h: &[f64],
+    pairs: &PairList,
+    verlet: &Verlet,
+    radius: f64,
+    dmax: usize,
+) -> (Vec<usize>, Vec<usize>, usize) {
+    let want = mls::basis_len(D, dmax) + 1;
+    let support = CubicSpline.support();
+    let (stencil, st_start, ext) = exec::flat_map(
+        p.len(),
+        |i, cand: &mut Vec<(f64, usize)>, v: &mut Vec<usize>| {
+            let limit = support * h[i];
+            cand.clear();
+            if p.fixed[i] || radius > 1.0 {
+                verlet.for_each_within(&p.pos, i, limit, |j, d2| cand.push((d2, j)));
+            } else {
+                pairs.for_each_of(i, |_, j, _| {
+                    cand.push(((p.pos[j] - p.pos[i]).norm_squared(), j));
+                });
+            }
+            let base = v.len();
+            let mut rr = radius * h[i] * (1.0 + 1e-9);
+            let mut extended = false;
+            loop {
+                v.truncate(base);
+                v.push(i);
+                v.extend(cand.iter().filter(|c| c.0 <= rr * rr).map(|c| c.1));
+                v[base + 1..].sort_unstable();
+                if v.len() - base >= want || rr >= limit || p.fixed[i] {
+                    return extended;
+                }
+                rr = (rr * 1.25).min(limit);
+                extended = true;
+            }
+        },
+    );
+    let extended = ext
+        .iter()
+        .zip(&p.fixed)
+        .filter(|(e, f)| **e && !**f)
+        .count();
+    (stencil, st_start, extended)
+}
+
+/// Geometry step 7 (fixed particles, `d_max ≥ 1`): the midpoint monomials of
+/// every pair ([`Geometry::mono`]), once: the same values `reconstruct` would
+/// compute at each flux evaluation.
+fn midpoint_monomials<const D: usize>(
+    p: &Particles<D>,
+    h: &[f64],
+    pairs: &PairList,
+    dmax: usize,
+) -> Vec<f64> {
+    let mm = mls::basis_len(D, dmax);
+    let stride = 2 * (mm - 1);
+    let mut flat = vec![0.0; pairs.pairs.len() * stride];
+    let fill = |(pk, out): (usize, &mut [f64])| {
+        pair_monomials(&p.pos, h, pairs.pairs[pk], mm, out);
+    };
+    if exec::parallel(pairs.pairs.len()) {
+        flat.par_chunks_mut(stride).enumerate().for_each(fill);
+    } else {
+        flat.chunks_mut(stride).enumerate().for_each(fill);
+    }
+    flat
 }
 
 impl<const D: usize> Geometry<D> {
@@ -246,87 +370,23 @@ impl<const D: usize> SphAle<D> {
         self.cascade.iter().copied().find(|&c| c < d).unwrap_or(0)
     }
 
-    /// Builds the pair geometry, stencils and DMP sets of a configuration.
+    /// Builds the pair geometry, stencils and DMP sets of a configuration, in
+    /// steps: (1) the neighbour search, (2) the pair geometry `A_ij`, `n_ij`,
+    /// `W_ij`, (3) the normalisation of the pair sums and `g_i`, (4) the MLS
+    /// stencils, (5) the DMP sets, (6) the MLS fits (reusing the previous
+    /// stage's where nothing changed) and (7) the midpoint monomials of fixed
+    /// particles. At `d_max = 0` there are no fits and MOOD is idle: steps 4–7
+    /// leave their arrays empty (no allocation per particle).
     pub fn build_geometry(&mut self, p: &Particles<D>) -> Geometry<D> {
         let mut clock = Lap::start();
-        let k = CubicSpline;
         let n = p.len();
-        let sigma = self.params.sigma;
+        let dmax = self.params.degree;
         // The previous stage's arrays (moving particles), refilled in place.
         let mut sp = self.spare.take().unwrap_or_default();
-        let mut h = std::mem::take(&mut sp.h);
-        h.clear();
-        h.extend((0..n).map(|i| p.h(i, sigma)));
-        let mut active = std::mem::take(&mut self.bufs.active);
-        active.clear();
-        active.extend(p.fixed.iter().map(|f| !f));
-        // Candidate lists: rebuilt by a cell search only when some particle
-        // may have come within reach of a non-candidate (fixed particles: once).
-        let support = k.support();
-        if !self.verlet.as_ref().is_some_and(|v| v.valid(&p.pos, &h)) {
-            let skin = match self.motion {
-                Motion::Lagrangian => {
-                    let hmin = h.iter().copied().fold(f64::INFINITY, f64::min);
-                    VERLET_SKIN * support * if hmin.is_finite() { hmin } else { 0.0 }
-                }
-                Motion::Eulerian => 0.0,
-            };
-            self.verlet = Some(Verlet::build(&p.pos, &h, support, skin));
-            self.work.neighbour_searches += 1;
-        }
-        let verlet = self.verlet.as_ref().expect("built above");
-        let mut pairs = std::mem::take(&mut sp.pairs);
-        verlet.pairs_into(&p.pos, &h, &active, &mut pairs);
-        self.bufs.active = active;
+        let (h, pairs) = self.neighbour_search(p, &mut sp);
         self.phases.neighbours += clock.lap();
-        // A_ij, n_ij and W_ij per pair: pushed into their arrays on one
-        // thread, collected per array on the pool.
-        let np = pairs.pairs.len();
-        let geo_of = |pr: &Pair| {
-            let d = p.pos[pr.j] - p.pos[pr.i];
-            let r = d.norm();
-            let hij = 0.5 * (h[pr.i] + h[pr.j]);
-            let (wv, dw) = k.value_and_d_dr(r, hij, D);
-            let grad = -dw;
-            (2.0 * p.vol[pr.i] * p.vol[pr.j] * grad, d / r, wv)
-        };
-        let (mut a, mut nn, w) = if exec::parallel(np) {
-            // Each pair's entries written in place, in the kept buffers.
-            let (mut a, mut nn, mut w) = (
-                std::mem::take(&mut sp.a),
-                std::mem::take(&mut sp.n),
-                std::mem::take(&mut sp.w),
-            );
-            a.resize(np, 0.0);
-            nn.resize(np, Vect::<D>::zeros());
-            w.resize(np, 0.0);
-            a.par_iter_mut()
-                .zip(nn.par_iter_mut())
-                .zip(w.par_iter_mut())
-                .zip(pairs.pairs.par_iter())
-                .for_each(|(((ak, nk), wk), pr)| (*ak, *nk, *wk) = geo_of(pr));
-            (a, nn, w)
-        } else {
-            let (mut a, mut nn, mut w) = (
-                std::mem::take(&mut sp.a),
-                std::mem::take(&mut sp.n),
-                std::mem::take(&mut sp.w),
-            );
-            a.clear();
-            nn.clear();
-            w.clear();
-            a.reserve(np);
-            nn.reserve(np);
-            w.reserve(np);
-            for pr in &pairs.pairs {
-                let (ak, nk, wk) = geo_of(pr);
-                a.push(ak);
-                nn.push(nk);
-                w.push(wk);
-            }
-            (a, nn, w)
-        };
-        self.work.geometry_evaluations += np as u64;
+        let (mut a, mut nn, w) = pair_geometry(p, &h, &pairs, &mut sp);
+        self.work.geometry_evaluations += pairs.pairs.len() as u64;
         if self.params.effective_divergence().normalises() {
             let (pos, vol) = (&p.pos, &p.vol);
             divergence::normalise(&pairs.pairs, pos, vol, &p.fixed, &mut a, &mut nn);
@@ -337,159 +397,30 @@ impl<const D: usize> SphAle<D> {
             pairs.for_each_of(i, |kk, _, sg| s += nn[kk] * (sg * a[kk]));
             s
         });
-        // MLS stencils: the particle itself and its neighbours within R·h_i
-        // (boundary points included with a relative tolerance, so lattice points at
-        // exactly R·h_i count). A stencil with too few points for d_max (fewer than
-        // basis_len + 1) grows by factors of 1.25 up to the kernel support 2 h_i
-        // ("more neighbours", SCHEME.md §3); what still fails is capped by the fit
-        // below. Candidates of a moving particle with R ≤ 1 are its pair
-        // neighbours (R·h_i ≤ h_i + h_j, so none is missed at the nominal radius);
-        // fixed particles (ghosts have no ghost–ghost pairs) and R > 1 query the
-        // candidate lists (the set a cell search within 2 h_i gives). At
-        // d_max = 0 there are no fits and MOOD is idle: no stencils.
-        let radius = self.params.mls_radius;
-        let dmax = self.params.degree;
-        let want = if self.params.degree > 0 {
-            mls::basis_len(D, self.params.degree) + 1
-        } else {
-            0
-        };
-        let (stencil, st_start, ext) = if dmax == 0 {
+        let verlet = self.verlet.as_ref().expect("built by the neighbour search");
+        let (stencil, st_start, extended) = if dmax == 0 {
             let mut st_start = std::mem::take(&mut sp.st_start);
             st_start.clear();
             st_start.resize(n + 1, 0);
-            (Vec::new(), st_start, Vec::new())
+            (Vec::new(), st_start, 0)
         } else {
-            exec::flat_map(n, |i, cand: &mut Vec<(f64, usize)>, v: &mut Vec<usize>| {
-                let limit = k.support() * h[i];
-                cand.clear();
-                if dmax == 0 {
-                    return false;
-                }
-                if p.fixed[i] || radius > 1.0 {
-                    verlet.for_each_within(&p.pos, i, limit, |j, d2| cand.push((d2, j)));
-                } else {
-                    pairs.for_each_of(i, |_, j, _| {
-                        cand.push(((p.pos[j] - p.pos[i]).norm_squared(), j));
-                    });
-                }
-                let base = v.len();
-                let mut rr = radius * h[i] * (1.0 + 1e-9);
-                let mut extended = false;
-                loop {
-                    v.truncate(base);
-                    v.push(i);
-                    v.extend(cand.iter().filter(|c| c.0 <= rr * rr).map(|c| c.1));
-                    v[base + 1..].sort_unstable();
-                    if v.len() - base >= want || rr >= limit || p.fixed[i] {
-                        return extended;
-                    }
-                    rr = (rr * 1.25).min(limit);
-                    extended = true;
-                }
-            })
+            stencils(p, &h, &pairs, verlet, self.params.mls_radius, dmax)
         };
-        let extended = ext
-            .iter()
-            .zip(&p.fixed)
-            .filter(|(e, f)| **e && !**f)
-            .count();
         let stencil_of = |i: usize| &stencil[st_start[i]..st_start[i + 1]];
-        let (dmp, dmp_start, _) = if dmax == 0 {
-            (Vec::new(), Vec::new(), Vec::new())
+        let (dmp, dmp_start) = if dmax == 0 {
+            (Vec::new(), Vec::new())
         } else {
             let kind = self.params.dmp_neighbours;
-            exec::flat_map(n, |i, _: &mut (), v: &mut Vec<usize>| {
+            let (dmp, dmp_start, _) = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<usize>| {
                 dmp_set(&p.pos, i, stencil_of(i), kind, v)
-            })
+            });
+            (dmp, dmp_start)
         };
         self.phases.geometry += clock.lap();
-        let settings = self.mls;
-        let derivs = self.params.mls_derivatives;
-        // At d_max = 0 there is nothing to fit (no allocation per particle).
-        // Moving particles: a particle whose smoothing length and stencil
-        // (members and their positions, bitwise) are those of the previous
-        // stage of this step has the same fit; it takes that stage's operators
-        // (`None` below) instead of fitting again.
-        let prev = self.reuse.take().filter(|r| r.h.len() == n);
-        let unchanged = |i: usize| {
-            let Some(r) = &prev else {
-                return false;
-            };
-            let st = stencil_of(i);
-            let bits = |a: &Vect<D>, b: &Vect<D>| (0..D).all(|c| a[c].to_bits() == b[c].to_bits());
-            r.h[i].to_bits() == h[i].to_bits()
-                && &r.stencil[r.st_start[i]..r.st_start[i + 1]] == st
-                && st.iter().all(|&j| bits(&r.pos[j], &p.pos[j]))
-        };
-        // (Moving particles at d_max ≥ 1 hand `ops` and `cap` to the next
-        // stage's [`FitReuse`], so these may be new: reserved, not grown.)
-        let mut ops = std::mem::take(&mut sp.ops);
-        let mut cap = std::mem::take(&mut sp.cap);
-        ops.clear();
-        cap.clear();
-        ops.reserve(n);
-        cap.reserve(n);
-        let mut capped = 0;
-        if dmax == 0 {
-            // No fits: every particle at degree 0, without operators.
-            ops.resize_with(n, Vec::new);
-            cap.resize(n, 0);
-        } else {
-            let fits = exec::flat_map(n, |i, offs: &mut Vec<Vect<D>>, _: &mut Vec<()>| {
-                if unchanged(i) {
-                    return None;
-                }
-                let mut ops = vec![None; dmax + 1];
-                offs.clear();
-                offs.extend(stencil_of(i).iter().map(|&j| p.pos[j] - p.pos[i]));
-                let offs = &offs[..];
-                // Inputs are validated (finite positions, h > 0), so only a
-                // degenerate stencil can lower the degree; an invalid-argument
-                // error leaves the particle at degree 0.
-                let achieved = match mls::fit_capped(offs, h[i], dmax, &settings) {
-                    Ok(fit) => {
-                        let a = fit.achieved;
-                        if a > 0 {
-                            ops[a] = derivs.apply(offs, h[i], settings.shape, fit.operator).ok();
-                        }
-                        a
-                    }
-                    Err(_) => 0,
-                };
-                Some((ops, achieved, offs.len() as u64))
-            })
-            .2;
-            let mut prev = prev;
-            for (i, fit) in fits.into_iter().enumerate() {
-                let (o, c, cost) = match (fit, prev.as_mut()) {
-                    (Some(f), _) => f,
-                    (None, Some(r)) => (std::mem::take(&mut r.ops[i]), r.cap[i], 0),
-                    (None, None) => unreachable!("a reused fit has a previous stage"),
-                };
-                ops.push(o);
-                cap.push(c);
-                self.work.stencil_evaluations += cost;
-                if c < dmax && !p.fixed[i] {
-                    capped += 1;
-                }
-            }
-        }
+        let (ops, cap, capped) = self.fits(p, &h, &stencil_of, &mut sp);
         self.phases.mls_fits += clock.lap();
-        // Fixed particles: the midpoint monomials of every pair, once (the
-        // same values `reconstruct` would compute at each flux evaluation).
         let mono = if self.motion == Motion::Eulerian && dmax > 0 {
-            let mm = mls::basis_len(D, dmax);
-            let stride = 2 * (mm - 1);
-            let mut flat = vec![0.0; pairs.pairs.len() * stride];
-            let fill = |(pk, out): (usize, &mut [f64])| {
-                pair_monomials(&p.pos, &h, pairs.pairs[pk], mm, out);
-            };
-            if exec::parallel(pairs.pairs.len()) {
-                flat.par_chunks_mut(stride).enumerate().for_each(fill);
-            } else {
-                flat.chunks_mut(stride).enumerate().for_each(fill);
-            }
+            let flat = midpoint_monomials(p, &h, &pairs, dmax);
             self.phases.geometry += clock.lap();
             flat
         } else {
@@ -525,6 +456,123 @@ impl<const D: usize> SphAle<D> {
             need_cap: None,
             fit_pos,
         }
+    }
+
+    /// Geometry step 1: the smoothing lengths and the interacting pairs (in
+    /// `sp`'s buffers). The candidate lists are rebuilt by a cell search only
+    /// when some particle may have come within reach of a non-candidate
+    /// (fixed particles: once).
+    fn neighbour_search(&mut self, p: &Particles<D>, sp: &mut Geometry<D>) -> (Vec<f64>, PairList) {
+        let n = p.len();
+        let sigma = self.params.sigma;
+        let mut h = std::mem::take(&mut sp.h);
+        h.clear();
+        h.extend((0..n).map(|i| p.h(i, sigma)));
+        let mut active = std::mem::take(&mut self.bufs.active);
+        active.clear();
+        active.extend(p.fixed.iter().map(|f| !f));
+        let support = CubicSpline.support();
+        if !self.verlet.as_ref().is_some_and(|v| v.valid(&p.pos, &h)) {
+            let skin = match self.motion {
+                Motion::Lagrangian => {
+                    let hmin = h.iter().copied().fold(f64::INFINITY, f64::min);
+                    VERLET_SKIN * support * if hmin.is_finite() { hmin } else { 0.0 }
+                }
+                Motion::Eulerian => 0.0,
+            };
+            self.verlet = Some(Verlet::build(&p.pos, &h, support, skin));
+            self.work.neighbour_searches += 1;
+        }
+        let verlet = self.verlet.as_ref().expect("built above");
+        let mut pairs = std::mem::take(&mut sp.pairs);
+        verlet.pairs_into(&p.pos, &h, &active, &mut pairs);
+        self.bufs.active = active;
+        (h, pairs)
+    }
+
+    /// Geometry step 6: the MLS operators and the highest achievable degree of
+    /// each particle, and the number of fluid particles capped below `d_max`.
+    /// Moving particles: a particle whose smoothing length and stencil
+    /// (members and their positions, bitwise) are those of the previous stage
+    /// of this step has the same fit; it takes that stage's operators instead
+    /// of fitting again.
+    #[allow(clippy::type_complexity)]
+    fn fits<'s>(
+        &mut self,
+        p: &Particles<D>,
+        h: &[f64],
+        stencil_of: &(impl Fn(usize) -> &'s [usize] + Sync),
+        sp: &mut Geometry<D>,
+    ) -> (Vec<Vec<Option<MlsOperator<D>>>>, Vec<usize>, usize) {
+        let n = p.len();
+        let dmax = self.params.degree;
+        let settings = self.mls;
+        let derivs = self.params.mls_derivatives;
+        let prev = self.reuse.take().filter(|r| r.h.len() == n);
+        let unchanged = |i: usize| {
+            let Some(r) = &prev else {
+                return false;
+            };
+            let st = stencil_of(i);
+            let bits = |a: &Vect<D>, b: &Vect<D>| (0..D).all(|c| a[c].to_bits() == b[c].to_bits());
+            r.h[i].to_bits() == h[i].to_bits()
+                && &r.stencil[r.st_start[i]..r.st_start[i + 1]] == st
+                && st.iter().all(|&j| bits(&r.pos[j], &p.pos[j]))
+        };
+        // (Moving particles at d_max ≥ 1 hand `ops` and `cap` to the next
+        // stage's [`FitReuse`], so these may be new: reserved, not grown.)
+        let mut ops = std::mem::take(&mut sp.ops);
+        let mut cap = std::mem::take(&mut sp.cap);
+        ops.clear();
+        cap.clear();
+        ops.reserve(n);
+        cap.reserve(n);
+        let mut capped = 0;
+        if dmax == 0 {
+            // No fits: every particle at degree 0, without operators.
+            ops.resize_with(n, Vec::new);
+            cap.resize(n, 0);
+            return (ops, cap, capped);
+        }
+        let fits = exec::flat_map(n, |i, offs: &mut Vec<Vect<D>>, _: &mut Vec<()>| {
+            if unchanged(i) {
+                return None;
+            }
+            let mut ops = vec![None; dmax + 1];
+            offs.clear();
+            offs.extend(stencil_of(i).iter().map(|&j| p.pos[j] - p.pos[i]));
+            let offs = &offs[..];
+            // Inputs are validated (finite positions, h > 0), so only a
+            // degenerate stencil can lower the degree; an invalid-argument
+            // error leaves the particle at degree 0.
+            let achieved = match mls::fit_capped(offs, h[i], dmax, &settings) {
+                Ok(fit) => {
+                    let a = fit.achieved;
+                    if a > 0 {
+                        ops[a] = derivs.apply(offs, h[i], settings.shape, fit.operator).ok();
+                    }
+                    a
+                }
+                Err(_) => 0,
+            };
+            Some((ops, achieved, offs.len() as u64))
+        })
+        .2;
+        let mut prev = prev;
+        for (i, fit) in fits.into_iter().enumerate() {
+            let (o, c, cost) = match (fit, prev.as_mut()) {
+                (Some(f), _) => f,
+                (None, Some(r)) => (std::mem::take(&mut r.ops[i]), r.cap[i], 0),
+                (None, None) => unreachable!("a reused fit has a previous stage"),
+            };
+            ops.push(o);
+            cap.push(c);
+            self.work.stencil_evaluations += cost;
+            if c < dmax && !p.fixed[i] {
+                capped += 1;
+            }
+        }
+        (ops, cap, capped)
     }
 
     /// Prepares a stage: geometry (rebuilt unless particles are fixed), velocities,
