@@ -12,9 +12,9 @@ use std::path::Path;
 const ROOTS: [&str; 6] = [
     "src/solver",
     "src/scene",
-    "src/study/run.rs",
-    "src/study/exact.rs",
-    "src/study/output.rs",
+    "src/harness/run.rs",
+    "src/harness/exact.rs",
+    "src/harness/output.rs",
     "reference/src",
 ];
 

@@ -10,7 +10,8 @@
 //!   module that talks to the independent `sphmood-reference` crate), error
 //!   measures, the case store, provenance and the studies.
 
+pub mod harness;
 pub mod plot;
 pub mod scene;
 pub mod solver;
-pub mod study;
+pub mod studies;

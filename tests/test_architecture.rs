@@ -2,9 +2,10 @@
 //!
 //! - The tree shows the layers: `src/solver/` (the numerical method),
 //!   `src/scene/` (scene format and set-up), `src/plot.rs` (the figure engine)
-//!   and `src/study/` (runner, case store, provenance, analysis, the studies).
+//!   `src/harness/` (runner, case store, provenance, analysis) and
+//!   `src/studies/` (the studies, on the harness).
 //! - Arrows only run down: nothing under `src/solver/` names the scene, plot or
-//!   study code, nor the `sphmood_reference` crate; the scene code names only
+//!   harness or studies code, nor the `sphmood_reference` crate; the scene code names only
 //!   the solver; the figure engine names no other room.
 //! - No import loop between files: the graph of `crate::…` and `super::`
 //!   references between the library's files has no cycle.
@@ -166,7 +167,7 @@ fn solver_files_never_name_the_harness_or_the_reference_crate() {
         let hits = mentions_reference(&src);
         assert!(hits.is_empty(), "{f} names sphmood_reference: {hits:?}");
         for (k, line) in code_lines(&src) {
-            for banned in ["crate::scene", "crate::study", "crate::plot", "sphmood::"] {
+            for banned in ["crate::scene", "crate::harness", "crate::plot", "sphmood::"] {
                 assert!(
                     !line.contains(banned),
                     "{f}:{k} names `{banned}` (the solver must not see the harness): {}",
@@ -184,8 +185,12 @@ fn arrows_only_run_down_between_rooms() {
         ("solver", &["solver"][..]),
         ("scene", &["solver", "scene"][..]),
         ("plot", &["plot"][..]),
-        ("study", &["solver", "scene", "plot", "study"][..]),
-        ("", &["solver", "scene", "plot", "study"][..]),
+        ("harness", &["solver", "scene", "plot", "harness"][..]),
+        (
+            "studies",
+            &["solver", "scene", "plot", "harness", "studies"][..],
+        ),
+        ("", &["solver", "scene", "plot", "harness", "studies"][..]),
     ]);
     for (m, to) in module_graph() {
         let ok = allowed
@@ -240,13 +245,16 @@ fn no_file_imports_another_in_a_loop() {
 fn the_graph_sees_the_arrows_it_checks() {
     let g = module_graph();
     assert!(
-        g["study::run"].contains("solver::time"),
+        g["harness::run"].contains("solver::time"),
         "{:?}",
-        g["study::run"]
+        g["harness::run"]
     );
-    assert!(g["study::run"].contains("scene"));
+    assert!(g["harness::run"].contains("scene"));
     assert!(g["solver::mood"].contains("solver::mood::detectors"));
-    assert!(g["study::blast"].contains("study"), "super:: is seen");
+    assert!(
+        g["harness::convergence"].contains("harness"),
+        "super:: is seen"
+    );
     assert_eq!(module_of("src/solver/mood/mod.rs"), "solver::mood");
     assert_eq!(module_of("src/lib.rs"), "");
 }
@@ -284,11 +292,11 @@ fn depends_on_sphmood(manifest: &str) -> Vec<String> {
     found
 }
 
-/// The scan finds what it looks for: `src/study/exact.rs`, the exact adapter, does import
+/// The scan finds what it looks for: `src/harness/exact.rs`, the exact adapter, does import
 /// the reference crate.
 #[test]
 fn the_scan_sees_the_adapter_import() {
-    assert!(!mentions_reference(&read("src/study/exact.rs")).is_empty());
+    assert!(!mentions_reference(&read("src/harness/exact.rs")).is_empty());
     assert!(!mentions_reference("use sphmood_reference::riemann::X;").is_empty());
 }
 

@@ -3,9 +3,9 @@
 //! wall pressure impulse with mirror walls.
 
 use serde_json::{Value, json};
+use sphmood::harness::run::{RunOptions, RunResult, run};
 use sphmood::scene::Scene;
 use sphmood::scene::setup::build;
-use sphmood::study::run::{RunOptions, RunResult, run};
 
 fn sod_t1(n: usize, cfl: f64, av: Value) -> Scene {
     Scene::from_value(json!({

@@ -8,10 +8,10 @@
 //! interior, outside the numerical domain of dependence of the edges, stays at rest.
 
 use serde_json::{Value, json};
+use sphmood::harness::run::{RunOptions, RunResult, run};
 use sphmood::scene::Scene;
 use sphmood::scene::setup::build;
 use sphmood::solver::physics::{IdealGas, Prim};
-use sphmood::study::run::{RunOptions, RunResult, run};
 
 const RHO: f64 = 1.3;
 const P: f64 = 2.0;

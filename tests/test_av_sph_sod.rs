@@ -3,10 +3,10 @@
 //! itself checked here against the published T1 star state.
 
 use serde_json::{Value, json};
+use sphmood::harness::run::{RunOptions, RunResult, run};
 use sphmood::scene::Scene;
 use sphmood::scene::setup::build;
 use sphmood::solver::physics::IdealGas;
-use sphmood::study::run::{RunOptions, RunResult, run};
 use sphmood_reference::riemann::{PrimState1, RiemannSolution};
 
 /// Sod T1: `[0, 1]`, `n` particles, `(1,0,1) | (0.125,0,0.1)` at 0.5, t = 0.2.

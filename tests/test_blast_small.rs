@@ -4,11 +4,11 @@
 //! the paper's detector and with the study's. (The uniform state on the random
 //! disk: `tests/test_sph_ale_constant_state.rs`.)
 
+use sphmood::harness::run::{RunOptions, RunResult, run};
 use sphmood::scene::setup::build;
 use sphmood::scene::{Scene, scenes_dir};
 use sphmood::solver::physics::IdealGas;
-use sphmood::study::blast::{CUBIC_DMP, Measures, RadialColumns};
-use sphmood::study::run::{RunOptions, RunResult, run};
+use sphmood::studies::blast::{CUBIC_DMP, Measures, RadialColumns};
 use sphmood_reference::radial::{RadialProblem, RadialSolution};
 
 /// Runs BWP1 on `set` at `generators` generators with the extra overrides and

@@ -5,8 +5,8 @@
 //! geometry cache and its lazily fitted MLS operators are restored), and
 //! AV-SPH. Only the wall times (`wall_s`, `phases`) may differ.
 
-use sphmood::study::run::{CheckpointFile, RunOptions};
-use sphmood::study::{CaseOutput, DynParticles, named_scene, run_case};
+use sphmood::harness::run::{CheckpointFile, RunOptions};
+use sphmood::harness::{CaseOutput, DynParticles, named_scene, run_case};
 use std::path::PathBuf;
 use std::time::Duration;
 

@@ -1,4 +1,4 @@
-//! The cost model of `src/study/cost.rs` against measured work: a few small runs
+//! The cost model of `src/harness/cost.rs` against measured work: a few small runs
 //! of different scenes, sizes, motions and degrees; the estimates must order them
 //! as their measured neighbour evaluations do (where those differ by more than
 //! 30 %), and stay within a factor 3 of them. The Sod T1 runs at N = 50 and 100
@@ -10,9 +10,9 @@
 //! 3.9e5 at 16², degree 1; the 2D Lagrangian factor of degrees 1–2 is the cubic
 //! BWP1 value), which puts it above Ringleb 8² linear; its recalibration is open.
 
-use sphmood::study::cost::estimate;
-use sphmood::study::run::RunOptions;
-use sphmood::study::{named_scene, run_case};
+use sphmood::harness::cost::estimate;
+use sphmood::harness::run::RunOptions;
+use sphmood::harness::{named_scene, run_case};
 
 #[test]
 fn the_cost_model_orders_cases_as_their_measured_work() {

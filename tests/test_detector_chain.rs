@@ -3,9 +3,9 @@
 //! as a DMP on no variable, leaving out `plateau` removes the plateau
 //! releases, and a malformed chain is an error naming the field.
 
+use sphmood::harness::run::{RunOptions, RunResult, run};
 use sphmood::scene::{Scene, scenes_dir};
 use sphmood::solver::mood::detectors::{Detector, DetectorChain};
-use sphmood::study::run::{RunOptions, RunResult, run};
 
 fn sod(sets: &[&str]) -> Scene {
     let mut all = vec!["particles.n=100", "scheme.degree=3", "time.t_end=0.05"];

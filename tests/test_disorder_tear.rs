@@ -7,8 +7,8 @@
 //! sums (`scheme.divergence = "richardson-normalised"`), which keeps the medium
 //! together on the same layouts.
 
-use sphmood::study::run::RunOptions;
-use sphmood::study::{CaseOutput, DynParticles, named_scene, run_case};
+use sphmood::harness::run::RunOptions;
+use sphmood::harness::{CaseOutput, DynParticles, named_scene, run_case};
 
 /// The largest gap between neighbouring particles (sorted by x) over the
 /// kernel support of the pair, `2 (h_i + h_j)/2` with `h = σ V` (cubic

@@ -6,9 +6,9 @@
 //! and the work-precision timing protocol excludes the warm-up and reports the
 //! spread of the repeats.
 
-use sphmood::study::extremes::{failure_reason, passed};
-use sphmood::study::run::RunOptions;
-use sphmood::study::{StoredCase, named_scene, run_case};
+use sphmood::harness::run::RunOptions;
+use sphmood::harness::{StoredCase, named_scene, run_case};
+use sphmood::studies::extremes::{failure_reason, passed};
 
 fn quick(scene: &str, degree: usize, extra: &[&str]) -> StoredCase {
     let mut sets = vec![
@@ -79,10 +79,10 @@ fn far_too_large_cfl_fails_cleanly() {
 
 #[test]
 fn timing_protocol_excludes_warmup_and_reports_spread() {
-    let p = sphmood::study::work_precision::measure(
+    let p = sphmood::studies::work_precision::measure(
         "sod-t1",
         50,
-        &sphmood::study::work_precision::Config::sph_ale("paper", 1, vec![1, 0]),
+        &sphmood::studies::work_precision::Config::sph_ale("paper", 1, vec![1, 0]),
         3,
     )
     .unwrap();
@@ -101,7 +101,7 @@ fn timing_protocol_excludes_warmup_and_reports_spread() {
 /// verdict in `study extremes`.
 #[test]
 fn robust_preset_converges_on_the_colliding_shocks_in_quick_form() {
-    use sphmood::study::extremes::{Row, SchemeKind, data_minimum, scene_of, suite, verdict};
+    use sphmood::studies::extremes::{Row, SchemeKind, data_minimum, scene_of, suite, verdict};
     let cases = suite(true);
     let (k, case) = cases
         .iter()
@@ -147,10 +147,10 @@ fn robust_preset_converges_on_the_colliding_shocks_in_quick_form() {
 /// on `[0, 1]` to t = 2/3 (the Euler equations and the scheme are invariant
 /// under `(x, t) → (λx, λt)`): the base scheme at N = 50 takes the same steps
 /// and has the same length-normalised L1 errors up to rounding on both
-/// (src/study/extremes.rs, module docs; docs/studies.md, § LeBlanc).
+/// (src/studies/extremes.rs, module docs; docs/studies.md, § LeBlanc).
 #[test]
 fn leblanc_size_is_the_same_problem_as_n_per_unit_length() {
-    use sphmood::study::extremes::{SchemeKind, scene_with, suite};
+    use sphmood::studies::extremes::{SchemeKind, scene_with, suite};
     let cases = suite(true);
     let case = cases
         .iter()

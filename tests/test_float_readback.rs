@@ -5,7 +5,7 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use sphmood::study::store::{CaseStore, Lookup};
+use sphmood::harness::store::{CaseStore, Lookup};
 use std::path::PathBuf;
 
 /// A fresh, empty directory under the target directory for one test.

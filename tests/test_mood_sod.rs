@@ -8,6 +8,7 @@
 //! stages.
 
 use serde_json::json;
+use sphmood::harness::run::{RunOptions, RunResult, run};
 use sphmood::scene::setup::build;
 use sphmood::scene::{Scene, scenes_dir};
 use sphmood::solver::mood::detectors::{MoodLoop, MoodStats, admissible};
@@ -16,7 +17,6 @@ use sphmood::solver::particles::Particles;
 use sphmood::solver::physics::IdealGas;
 use sphmood::solver::settings::SchemeParams;
 use sphmood::solver::sph_ale::SphAle;
-use sphmood::study::run::{RunOptions, RunResult, run};
 
 /// A scene file of `studies/scenes/` with `--set` overrides.
 fn named(name: &str, sets: &[&str]) -> Scene {

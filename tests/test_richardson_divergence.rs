@@ -7,6 +7,7 @@
 //! moving cloud (conservation); (3) a uniform state stays uniform.
 
 use serde_json::json;
+use sphmood::harness::run::{RunOptions, run};
 use sphmood::scene::Scene;
 use sphmood::scene::setup::build;
 use sphmood::solver::divergence::Divergence;
@@ -14,7 +15,6 @@ use sphmood::solver::particles::{Motion, Particles};
 use sphmood::solver::physics::{Cons, IdealGas, Prim, Vect};
 use sphmood::solver::settings::SchemeParams;
 use sphmood::solver::sph_ale::SphAle;
-use sphmood::study::run::{RunOptions, run};
 
 /// A cubic density with `∂³ρ = O(1)` on the unit square.
 fn rho(x: &Vect<2>) -> f64 {

@@ -3,9 +3,9 @@
 //! round-off (SCHEME.md §2: what the flux-difference form guarantees).
 
 use serde_json::json;
+use sphmood::harness::run::{RunOptions, run};
 use sphmood::scene::setup::build;
 use sphmood::scene::{Scene, scenes_dir};
-use sphmood::study::run::{RunOptions, run};
 
 /// The uniform state every test here starts from: (ρ, u, v, p).
 const STATE: [f64; 4] = [1.3, 0.4, -0.25, 2.0];

@@ -4,13 +4,13 @@
 //! conservation, mirror symmetry, and independence of the thread count.
 
 use serde_json::json;
+use sphmood::harness::analysis::lsq_order;
+use sphmood::harness::run::{RunOptions, RunResult, run};
+use sphmood::harness::run_case;
 use sphmood::scene::setup::build;
 use sphmood::scene::{Scene, scenes_dir};
 use sphmood::solver::particles::Particles;
 use sphmood::solver::physics::IdealGas;
-use sphmood::study::analysis::lsq_order;
-use sphmood::study::run::{RunOptions, RunResult, run};
-use sphmood::study::run_case;
 
 /// The Sod T1 scene file with `--set` overrides.
 fn sod_t1(sets: &[&str]) -> Scene {

@@ -113,15 +113,16 @@ fn robust_preset_finishes_the_moving_frame_shock() {
     let scene = |extra: &[&str]| {
         let mut v = sets.clone();
         v.extend(extra.iter().map(|s| s.to_string()));
-        sphmood::study::named_scene("sod-t1", &v).unwrap()
+        sphmood::harness::named_scene("sod-t1", &v).unwrap()
     };
-    let opts = sphmood::study::run::RunOptions::default();
-    let base = sphmood::study::run_case(&scene(&["scheme.degree=0"]), &opts).unwrap();
-    let rob = sphmood::study::run_case(&scene(&["scheme.degree=3", "scheme.preset=robust"]), &opts)
-        .unwrap();
+    let opts = sphmood::harness::run::RunOptions::default();
+    let base = sphmood::harness::run_case(&scene(&["scheme.degree=0"]), &opts).unwrap();
+    let rob =
+        sphmood::harness::run_case(&scene(&["scheme.degree=3", "scheme.preset=robust"]), &opts)
+            .unwrap();
     assert!(rob.summary.failure.is_none(), "{:?}", rob.summary.failure);
     assert_eq!(rob.summary.t_final, 0.012);
-    let l1 = |c: &sphmood::study::CaseOutput, v: &str| c.errors[v].l1;
+    let l1 = |c: &sphmood::harness::CaseOutput, v: &str| c.errors[v].l1;
     for v in ["rho", "p"] {
         assert!(
             l1(&rob, v) < l1(&base, v),

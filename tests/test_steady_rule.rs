@@ -1,9 +1,9 @@
 //! The steady-state stopping rule (`time.steady`, docs/scenes.md): the relative
 //! threshold, the round-off floor `floor_ulps`, and the step cap.
 
+use sphmood::harness::run::{RunOptions, run};
 use sphmood::scene::setup::build;
 use sphmood::scene::{Scene, scenes_dir};
-use sphmood::study::run::{RunOptions, run};
 
 fn ringleb(sets: &[&str]) -> Scene {
     let mut all = vec!["particles.n=16", "scheme.degree=1"];
@@ -12,8 +12,8 @@ fn ringleb(sets: &[&str]) -> Scene {
     Scene::load(&scenes_dir().join("ringleb.json"), &sets).unwrap()
 }
 
-fn steady(scene: &Scene) -> (sphmood::study::run::SteadyInfo, u64, f64) {
-    let p0 = build::<2>(scene, Some(&sphmood::study::exact::ringleb)).unwrap();
+fn steady(scene: &Scene) -> (sphmood::harness::run::SteadyInfo, u64, f64) {
+    let p0 = build::<2>(scene, Some(&sphmood::harness::exact::ringleb)).unwrap();
     let r = run(scene, p0, &RunOptions::default()).unwrap();
     assert!(r.summary.failure.is_none(), "{:?}", r.summary.failure);
     (r.summary.steady.unwrap(), r.summary.steps, r.summary.dt_max)
@@ -40,7 +40,7 @@ fn round_off_floor_ends_a_run_whose_threshold_is_unreachable() {
         "time.max_steps=5000",
     ]);
     let log = std::env::temp_dir().join(format!("sphmood-floor-{}.csv", std::process::id()));
-    let p0 = build::<2>(&scene, Some(&sphmood::study::exact::ringleb)).unwrap();
+    let p0 = build::<2>(&scene, Some(&sphmood::harness::exact::ringleb)).unwrap();
     let opts = RunOptions {
         progress: false,
         residual_log: Some(log.clone()),

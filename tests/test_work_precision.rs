@@ -4,12 +4,12 @@
 //! SPH-ALE's does, and AV-SPH is absent from Ringleb because it cannot run there.
 //! (The timing protocol itself is tested in `test_extremes_quick.rs`.)
 
+use sphmood::harness::run::RunOptions;
+use sphmood::harness::{named_scene, run_case};
 use sphmood::plot::Panel;
-use sphmood::study::run::RunOptions;
-use sphmood::study::work_precision::{
+use sphmood::studies::work_precision::{
     Config, Point, case_section, cheapest, configs, figure, measure, plan_cases, slug, targets,
 };
-use sphmood::study::{named_scene, run_case};
 use std::collections::BTreeSet;
 
 fn point(cfg: &Config, n: usize, error: Option<f64>, wall_s: f64, cost: u64) -> Point {

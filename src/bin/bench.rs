@@ -1,4 +1,4 @@
-//! `bench`: the same command as `study bench` ([`sphmood::study::bench`]):
+//! `bench`: the same command as `study bench` ([`sphmood::studies::bench`]):
 //! CPU per particle-step on the Sod tube, 2D lattices and BWP1, written to
 //! `reports/bench/`.
 
@@ -13,12 +13,12 @@ use std::process::ExitCode;
 )]
 struct Cli {
     #[command(flatten)]
-    args: sphmood::study::bench::Args,
+    args: sphmood::studies::bench::Args,
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match sphmood::study::bench::run(&cli.args) {
+    match sphmood::studies::bench::run(&cli.args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");

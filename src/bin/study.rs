@@ -19,8 +19,8 @@
 //! the same command continues from it, bitwise; it is removed when the run ends.
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
-use sphmood::study;
-use sphmood::study::run::{CheckpointFile, RunOptions};
+use sphmood::harness::run::{CheckpointFile, RunOptions};
+use sphmood::{harness, studies};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -67,22 +67,22 @@ enum Cmd {
         stop_after_steps: Option<u64>,
     },
     /// Sod shock tubes T1 and T2 (paper Figs. 6-8): reports/sod/.
-    Sod(study::sod::Args),
+    Sod(studies::sod::Args),
     /// Ringleb convergence study (paper Table 1, Fig. 5): reports/ringleb/.
-    Ringleb(study::ringleb::Args),
+    Ringleb(studies::ringleb::Args),
     /// Isentropic vortex, Eulerian (advected) and Lagrangian (at rest): reports/vortex/.
-    Vortex(study::vortex::Args),
+    Vortex(studies::vortex::Args),
     /// Cylindrical blast waves BWP1, BWP2 (paper Figs. 9-13): reports/blast/ (reports/blast-gN/ with --particles N).
-    Blast(study::blast::Args),
+    Blast(studies::blast::Args),
     /// Strong shocks, near-vacuum, disorder and a CFL sweep: reports/extremes/.
-    Extremes(study::extremes::Args),
+    Extremes(studies::extremes::Args),
     /// Error against wall time and cost, per degree and cascade: reports/work-precision/.
     #[command(name = "work-precision")]
-    WorkPrecision(study::work_precision::Args),
+    WorkPrecision(studies::work_precision::Args),
     /// CPU per particle-step on the Sod tube, 2D lattices and BWP1 (peak memory), 1 vs 2 threads, with machine-independent work: reports/bench/.
     /// Not a sweep of cases: it has no --list-cases, --case, --shard, --report, --jobs, --store
     /// or --slurm (its timings need the machine to itself).
-    Bench(study::bench::Args),
+    Bench(studies::bench::Args),
 }
 
 /// The named scenes: the `.json` files of `studies/scenes/`, sorted.
@@ -123,7 +123,7 @@ fn main() -> ExitCode {
         }
     }
     if let Some(s) = cli.checkpoint_every {
-        if let Err(e) = study::run::set_checkpoint_interval(s) {
+        if let Err(e) = harness::run::set_checkpoint_interval(s) {
             eprintln!("error: {e}");
             return ExitCode::from(EXIT_ERROR);
         }
@@ -137,13 +137,15 @@ fn main() -> ExitCode {
             resume,
             stop_after_steps,
         } => run_one(&scene, &out, &sets, residual_log, resume, stop_after_steps),
-        Cmd::Sod(args) => study::sod::run(&args).map_err(Stop::from),
-        Cmd::Ringleb(args) => study::ringleb::run(&args).map_err(Stop::from),
-        Cmd::Vortex(args) => study::vortex::run(&args).map_err(Stop::from),
-        Cmd::Blast(args) => study::blast::run(&args).map_err(Stop::from),
-        Cmd::Extremes(args) => study::extremes::run(&args).map_err(Stop::from),
-        Cmd::WorkPrecision(args) => study::work_precision::run(&args).map_err(Stop::from),
-        Cmd::Bench(args) => study::bench::run(&args).map(|()| true).map_err(Stop::from),
+        Cmd::Sod(args) => studies::sod::run(&args).map_err(Stop::from),
+        Cmd::Ringleb(args) => studies::ringleb::run(&args).map_err(Stop::from),
+        Cmd::Vortex(args) => studies::vortex::run(&args).map_err(Stop::from),
+        Cmd::Blast(args) => studies::blast::run(&args).map_err(Stop::from),
+        Cmd::Extremes(args) => studies::extremes::run(&args).map_err(Stop::from),
+        Cmd::WorkPrecision(args) => studies::work_precision::run(&args).map_err(Stop::from),
+        Cmd::Bench(args) => studies::bench::run(&args)
+            .map(|()| true)
+            .map_err(Stop::from),
     };
     match result {
         Ok(true) => ExitCode::from(EXIT_FINISHED),
@@ -193,11 +195,11 @@ fn run_one(
     resume: bool,
     stop_after_steps: Option<u64>,
 ) -> Result<bool, Stop> {
-    let scene = study::named_scene(scene, sets)?;
+    let scene = harness::named_scene(scene, sets)?;
     let checkpoint = CheckpointFile {
         require: resume,
         stop_after: stop_after_steps,
-        ..CheckpointFile::new(out.join(CHECKPOINT), study::run_fingerprint(&scene)?)
+        ..CheckpointFile::new(out.join(CHECKPOINT), harness::run_fingerprint(&scene)?)
     };
     let opts = RunOptions {
         progress: true,
@@ -205,8 +207,8 @@ fn run_one(
         checkpoint: Some(checkpoint.clone()),
         ..Default::default()
     };
-    let case = study::run_case(&scene, &opts)?;
-    let files = study::write_run_dir(out, &scene, &case)?;
+    let case = harness::run_case(&scene, &opts)?;
+    let files = harness::write_run_dir(out, &scene, &case)?;
     checkpoint.remove()?;
     let s = &case.summary;
     eprintln!(

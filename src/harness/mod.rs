@@ -1,5 +1,5 @@
-//! Studies: sweeps of scenes with errors against exact references, reports and
-//! gates. `run_case` is the one place that turns a scene into a finished,
+//! The harness: what every study uses to run scenes, measure errors against
+//! exact references, store cases and write reports. `run_case` is the one place that turns a scene into a finished,
 //! measured case; every study and the `study run` command use it.
 
 pub mod analysis;
@@ -13,24 +13,15 @@ pub mod slurm;
 pub mod store;
 pub mod sweep;
 
-pub mod bench;
-pub mod blast;
-pub mod extremes;
-pub mod ringleb;
-pub mod ringleb_disorder;
-pub mod sod;
-pub mod vortex;
-pub mod work_precision;
-
+use crate::harness::analysis::{Norms, weighted_norms};
+use crate::harness::provenance::Provenance;
+use crate::harness::run::{RunOptions, run, run_with_ghosts};
 use crate::scene::setup::build;
 use crate::scene::{Boundary, Initial, Scene};
 use crate::solver::mood::GhostState;
 use crate::solver::particles::Particles;
 use crate::solver::physics::{IdealGas, Prim, Vect};
 use crate::solver::time::RunSummary;
-use crate::study::analysis::{Norms, weighted_norms};
-use crate::study::provenance::Provenance;
-use crate::study::run::{RunOptions, run, run_with_ghosts};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -220,14 +211,14 @@ pub fn write_run_dir(dir: &Path, scene: &Scene, case: &CaseOutput) -> Result<Vec
     let csv = dir.join("particles.csv");
     let mut written = vec![csv.clone()];
     match &case.particles {
-        DynParticles::One(p) => crate::study::output::write_particles_csv(&csv, p, &gas)?,
-        DynParticles::Two(p) => crate::study::output::write_particles_csv(&csv, p, &gas)?,
+        DynParticles::One(p) => crate::harness::output::write_particles_csv(&csv, p, &gas)?,
+        DynParticles::Two(p) => crate::harness::output::write_particles_csv(&csv, p, &gas)?,
     }
     if scene.output.vtk {
         let vtk = dir.join("particles.vtk");
         match &case.particles {
-            DynParticles::One(p) => crate::study::output::write_vtk(&vtk, p, &gas)?,
-            DynParticles::Two(p) => crate::study::output::write_vtk(&vtk, p, &gas)?,
+            DynParticles::One(p) => crate::harness::output::write_vtk(&vtk, p, &gas)?,
+            DynParticles::Two(p) => crate::harness::output::write_vtk(&vtk, p, &gas)?,
         }
         written.push(vtk);
     }
@@ -328,7 +319,7 @@ impl StoredCase {
 /// plotting or study code), so editing a report does not force a rerun but any
 /// change to the numerics does.
 pub fn cached_case(
-    store: &crate::study::store::CaseStore,
+    store: &crate::harness::store::CaseStore,
     id: &str,
     scene: &Scene,
     keep_profile: bool,
@@ -342,7 +333,11 @@ pub fn cached_case(
 fn case_fingerprint(scene: &Scene, code: &str, keep_profile: bool) -> Result<String, String> {
     let scene_json = serde_json::to_string(scene).map_err(|e| e.to_string())?;
     let tag = if keep_profile { "profile" } else { "" };
-    Ok(crate::study::store::fingerprint(&[&scene_json, code, tag]))
+    Ok(crate::harness::store::fingerprint(&[
+        &scene_json,
+        code,
+        tag,
+    ]))
 }
 
 /// Fingerprint of a scene as run by this code (the scene and the solver
@@ -365,13 +360,13 @@ pub fn code_hash(scene: &Scene) -> &'static str {
 /// code, or by the solver hash `alt_code`: the second value is then true);
 /// never runs anything.
 pub fn stored_case(
-    store: &crate::study::store::CaseStore,
+    store: &crate::harness::store::CaseStore,
     id: &str,
     scene: &Scene,
     keep_profile: bool,
     alt_code: Option<&str>,
 ) -> Result<Option<(StoredCase, bool)>, String> {
-    use crate::study::store::Lookup;
+    use crate::harness::store::Lookup;
     let fp = case_fingerprint(scene, code_hash(scene), keep_profile)?;
     let why = match store.lookup::<StoredCase>(id, &fp) {
         Lookup::Hit(c) => {
@@ -501,7 +496,7 @@ fn json_differences(
 /// reusing results of an earlier code version that the caller has shown to give
 /// the same numbers; reports must say which cases were reused that way.
 pub fn cached_case_from(
-    store: &crate::study::store::CaseStore,
+    store: &crate::harness::store::CaseStore,
     id: &str,
     scene: &Scene,
     keep_profile: bool,
@@ -530,7 +525,7 @@ pub fn set_case_label(label: String) {
 /// Runs a case and stores it under `id` (replacing any entry), with a progress
 /// bar if `progress`; never looks in the store first.
 pub fn compute_case(
-    store: &crate::study::store::CaseStore,
+    store: &crate::harness::store::CaseStore,
     id: &str,
     scene: &Scene,
     keep_profile: bool,
@@ -540,7 +535,8 @@ pub fn compute_case(
     eprintln!("  {id}: running");
     // A checkpoint beside the case, keyed by its fingerprint, continued by a
     // rerun and removed once the case is stored.
-    let checkpoint = crate::study::run::CheckpointFile::new(store.checkpoint_path(id), fp.clone());
+    let checkpoint =
+        crate::harness::run::CheckpointFile::new(store.checkpoint_path(id), fp.clone());
     let out = run_case(
         scene,
         &RunOptions {
@@ -587,7 +583,7 @@ pub const AV_HASH: &str = env!("SPHMOOD_AV_HASH");
 /// Formats an optional number in scientific notation, "n/a" when absent.
 pub fn sci(x: Option<f64>) -> String {
     match x {
-        Some(v) if v.is_finite() => crate::study::analysis::fmt_sci(v, 3),
+        Some(v) if v.is_finite() => crate::harness::analysis::fmt_sci(v, 3),
         _ => "n/a".into(),
     }
 }

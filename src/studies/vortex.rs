@@ -14,16 +14,16 @@
 //! order of the study file's gated series (degree 1, Eulerian, MOOD off) over
 //! its quick lattices is at least `gates.order_min`.
 
-use super::{StoredCase, sci};
-use crate::plot::{Figure, save};
-use crate::study::analysis::{LsqOrder, fmt_opt};
-use crate::study::convergence::{
+use crate::harness::analysis::{LsqOrder, fmt_opt};
+use crate::harness::convergence::{
     self, CommonArgs, FieldChecks, NAMES, Plan, Ran, error_panel, error_series, footer,
     generated_by, measured, order_guide, out_flag, overrides_line, pairwise_orders,
     read_study_file, resolutions_flag, series_order, set_flags,
 };
-use crate::study::provenance::Provenance;
-use crate::study::sweep::{missing_note, report_complete};
+use crate::harness::provenance::Provenance;
+use crate::harness::sweep::{missing_note, report_complete};
+use crate::harness::{StoredCase, sci};
+use crate::plot::{Figure, save};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -311,7 +311,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
         rows,
         fits,
         gate_failures,
-        solver_hash: super::SOLVER_HASH.to_string(),
+        solver_hash: crate::harness::SOLVER_HASH.to_string(),
         provenance: Provenance::collect(rayon::current_num_threads()),
     };
     let note = missing_note("vortex", &missing);

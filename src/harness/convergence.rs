@@ -2,18 +2,18 @@
 //! `ringleb --disorder` and `vortex` (docs/studies.md): their common options,
 //! the study file (read and checked, errors naming the file and field), the
 //! lattices to run, a plan of cases (series × lattice) run on the sweep driver
-//! ([`crate::study::sweep::drive_store`]), the observed orders of a series —
+//! ([`crate::harness::sweep::drive_store`]), the observed orders of a series —
 //! pairwise by eq. 18 and least squares with a 95 % interval
-//! ([`crate::study::analysis::lsq_order`], SCHEME.md §7) — and the report's
+//! ([`crate::harness::analysis::lsq_order`], SCHEME.md §7) — and the report's
 //! pieces: the command that made it, the order cells, the figure's series and
 //! slope guides, and the closing cost and provenance lines.
 
 use super::{StoredCase, named_scene};
+use crate::harness::analysis::{LsqOrder, lsq_order, observed_order};
+use crate::harness::provenance::{Provenance, shell_quote};
+use crate::harness::sweep::{Planned, Stored, SweepArgs, drive_store};
 use crate::plot::{Axes, Marker, Panel, Series, SlopeGuide, Style};
 use crate::solver::time::SteadyInfo;
-use crate::study::analysis::{LsqOrder, lsq_order, observed_order};
-use crate::study::provenance::{Provenance, shell_quote};
-use crate::study::sweep::{Planned, Stored, SweepArgs, drive_store};
 use serde::de::DeserializeOwned;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

@@ -7,16 +7,16 @@
 //! process when an order or an error ordering falls outside the thresholds of the
 //! study file.
 
-use super::{StoredCase, sci};
-use crate::plot::{Figure, Marker, Series, Style, save};
-use crate::study::analysis::{LsqOrder, fmt_opt};
-use crate::study::convergence::{
+use crate::harness::analysis::{LsqOrder, fmt_opt};
+use crate::harness::convergence::{
     self, CommonArgs, FieldChecks, NAMES, Plan, Ran, error_panel, error_series, footer,
     generated_by, measured, order_guide, out_flag, overrides_line, pairwise_orders,
     read_study_file, residual_text, resolutions_flag, series_order, set_flags,
 };
-use crate::study::provenance::Provenance;
-use crate::study::sweep::{Claim, first_table, missing_note, print_summary, report_complete};
+use crate::harness::provenance::Provenance;
+use crate::harness::sweep::{Claim, first_table, missing_note, print_summary, report_complete};
+use crate::harness::{StoredCase, sci};
+use crate::plot::{Figure, Marker, Series, Style, save};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -275,7 +275,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
         rows,
         fits,
         gate_failures,
-        solver_hash: super::SOLVER_HASH.to_string(),
+        solver_hash: crate::harness::SOLVER_HASH.to_string(),
         reused_from_code: args
             .reuse_code
             .clone()

@@ -24,14 +24,14 @@
 //! the summation density at the end of each step) and MLS stencil points — so
 //! both schemes count their pair work the same way.
 
-use super::{named_scene, reports_dir, run_case, sci};
-use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
-use crate::study::provenance::Provenance;
-use crate::study::run::RunOptions;
-use crate::study::store::{Lookup, fingerprint};
-use crate::study::sweep::{
+use crate::harness::provenance::Provenance;
+use crate::harness::run::RunOptions;
+use crate::harness::store::{Lookup, fingerprint};
+use crate::harness::sweep::{
     Planned, Reported, Work, drive, first_table, missing_note, print_summary, report_complete,
 };
+use crate::harness::{named_scene, reports_dir, run_case, sci};
+use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -52,7 +52,7 @@ pub struct Args {
     /// Cases as units of work: list, one case, a share, report only, Slurm, store
     /// (--jobs must stay 1: the study times its runs).
     #[command(flatten)]
-    pub sweep: crate::study::sweep::SweepArgs,
+    pub sweep: crate::harness::sweep::SweepArgs,
 }
 
 /// `scheme.name` of the SPH-ALE scheme.
@@ -388,14 +388,14 @@ pub fn measure(case: &str, n: usize, cfg: &Config, repeats: usize) -> Result<Poi
         cascade: dash(&cfg.cascade),
         n: if case == "ringleb" { n * n } else { n },
         error,
-        wall_s: crate::study::analysis::median(&walls),
+        wall_s: crate::harness::analysis::median(&walls),
         wall_min: walls[0],
         wall_max: walls[walls.len() - 1],
         warmup_s: warm.summary.wall_s,
         cost: warm.summary.neighbour_evaluations,
         steps: warm.summary.steps,
         passes: warm.summary.mood.passes_mean(),
-        load: crate::study::provenance::load_average().map(|l| l[0]),
+        load: crate::harness::provenance::load_average().map(|l| l[0]),
     })
 }
 
@@ -809,7 +809,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
         .map(|p| {
             let json = serde_json::to_string(&p.scene).map_err(|e| e.to_string())?;
             Ok(fingerprint(&[
-                super::code_hash(&p.scene),
+                crate::harness::code_hash(&p.scene),
                 &args.repeats.to_string(),
                 &p.id,
                 &json,
@@ -907,8 +907,8 @@ pub fn run(args: &Args) -> Result<bool, String> {
         m,
         "## Provenance\n\n{}- solver hash: {} (AV-SPH cases: {})\n",
         Provenance::collect(rayon::current_num_threads()).to_markdown(),
-        super::SOLVER_HASH,
-        super::AV_HASH
+        crate::harness::SOLVER_HASH,
+        crate::harness::AV_HASH
     );
     m.push_str(&missing_note("work-precision", &missing));
     std::fs::write(out.join("report.md"), &m).map_err(|e| e.to_string())?;
@@ -928,7 +928,7 @@ fn load_range(points: &[Point]) -> String {
     }
     let lo = l.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = l.iter().copied().fold(0.0, f64::max);
-    let med = crate::study::analysis::median(&l);
+    let med = crate::harness::analysis::median(&l);
     format!("{lo:.1}–{hi:.1} (median {med:.1}) on {} cores", num_cpus())
 }
 

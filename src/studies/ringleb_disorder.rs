@@ -9,15 +9,15 @@
 //! the lattice's.
 
 use super::ringleb::{Args, StudyFile};
-use super::{StoredCase, sci};
-use crate::plot::{Figure, Marker, Series, Style, save};
-use crate::study::analysis::LsqOrder;
-use crate::study::convergence::{
+use crate::harness::analysis::LsqOrder;
+use crate::harness::convergence::{
     self, NAMES, Plan, Ran, error_panel, error_series, footer, generated_by, measured, order_guide,
     out_flag, residual_text, resolutions_flag, series_order, set_flags,
 };
-use crate::study::provenance::Provenance;
-use crate::study::sweep::{missing_note, report_complete};
+use crate::harness::provenance::Provenance;
+use crate::harness::sweep::{missing_note, report_complete};
+use crate::harness::{StoredCase, sci};
+use crate::plot::{Figure, Marker, Series, Style, save};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -263,7 +263,7 @@ pub fn run(args: &Args, study: &StudyFile) -> Result<bool, String> {
         rows,
         spreads,
         fits,
-        solver_hash: super::SOLVER_HASH.to_string(),
+        solver_hash: crate::harness::SOLVER_HASH.to_string(),
         provenance: Provenance::collect(rayon::current_num_threads()),
     };
     let note = missing_note("ringleb", &missing);

@@ -174,7 +174,7 @@ fn signal_speed(scene: &Scene) -> f64 {
                 _ => vec![],
             };
             pts.iter()
-                .filter_map(|x| crate::study::exact::ringleb(&x[..]).ok())
+                .filter_map(|x| crate::harness::exact::ringleb(&x[..]).ok())
                 .map(|s| signal(g, &s))
                 .fold(0.0, f64::max)
         }
@@ -192,7 +192,8 @@ fn signal_speed(scene: &Scene) -> f64 {
 /// peaks, in 16 directions (the carrying velocity adds most where the swirl is
 /// parallel to it); 0 if the vortex is not a valid one.
 fn vortex_signal(gamma: f64, v: &crate::scene::VortexSpec) -> f64 {
-    let Ok(e) = crate::study::exact::Vortex::new(gamma, v.strength, &v.center, &v.velocity) else {
+    let Ok(e) = crate::harness::exact::Vortex::new(gamma, v.strength, &v.center, &v.velocity)
+    else {
         return 0.0;
     };
     let (cx, cy) = (
@@ -257,7 +258,7 @@ mod tests {
 
     #[test]
     fn parts_of_the_estimate() {
-        let s = crate::study::named_scene("sod-t1", &["particles.n=100".into()]).unwrap();
+        let s = crate::harness::named_scene("sod-t1", &["particles.n=100".into()]).unwrap();
         let e = estimate(&s);
         assert_eq!(e.particles, 100);
         // 1D, σ = 2: 2 · 4 = 8 neighbours in the support.
@@ -272,13 +273,13 @@ mod tests {
             "{} vs {cost}",
             e.cost
         );
-        let r = crate::study::named_scene("ringleb", &["particles.n=64".into()]).unwrap();
+        let r = crate::harness::named_scene("ringleb", &["particles.n=64".into()]).unwrap();
         let e = estimate(&r);
         assert_eq!(e.particles, 64 * 64);
         // 5 ghost layers: 74² − 64².
         assert_eq!(ghosts(&r), 74 * 74 - 64 * 64);
         assert!(e.steps > 50.0 && e.steps < 2000.0, "{e:?}");
-        let b = crate::study::named_scene("bwp1", &["particles.generators=1000".into()]).unwrap();
+        let b = crate::harness::named_scene("bwp1", &["particles.generators=1000".into()]).unwrap();
         assert_eq!(estimate(&b).particles, 2000);
     }
 
@@ -290,10 +291,10 @@ mod tests {
         let pi = std::f64::consts::PI;
         let swirl = beta / (2.0 * pi);
         let c = (g * (1.0 - (g - 1.0) * beta * beta / (8.0 * g * pi * pi))).sqrt();
-        let at_rest = crate::study::named_scene("vortex-lagrangian", &[]).unwrap();
+        let at_rest = crate::harness::named_scene("vortex-lagrangian", &[]).unwrap();
         assert!((signal_speed(&at_rest) - (swirl + c)).abs() < 1e-12);
         // Carried by (1, 1): the swirl is parallel to it at one of the 16 directions.
-        let carried = crate::study::named_scene("vortex", &[]).unwrap();
+        let carried = crate::harness::named_scene("vortex", &[]).unwrap();
         let want = 2f64.sqrt() + swirl + c;
         assert!((signal_speed(&carried) - want).abs() < 1e-12);
         // 32² on [−5, 5]², σ = 2, CFL 0.8: steps = ⌈2 s / (0.8 · 0.625)⌉.

@@ -2,7 +2,7 @@
 //! work-precision; docs/studies.md, docs/cluster.md).
 //!
 //! A study *plans* its cases ([`Planned`]: a stable id, the scene as it will run,
-//! a cost estimate from [`crate::study::cost`]) and hands them to [`drive`], which
+//! a cost estimate from [`crate::harness::cost`]) and hands them to [`drive`], which
 //! does what the command line asks: list them (`--list-cases`), run one
 //! (`--case ID`) or a cost-balanced share (`--shard I/N`) into the case store and
 //! stop, write a Slurm job array (`--slurm`), or give the study every case's
@@ -10,17 +10,17 @@
 //! a time), or only what the store holds (`--report`).
 //!
 //! Case ids are `<slug>-<8 hex digits>`: a readable slug (e.g. `ringleb-d1-n32`)
-//! and the first 32 bits of the FNV-1a fingerprint ([`crate::study::store::fingerprint`])
+//! and the first 32 bits of the FNV-1a fingerprint ([`crate::harness::store::fingerprint`])
 //! of the scene as run (description left out), whether the final particles are
 //! kept, and any extra settings of the study (work-precision: the repeats). They
 //! depend on what the case is, not on its position in the sweep or on the code
 //! version (a stored case of another solver is found under the same id and
 //! recomputed, with the reason).
 
+use crate::harness::StoredCase;
+use crate::harness::cost;
+use crate::harness::store::CaseStore;
 use crate::scene::Scene;
-use crate::study::StoredCase;
-use crate::study::cost;
-use crate::study::store::CaseStore;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -185,7 +185,7 @@ impl Planned {
         let mut s = scene.clone();
         s.description.clear();
         let json = serde_json::to_string(&s).map_err(|e| e.to_string())?;
-        let fp = crate::study::store::fingerprint(&[
+        let fp = crate::harness::store::fingerprint(&[
             &json,
             if keep_profile { "profile" } else { "" },
             extra,
@@ -365,12 +365,12 @@ pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Option<Reported<T>>, String> {
     }
     if a.slurm {
         let ids: Vec<&str> = w.cases.iter().map(|c| c.id.as_str()).collect();
-        let opts = crate::study::slurm::Options {
+        let opts = crate::harness::slurm::Options {
             partition: a.partition.clone(),
             time: a.time.clone(),
             cpus: a.cpus,
         };
-        crate::study::slurm::write(
+        crate::harness::slurm::write(
             w.study,
             &ids,
             &store_dir(a.store.as_deref(), w.study),
@@ -389,10 +389,10 @@ pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Option<Reported<T>>, String> {
         }
         let label = clock.label(k);
         eprintln!("{label}: {}", w.cases[k].id);
-        crate::study::set_case_label(if progress { label } else { String::new() });
+        crate::harness::set_case_label(if progress { label } else { String::new() });
         let t0 = std::time::Instant::now();
         let r = (w.compute)(k, progress);
-        crate::study::set_case_label(String::new());
+        crate::harness::set_case_label(String::new());
         clock.finished(k, Some(t0.elapsed().as_secs_f64()));
         r
     };
@@ -457,8 +457,8 @@ pub struct Stored {
 
 /// [`drive`] for a study whose cases are scenes run to a [`StoredCase`]: the
 /// store is `args`' store of `study` ([`SweepArgs::open_store`]); a case is
-/// looked up with [`crate::study::stored_case`] (this solver, or the solver
-/// hash `reuse` too) and computed with [`crate::study::compute_case`], keeping
+/// looked up with [`crate::harness::stored_case`] (this solver, or the solver
+/// hash `reuse` too) and computed with [`crate::harness::compute_case`], keeping
 /// its final particles if the plan says so. `None` when the mode is done.
 pub fn drive_store(
     study: &str,
@@ -470,11 +470,11 @@ pub fn drive_store(
     let store = args.open_store(study)?;
     let load = |k: usize| {
         let p = &cases[k];
-        crate::study::stored_case(&store, &p.id, &p.scene, p.keep_profile, reuse)
+        crate::harness::stored_case(&store, &p.id, &p.scene, p.keep_profile, reuse)
     };
     let compute = |k: usize, progress: bool| {
         let p = &cases[k];
-        crate::study::compute_case(&store, &p.id, &p.scene, p.keep_profile, progress)
+        crate::harness::compute_case(&store, &p.id, &p.scene, p.keep_profile, progress)
             .map(|c| (c, false))
     };
     let Some(r) = drive(&Work {
@@ -511,7 +511,7 @@ pub fn drive_store(
 
 /// "case k/N" and the study's ETA for the progress output: the cases this
 /// process runs, in order; once one case has been computed, the remaining
-/// cases' estimated cost ([`crate::study::cost`]) at the rate measured so far
+/// cases' estimated cost ([`crate::harness::cost`]) at the rate measured so far
 /// (seconds per estimated neighbour evaluation of the computed cases; reused
 /// cases take no time and do not count).
 struct StudyClock<'a> {
@@ -684,7 +684,7 @@ mod tests {
     fn study_clock_counts_cases_and_extrapolates_the_cost_model() {
         let mut plan = Vec::new();
         for n in [50, 100, 200] {
-            let s = crate::study::named_scene("sod-t1", &[format!("particles.n={n}")]).unwrap();
+            let s = crate::harness::named_scene("sod-t1", &[format!("particles.n={n}")]).unwrap();
             plan.push(Planned::new(&format!("sod-n{n}"), s, false, "").unwrap());
         }
         let c = StudyClock::new(&plan);
@@ -705,7 +705,7 @@ mod tests {
     }
 
     fn planned(costs: &[f64]) -> Vec<Planned> {
-        let s = crate::study::named_scene("sod-t1", &[]).unwrap();
+        let s = crate::harness::named_scene("sod-t1", &[]).unwrap();
         costs
             .iter()
             .enumerate()
@@ -753,8 +753,8 @@ mod tests {
 
     #[test]
     fn ids_follow_the_content_not_the_position() {
-        let a = crate::study::named_scene("sod-t1", &["particles.n=50".into()]).unwrap();
-        let b = crate::study::named_scene("sod-t1", &["particles.n=100".into()]).unwrap();
+        let a = crate::harness::named_scene("sod-t1", &["particles.n=50".into()]).unwrap();
+        let b = crate::harness::named_scene("sod-t1", &["particles.n=100".into()]).unwrap();
         let pa = Planned::new("sod", a.clone(), false, "").unwrap();
         let pb = Planned::new("sod", b, false, "").unwrap();
         assert_ne!(pa.id, pb.id);

@@ -5,13 +5,13 @@
 //! is compared with a converged 1D radial finite-volume reference of the
 //! `sphmood-reference` crate (cylindrical source term, 10⁴ cells by default).
 
-use super::{StoredCase, named_scene, reports_dir, sci};
-use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save, save_png};
-use crate::solver::mood::detectors::DmpVar;
-use crate::study::provenance::{Provenance, shell_quote};
-use crate::study::sweep::{
+use crate::harness::provenance::{Provenance, shell_quote};
+use crate::harness::sweep::{
     Claim, Planned, Stored, drive_store, first_table, print_summary, report_complete,
 };
+use crate::harness::{StoredCase, named_scene, reports_dir, sci};
+use crate::plot::{Axes, Figure, Marker, Panel, Series, Style, save, save_png};
+use crate::solver::mood::detectors::DmpVar;
 use sphmood_reference::radial::{RadialProblem, RadialSolution};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -58,7 +58,7 @@ pub struct Args {
     pub reuse_code: Option<String>,
     /// Cases as units of work: list, one case, a share, report only, Slurm, jobs, store.
     #[command(flatten)]
-    pub sweep: crate::study::sweep::SweepArgs,
+    pub sweep: crate::harness::sweep::SweepArgs,
 }
 
 const PROBLEMS: [&str; 2] = ["bwp1", "bwp2"];
@@ -833,7 +833,7 @@ fn report(
         m,
         "## Provenance\n\n{}- solver hash: {}\n",
         Provenance::collect(rayon::current_num_threads()).to_markdown(),
-        super::SOLVER_HASH
+        crate::harness::SOLVER_HASH
     );
     m
 }

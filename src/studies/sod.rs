@@ -6,14 +6,14 @@
 //! particles with an over/undershoot count. Every number is also written to
 //! `reports/sod/results.csv`.
 
-use super::{Profile, StoredCase, named_scene, reports_dir, sci};
-use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
-use crate::study::analysis::{fmt_opt, lsq_order};
-use crate::study::exact::Riemann;
-use crate::study::provenance::Provenance;
-use crate::study::sweep::{
+use crate::harness::analysis::{fmt_opt, lsq_order};
+use crate::harness::exact::Riemann;
+use crate::harness::provenance::Provenance;
+use crate::harness::sweep::{
     Claim, Planned, Stored, drive_store, first_table, missing_note, print_summary, report_complete,
 };
+use crate::harness::{Profile, StoredCase, named_scene, reports_dir, sci};
+use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -93,7 +93,7 @@ pub struct Args {
     pub out: Option<std::path::PathBuf>,
     /// Cases as units of work: list, one case, a share, report only, Slurm, jobs, store.
     #[command(flatten)]
-    pub sweep: crate::study::sweep::SweepArgs,
+    pub sweep: crate::harness::sweep::SweepArgs,
 }
 
 /// The study's cases in report order: (case, scene, scheme, N).
@@ -743,7 +743,7 @@ fn report(
         m,
         "## Provenance\n\n{}- solver hash: {}\n",
         Provenance::collect(rayon::current_num_threads()).to_markdown(),
-        super::SOLVER_HASH
+        crate::harness::SOLVER_HASH
     );
     let _ = fmt_opt;
     Ok(m)

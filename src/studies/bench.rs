@@ -63,6 +63,8 @@
 //! The work counters do not depend on the load: they are checked to be
 //! identical across repeats and thread counts.
 
+use crate::harness::analysis::median;
+use crate::harness::provenance::{Provenance, load_average};
 use crate::scene::setup;
 use crate::scene::{Scene, apply_overrides, scenes_dir};
 use crate::solver::mood::SphAleMood;
@@ -70,8 +72,6 @@ use crate::solver::mood::detectors::MoodStats;
 use crate::solver::particles::{Motion, Particles, Phases, Work};
 use crate::solver::physics::{IdealGas, Prim, Vect};
 use crate::solver::time::{Scheme, integrate, ssp_rk3_step};
-use crate::study::analysis::median;
-use crate::study::provenance::{Provenance, load_average};
 use serde::Serialize;
 use serde_json::json;
 use std::fmt::Write as _;

@@ -25,14 +25,14 @@
 //! than the other cases' (docs/studies.md, § LeBlanc, which also gives why the
 //! robust preset's L1 u still rises from N = 100 to 200 there).
 
-use super::{StoredCase, named_scene, reports_dir, sci};
-use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
-use crate::scene::{Initial, Scene};
-use crate::study::blast::measures;
-use crate::study::provenance::Provenance;
-use crate::study::sweep::{
+use crate::harness::provenance::Provenance;
+use crate::harness::sweep::{
     Claim, Planned, Stored, drive_store, first_table, missing_note, print_summary, report_complete,
 };
+use crate::harness::{StoredCase, named_scene, reports_dir, sci};
+use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
+use crate::scene::{Initial, Scene};
+use crate::studies::blast::measures;
 use sphmood_reference::radial::{RadialProblem, RadialSolution};
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -66,7 +66,7 @@ pub struct Args {
     pub sets: Vec<String>,
     /// Cases as units of work: list, one case, a share, report only, Slurm, jobs, store.
     #[command(flatten)]
-    pub sweep: crate::study::sweep::SweepArgs,
+    pub sweep: crate::harness::sweep::SweepArgs,
 }
 
 /// The three schemes of the sweep.
@@ -756,15 +756,15 @@ fn report(
         args.levels
             .map(|l| format!(" --levels {l}"))
             .unwrap_or_default(),
-        crate::study::convergence::set_flags(&args.sets),
-        crate::study::convergence::out_flag(
+        crate::harness::convergence::set_flags(&args.sets),
+        crate::harness::convergence::out_flag(
             args.out
                 .as_ref()
                 .map(|p| p.display().to_string())
                 .as_deref()
         ),
     );
-    m.push_str(&crate::study::convergence::overrides_line(&args.sets));
+    m.push_str(&crate::harness::convergence::overrides_line(&args.sets));
     if args.levels.is_some() {
         let _ = writeln!(
             m,
@@ -944,7 +944,7 @@ Drift: relative change of total mass and energy (free edges: the flux-difference
         m,
         "## Provenance\n\n{}- solver hash: {}\n",
         Provenance::collect(rayon::current_num_threads()).to_markdown(),
-        super::SOLVER_HASH
+        crate::harness::SOLVER_HASH
     );
     m
 }
