@@ -13,9 +13,9 @@
 
 use serde_json::Value;
 use sphmood::solver::physics::IdealGas;
-use sphmood::study::output::write_particles_csv;
-use sphmood::study::run::RunOptions;
-use sphmood::study::{DynParticles, named_scene, run_case};
+use sphmood::harness::output::write_particles_csv;
+use sphmood::harness::run::RunOptions;
+use sphmood::harness::{DynParticles, named_scene, run_case};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
