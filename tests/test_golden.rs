@@ -12,10 +12,10 @@
 //! --include-ignored` rewrites it) and say why in its commit message.
 
 use serde_json::Value;
-use sphmood::solver::physics::IdealGas;
 use sphmood::harness::output::write_particles_csv;
 use sphmood::harness::run::RunOptions;
 use sphmood::harness::{DynParticles, named_scene, run_case};
+use sphmood::solver::physics::IdealGas;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 

@@ -138,6 +138,9 @@ fn main() -> ExitCode {
             stop_after_steps,
         } => run_one(&scene, &out, &sets, residual_log, resume, stop_after_steps),
         Cmd::Sod(args) => studies::sod::run(&args).map_err(Stop::from),
+        Cmd::Ringleb(args) if args.disorder => {
+            studies::ringleb_disorder::run(&args).map_err(Stop::from)
+        }
         Cmd::Ringleb(args) => studies::ringleb::run(&args).map_err(Stop::from),
         Cmd::Vortex(args) => studies::vortex::run(&args).map_err(Stop::from),
         Cmd::Blast(args) => studies::blast::run(&args).map_err(Stop::from),

@@ -3,7 +3,9 @@
 //! solver modules never do (a test checks that), so a bug cannot hide in code
 //! shared by the thing checked and the check.
 
+use crate::scene::{Initial, Scene};
 use sphmood_reference::riemann::{PrimState1, RiemannSolution};
+use std::sync::Arc;
 
 /// Exact state of Ringleb's flow at `x = [x, y]` as `[ρ, u, v, p]` (γ = 1.4).
 pub fn ringleb(x: &[f64]) -> Result<Vec<f64>, String> {
@@ -89,5 +91,29 @@ impl Vortex {
             .state_at(x[0], x[1], t)
             .map_err(|e| format!("isentropic-vortex: {e}"))?;
         Ok(s.to_vec())
+    }
+}
+
+/// A pointwise exact solution `(x, t) ↦ [ρ, u, v, p]`.
+pub type ExactAt = Arc<dyn Fn(&[f64], f64) -> Result<Vec<f64>, String> + Send + Sync>;
+
+/// Reference data for a scene (its `initial.name`), if it has an exact solution, and whether it
+/// depends on time.
+pub fn for_scene(scene: &Scene) -> Result<Option<(ExactAt, bool)>, String> {
+    match &scene.initial {
+        Initial::Exact { name, .. } if name == "ringleb" => {
+            Ok(Some((Arc::new(|x: &[f64], _t: f64| ringleb(x)), false)))
+        }
+        Initial::Exact {
+            name,
+            vortex: Some(v),
+        } if name == "isentropic-vortex" => {
+            let vx = Vortex::new(scene.gamma, v.strength, &v.center, &v.velocity)?;
+            Ok(Some((
+                Arc::new(move |x: &[f64], t: f64| vx.state(x, t)),
+                v.moves(),
+            )))
+        }
+        _ => Ok(None),
     }
 }

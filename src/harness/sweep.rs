@@ -349,8 +349,9 @@ pub struct Work<'a, T> {
     pub fresh: bool,
     /// The stored result of case `k`, if the store holds it (never computes).
     pub load: &'a (dyn Fn(usize) -> Result<Option<T>, String> + Sync),
-    /// Computes case `k` and stores it; the flag asks for a progress bar.
-    pub compute: &'a (dyn Fn(usize, bool) -> Result<T, String> + Sync),
+    /// Computes case `k` and stores it; `Some(label)` asks for a progress line
+    /// that starts with `label` (`case k/N, study ETA …`).
+    pub compute: &'a (dyn Fn(usize, Option<&str>) -> Result<T, String> + Sync),
 }
 
 /// Does what the shared options ask with a study's cases (module doc); `None`
@@ -389,10 +390,8 @@ pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Option<Reported<T>>, String> {
         }
         let label = clock.label(k);
         eprintln!("{label}: {}", w.cases[k].id);
-        crate::harness::set_case_label(if progress { label } else { String::new() });
         let t0 = std::time::Instant::now();
-        let r = (w.compute)(k, progress);
-        crate::harness::set_case_label(String::new());
+        let r = (w.compute)(k, progress.then_some(label.as_str()));
         clock.finished(k, Some(t0.elapsed().as_secs_f64()));
         r
     };
@@ -472,7 +471,7 @@ pub fn drive_store(
         let p = &cases[k];
         crate::harness::stored_case(&store, &p.id, &p.scene, p.keep_profile, reuse)
     };
-    let compute = |k: usize, progress: bool| {
+    let compute = |k: usize, progress: Option<&str>| {
         let p = &cases[k];
         crate::harness::compute_case(&store, &p.id, &p.scene, p.keep_profile, progress)
             .map(|c| (c, false))

@@ -26,13 +26,13 @@
 //! robust preset's L1 u still rises from N = 100 to 200 there).
 
 use crate::harness::provenance::Provenance;
+use crate::harness::radial::measures;
 use crate::harness::sweep::{
     Claim, Planned, Stored, drive_store, first_table, missing_note, print_summary, report_complete,
 };
 use crate::harness::{StoredCase, named_scene, reports_dir, sci};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
 use crate::scene::{Initial, Scene};
-use crate::studies::blast::measures;
 use sphmood_reference::radial::{RadialProblem, RadialSolution};
 use std::fmt::Write as _;
 use std::path::PathBuf;

@@ -9,97 +9,19 @@
 
 use crate::harness::analysis::{LsqOrder, fmt_opt};
 use crate::harness::convergence::{
-    self, CommonArgs, FieldChecks, NAMES, Plan, Ran, error_panel, error_series, footer,
-    generated_by, measured, order_guide, out_flag, overrides_line, pairwise_orders,
-    read_study_file, residual_text, resolutions_flag, series_order, set_flags,
+    self, NAMES, Plan, Ran, error_panel, error_series, footer, generated_by, measured, order_guide,
+    out_flag, overrides_line, pairwise_orders, residual_text, resolutions_flag, series_order,
+    set_flags,
 };
 use crate::harness::provenance::Provenance;
+use crate::harness::ringleb_setup;
+pub use crate::harness::ringleb_setup::{Args, Gates, StudyFile};
 use crate::harness::sweep::{Claim, first_table, missing_note, print_summary, report_complete};
 use crate::harness::{StoredCase, sci};
 use crate::plot::{Figure, Marker, Series, Style, save};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;
-
-/// Command-line options of `study ringleb`.
-#[derive(clap::Args, Debug, Clone)]
-pub struct Args {
-    /// Gate, quick, fresh, study file, output, lattices, overrides and the sweep options.
-    #[command(flatten)]
-    pub common: CommonArgs,
-    /// Also reuse finished cases computed by the solver with this source hash (an
-    /// earlier version shown to give identical numbers); the report lists them.
-    #[arg(long, value_name = "SOLVER_HASH")]
-    pub reuse_code: Option<String>,
-    /// Disordered particles: every degree on the `perturbed` layout for each of
-    /// --amplitudes and --seeds, beside the lattice; report in reports/ringleb-disorder/.
-    #[arg(long)]
-    pub disorder: bool,
-    /// With --disorder: offset amplitudes in spacings, each in (0, 0.5).
-    #[arg(long, value_delimiter = ',', default_value = "0.1,0.25")]
-    pub amplitudes: Vec<f64>,
-    /// With --disorder: seeds of the offsets.
-    #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
-    pub seeds: Vec<u64>,
-    /// With --disorder: only these degrees (default: the study file's).
-    #[arg(long, value_delimiter = ',')]
-    pub degrees: Option<Vec<usize>>,
-    /// With --disorder: the lattices (per axis) unless --resolutions or --quick says otherwise.
-    #[arg(long, value_delimiter = ',', default_value = super::ringleb_disorder::DISORDER_RESOLUTIONS)]
-    pub disorder_resolutions: Vec<usize>,
-}
-
-/// Gate thresholds (in the study file).
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct Gates {
-    /// Least-squares order of the base scheme over the sweep must be ≥ this.
-    pub base_order_min: f64,
-    /// Least-squares order of the linear scheme over the finest three levels must be ≥ this.
-    pub linear_order_min: f64,
-    /// The quadratic and cubic errors must not exceed the linear error at any N.
-    pub higher_not_above_linear: bool,
-}
-
-/// The study file `studies/ringleb.json` (format in `docs/studies.md`).
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct StudyFile {
-    /// Scene name or path.
-    pub scene: String,
-    /// Lattice sizes per axis (N = n²).
-    pub resolutions: Vec<usize>,
-    /// Lattices of the quick variant.
-    pub quick_resolutions: Vec<usize>,
-    /// Degrees to run (each with MOOD).
-    pub degrees: Vec<usize>,
-    /// MOOD on for degrees ≥ 1.
-    pub mood: bool,
-    /// Error measure: `entropy_l2` (eq. 17).
-    pub error: String,
-    /// Gate thresholds.
-    pub gates: Gates,
-}
-
-impl StudyFile {
-    /// Reads and checks a study file.
-    pub fn load(path: &Path) -> Result<StudyFile, String> {
-        let f: StudyFile = read_study_file(path)?;
-        let check = FieldChecks(path);
-        check.lattices("resolutions", &f.resolutions)?;
-        check.lattices("quick_resolutions", &f.quick_resolutions)?;
-        check.degrees("degrees", &f.degrees)?;
-        if f.error != "entropy_l2" {
-            return Err(check.error(
-                "error",
-                format!("only `entropy_l2` is supported, got `{}`", f.error),
-            ));
-        }
-        check.finite("gates.base_order_min", f.gates.base_order_min)?;
-        check.finite("gates.linear_order_min", f.gates.linear_order_min)?;
-        Ok(f)
-    }
-}
 
 /// One row of the results.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -186,18 +108,14 @@ fn paper_value(n: usize, degree: usize) -> Option<f64> {
     })
 }
 
-/// Runs the study; `Ok(false)` when the gate was asked for and failed.
+/// Runs the study (`study ringleb` without `--disorder`); `Ok(false)` when the
+/// gate was asked for and failed.
 pub fn run(args: &Args) -> Result<bool, String> {
+    if args.disorder {
+        return Err("--disorder: the disorder study is `studies::ringleb_disorder::run`".into());
+    }
     let c = &args.common;
-    let study = StudyFile::load(&c.study_path("ringleb"))?;
-    let mut swept = vec!["particles.n", "scheme.degree", "scheme.mood", "particles"];
-    if args.disorder {
-        swept.extend(["particles.layout", "particles.amplitude", "particles.seed"]);
-    }
-    c.check_sets(&swept)?;
-    if args.disorder {
-        return super::ringleb_disorder::run(args, &study);
-    }
+    let study = ringleb_setup::prepare(args)?;
     let out = c.out_dir("ringleb");
     let res = c.lattices(&study.quick_resolutions, &study.resolutions)?;
     let mut plan = Plan::default();

@@ -1,5 +1,5 @@
 //! Ringleb on disordered particles (issue 18; `study ringleb --disorder`,
-//! docs/studies.md): the Ringleb study of [`super::ringleb`] with the interior
+//! docs/studies.md): the Ringleb study of [`crate::studies::ringleb`] with the interior
 //! particles of each lattice moved by the `perturbed` layout (a uniform random
 //! offset of at most `amplitude` spacings per axis, volumes kept, ghosts left
 //! on the lattice), for several amplitudes and seeds. Per degree, amplitude and
@@ -8,13 +8,13 @@
 //! least-squares order over every (seed, N) point with its 95 % interval, beside
 //! the lattice's.
 
-use super::ringleb::{Args, StudyFile};
 use crate::harness::analysis::LsqOrder;
 use crate::harness::convergence::{
     self, NAMES, Plan, Ran, error_panel, error_series, footer, generated_by, measured, order_guide,
     out_flag, residual_text, resolutions_flag, series_order, set_flags,
 };
 use crate::harness::provenance::Provenance;
+use crate::harness::ringleb_setup::{self, Args, StudyFile};
 use crate::harness::sweep::{missing_note, report_complete};
 use crate::harness::{StoredCase, sci};
 use crate::plot::{Figure, Marker, Series, Style, save};
@@ -112,9 +112,7 @@ pub struct Results {
     pub provenance: Provenance,
 }
 
-/// The lattices of `--disorder` (per axis) unless `--resolutions` or `--quick`
-/// says otherwise: the default of `--disorder-resolutions`.
-pub const DISORDER_RESOLUTIONS: &str = "32,48,64,96,128";
+pub use crate::harness::ringleb_setup::DISORDER_RESOLUTIONS;
 
 /// Mean, sample standard deviation, min and max of `v` (empty: all `None`).
 pub fn spread(v: &[f64]) -> (Option<f64>, Option<f64>, Option<f64>, Option<f64>) {
@@ -131,8 +129,8 @@ pub fn spread(v: &[f64]) -> (Option<f64>, Option<f64>, Option<f64>, Option<f64>)
 }
 
 /// Runs the disorder study (`study ringleb --disorder`).
-pub fn run(args: &Args, study: &StudyFile) -> Result<bool, String> {
-    let mut study = study.clone();
+pub fn run(args: &Args) -> Result<bool, String> {
+    let mut study = ringleb_setup::prepare(args)?;
     if let Some(d) = &args.degrees {
         if d.is_empty() || d.iter().any(|x| !study.degrees.contains(x)) {
             return Err(format!(

@@ -837,7 +837,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
             }
         })
     };
-    let compute = |k: usize, _progress: bool| -> Result<Point, String> {
+    let compute = |k: usize, _progress: Option<&str>| -> Result<Point, String> {
         let (case, n, cfg) = &at[k];
         eprintln!("  {}: measuring", plan[k].id);
         let p = measure(case, *n, cfg, args.repeats)?;
