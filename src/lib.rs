@@ -6,9 +6,12 @@
 //!   MLS, fluxes, settings, the time loop, SPH-ALE, MOOD, AV-SPH);
 //! - [`scene`]: the declarative scene format, particle set-up and disk generation;
 //! - [`plot`]: the figure engine;
-//! - [`study`]: the harness — the scene runner, exact references (the only
-//!   module that talks to the independent `sphmood-reference` crate), error
-//!   measures, the case store, provenance and the studies.
+//! - [`harness`]: what every study uses — running a case (the scene runner,
+//!   the exact references, the one module that talks to the independent
+//!   `sphmood-reference` crate), error measures and convergence fits, the case
+//!   store, the sweep driver, the cost model, Slurm, provenance and output;
+//! - [`studies`]: one module per study, each on the harness only (no study
+//!   imports another).
 
 pub mod harness;
 pub mod plot;

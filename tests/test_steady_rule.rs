@@ -5,6 +5,11 @@ use sphmood::harness::run::{RunOptions, run};
 use sphmood::scene::setup::build;
 use sphmood::scene::{Scene, scenes_dir};
 
+/// Ringleb's exact state as a scene's `[ρ, u, v, p]`.
+fn ringleb_state(x: &[f64]) -> Result<Vec<f64>, String> {
+    sphmood::harness::exact::ringleb(x).map(|s| s.to_vec())
+}
+
 fn ringleb(sets: &[&str]) -> Scene {
     let mut all = vec!["particles.n=16", "scheme.degree=1"];
     all.extend_from_slice(sets);
@@ -13,7 +18,7 @@ fn ringleb(sets: &[&str]) -> Scene {
 }
 
 fn steady(scene: &Scene) -> (sphmood::harness::run::SteadyInfo, u64, f64) {
-    let p0 = build::<2>(scene, Some(&sphmood::harness::exact::ringleb)).unwrap();
+    let p0 = build::<2>(scene, Some(&ringleb_state)).unwrap();
     let r = run(scene, p0, &RunOptions::default()).unwrap();
     assert!(r.summary.failure.is_none(), "{:?}", r.summary.failure);
     (r.summary.steady.unwrap(), r.summary.steps, r.summary.dt_max)
@@ -40,7 +45,7 @@ fn round_off_floor_ends_a_run_whose_threshold_is_unreachable() {
         "time.max_steps=5000",
     ]);
     let log = std::env::temp_dir().join(format!("sphmood-floor-{}.csv", std::process::id()));
-    let p0 = build::<2>(&scene, Some(&sphmood::harness::exact::ringleb)).unwrap();
+    let p0 = build::<2>(&scene, Some(&ringleb_state)).unwrap();
     let opts = RunOptions {
         progress: false,
         residual_log: Some(log.clone()),

@@ -36,7 +36,9 @@ pub struct CaseOutput {
 /// when that depends on time, at each stage's time.
 pub fn run_case(scene: &Scene, opts: &RunOptions) -> Result<CaseOutput, String> {
     let ex = exact::for_scene(scene)?;
-    let at0 = ex.clone().map(|(f, _)| move |x: &[f64]| f(x, 0.0));
+    let at0 = ex
+        .clone()
+        .map(|(f, _)| move |x: &[f64]| f(x, 0.0).map(|s| s.to_vec()));
     let exd: Option<&(dyn Fn(&[f64]) -> Result<Vec<f64>, String> + Sync)> = at0
         .as_ref()
         .map(|f| f as &(dyn Fn(&[f64]) -> Result<Vec<f64>, String> + Sync));
@@ -63,9 +65,9 @@ pub fn run_case(scene: &Scene, opts: &RunOptions) -> Result<CaseOutput, String> 
                     Some(Arc::new(move |r: &Vect<2>, t: f64| {
                         let s = f(&[r[0], r[1]], t)?;
                         Ok(Prim {
-                            rho: s[0],
-                            vel: Vect::<2>::new(s[1], s[2]),
-                            p: s[3],
+                            rho: s.rho,
+                            vel: Vect::<2>::new(s.u, s.v),
+                            p: s.p,
                         })
                     }))
                 }

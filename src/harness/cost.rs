@@ -29,7 +29,7 @@
 //! `work` counts by `tests/test_cost_model.rs`. Wall time per evaluation grows
 //! with the degree too (about 1.5× from linear to cubic on Ringleb), which this
 //! count does not see.
-use crate::scene::{Initial, Layout, Scene, SchemeName};
+use crate::scene::{ExactName, Initial, Layout, Scene, SchemeName};
 use crate::solver::physics::IdealGas;
 
 /// Pair-flux evaluations per particle, step and neighbour for degree 0, 1, 2, 3
@@ -162,7 +162,10 @@ fn signal_speed(scene: &Scene) -> f64 {
             let e = energy / (rho * vol.max(1e-300));
             signal(g, ambient).max((g * (g - 1.0) * e).sqrt())
         }
-        Initial::Exact { name, .. } if name == "ringleb" => {
+        Initial::Exact {
+            name: ExactName::Ringleb,
+            ..
+        } => {
             let pts: Vec<[f64; 2]> = match &scene.particles {
                 Layout::Lattice { min, max, .. } if min.len() == 2 && max.len() == 2 => vec![
                     [min[0], min[1]],
@@ -175,13 +178,13 @@ fn signal_speed(scene: &Scene) -> f64 {
             };
             pts.iter()
                 .filter_map(|x| crate::harness::exact::ringleb(&x[..]).ok())
-                .map(|s| signal(g, &s))
+                .map(|s| signal(g, &s.to_vec()))
                 .fold(0.0, f64::max)
         }
         Initial::Exact {
-            name,
+            name: ExactName::IsentropicVortex,
             vortex: Some(v),
-        } if name == "isentropic-vortex" => vortex_signal(g, v),
+        } => vortex_signal(g, v),
         Initial::Exact { .. } => 0.0,
     };
     if s.is_finite() && s > 0.0 { s } else { 1.0 }
@@ -205,7 +208,7 @@ fn vortex_signal(gamma: f64, v: &crate::scene::VortexSpec) -> f64 {
             let a = k as f64 * std::f64::consts::PI / 8.0;
             [cx + a.cos(), cy + a.sin()]
         }))
-        .filter_map(|x| e.state(&x, 0.0).ok())
+        .filter_map(|x| e.state(&x, 0.0).ok().map(|s| s.to_vec()))
         .map(|s| signal(gamma, &s))
         .fold(0.0, f64::max)
 }

@@ -37,12 +37,12 @@ pub fn errors_1d(scene: &Scene, p: &Particles<1>, t: f64) -> Result<Errors, Stri
         let s = gas.to_prim(&p.u(i));
         let x = ex.at(p.pos[i][0], t);
         w.push(p.vol[i]);
-        e.entry("rho".into()).or_default().push(s.rho - x[0]);
-        e.entry("u".into()).or_default().push(s.vel[0] - x[1]);
-        e.entry("p".into()).or_default().push(s.p - x[2]);
+        e.entry("rho".into()).or_default().push(s.rho - x.rho);
+        e.entry("u".into()).or_default().push(s.vel[0] - x.u);
+        e.entry("p".into()).or_default().push(s.p - x.p);
         e.entry("e".into())
             .or_default()
-            .push(gas.internal_energy(s.rho, s.p) - gas.internal_energy(x[0], x[2]));
+            .push(gas.internal_energy(s.rho, s.p) - gas.internal_energy(x.rho, x.p));
     }
     norms_of(&e, &w)
 }
@@ -60,14 +60,14 @@ pub fn errors_2d(scene: &Scene, p: &Particles<2>, t: f64) -> Result<Errors, Stri
         let s = gas.to_prim(&p.u(i));
         let x = f(&[p.pos[i][0], p.pos[i][1]], t)?;
         w.push(p.vol[i]);
-        let s_ex = gas.entropy(x[0], x[3]);
+        let s_ex = gas.entropy(x.rho, x.p);
         e.entry("entropy".into())
             .or_default()
             .push((gas.entropy(s.rho, s.p) - s_ex) / s_ex);
-        e.entry("rho".into()).or_default().push(s.rho - x[0]);
-        e.entry("u".into()).or_default().push(s.vel[0] - x[1]);
-        e.entry("v".into()).or_default().push(s.vel[1] - x[2]);
-        e.entry("p".into()).or_default().push(s.p - x[3]);
+        e.entry("rho".into()).or_default().push(s.rho - x.rho);
+        e.entry("u".into()).or_default().push(s.vel[0] - x.u);
+        e.entry("v".into()).or_default().push(s.vel[1] - x.v);
+        e.entry("p".into()).or_default().push(s.p - x.p);
     }
     norms_of(&e, &w)
 }

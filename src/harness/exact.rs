@@ -3,12 +3,43 @@
 //! solver modules never do (a test checks that), so a bug cannot hide in code
 //! shared by the thing checked and the check.
 
-use crate::scene::{Initial, Scene};
+use crate::scene::{ExactName, Initial, Scene};
 use sphmood_reference::riemann::{PrimState1, RiemannSolution};
 use std::sync::Arc;
 
-/// Exact state of Ringleb's flow at `x = [x, y]` as `[ρ, u, v, p]` (γ = 1.4).
-pub fn ringleb(x: &[f64]) -> Result<Vec<f64>, String> {
+/// An exact 2D state (primitive variables).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct State2 {
+    /// Density ρ.
+    pub rho: f64,
+    /// Velocity, x component.
+    pub u: f64,
+    /// Velocity, y component.
+    pub v: f64,
+    /// Pressure p.
+    pub p: f64,
+}
+
+impl State2 {
+    /// `[ρ, u, v, p]`, the order of a scene's states.
+    pub fn to_vec(self) -> Vec<f64> {
+        vec![self.rho, self.u, self.v, self.p]
+    }
+}
+
+/// An exact 1D state (primitive variables).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct State1 {
+    /// Density ρ.
+    pub rho: f64,
+    /// Velocity u.
+    pub u: f64,
+    /// Pressure p.
+    pub p: f64,
+}
+
+/// Exact state of Ringleb's flow at `x = [x, y]` (γ = 1.4).
+pub fn ringleb(x: &[f64]) -> Result<State2, String> {
     if x.len() != 2 {
         return Err(format!(
             "ringleb: needs a 2D point, got {} coordinates",
@@ -16,7 +47,12 @@ pub fn ringleb(x: &[f64]) -> Result<Vec<f64>, String> {
         ));
     }
     let s = sphmood_reference::ringleb::state_at(x[0], x[1]).map_err(|e| e.to_string())?;
-    Ok(vec![s.rho, s.u, s.v, s.p])
+    Ok(State2 {
+        rho: s.rho,
+        u: s.u,
+        v: s.v,
+        p: s.p,
+    })
 }
 
 /// An exact planar Riemann problem placed at `x0`.
@@ -37,10 +73,14 @@ impl Riemann {
         Ok(Self { sol, x0 })
     }
 
-    /// `[ρ, u, p]` at position `x` and time `t > 0`.
-    pub fn at(&self, x: f64, t: f64) -> [f64; 3] {
+    /// The state at position `x` and time `t > 0`.
+    pub fn at(&self, x: f64, t: f64) -> State1 {
         let s = self.sol.sample((x - self.x0) / t);
-        [s.rho, s.u, s.p]
+        State1 {
+            rho: s.rho,
+            u: s.u,
+            p: s.p,
+        }
     }
 
     /// Star-region pressure and velocity.
@@ -51,7 +91,7 @@ impl Riemann {
 }
 
 /// Shu's isentropic vortex of a scene's `initial.vortex` with ratio `gamma`:
-/// `state(x, t)` is `[ρ, u, v, p]` at `x = [x, y]` and time `t`.
+/// `state(x, t)` is the state at `x = [x, y]` and time `t`.
 pub struct Vortex {
     v: sphmood_reference::vortex::IsentropicVortex,
 }
@@ -78,8 +118,8 @@ impl Vortex {
         Ok(Self { v })
     }
 
-    /// `[ρ, u, v, p]` at `x = [x, y]` and time `t`.
-    pub fn state(&self, x: &[f64], t: f64) -> Result<Vec<f64>, String> {
+    /// The state at `x = [x, y]` and time `t`.
+    pub fn state(&self, x: &[f64], t: f64) -> Result<State2, String> {
         if x.len() != 2 {
             return Err(format!(
                 "isentropic-vortex: needs a 2D point, got {} coordinates",
@@ -90,24 +130,26 @@ impl Vortex {
             .v
             .state_at(x[0], x[1], t)
             .map_err(|e| format!("isentropic-vortex: {e}"))?;
-        Ok(s.to_vec())
+        let [rho, u, v, p] = s;
+        Ok(State2 { rho, u, v, p })
     }
 }
 
-/// A pointwise exact solution `(x, t) ↦ [ρ, u, v, p]`.
-pub type ExactAt = Arc<dyn Fn(&[f64], f64) -> Result<Vec<f64>, String> + Send + Sync>;
+/// A pointwise exact solution `(x, t) ↦` state.
+pub type ExactAt = Arc<dyn Fn(&[f64], f64) -> Result<State2, String> + Send + Sync>;
 
-/// Reference data for a scene (its `initial.name`), if it has an exact solution, and whether it
+/// The exact solution a scene names (`initial.name`), if any, and whether it
 /// depends on time.
 pub fn for_scene(scene: &Scene) -> Result<Option<(ExactAt, bool)>, String> {
     match &scene.initial {
-        Initial::Exact { name, .. } if name == "ringleb" => {
-            Ok(Some((Arc::new(|x: &[f64], _t: f64| ringleb(x)), false)))
-        }
         Initial::Exact {
-            name,
+            name: ExactName::Ringleb,
+            ..
+        } => Ok(Some((Arc::new(|x: &[f64], _t: f64| ringleb(x)), false))),
+        Initial::Exact {
+            name: ExactName::IsentropicVortex,
             vortex: Some(v),
-        } if name == "isentropic-vortex" => {
+        } => {
             let vx = Vortex::new(scene.gamma, v.strength, &v.center, &v.velocity)?;
             Ok(Some((
                 Arc::new(move |x: &[f64], t: f64| vx.state(x, t)),

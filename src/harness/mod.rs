@@ -1,6 +1,21 @@
-//! The harness: what every study uses to run scenes, measure errors against
-//! exact references, store cases and write reports. `run_case` is the one place that turns a scene into a finished,
-//! measured case; every study and the `study run` command use it.
+//! The harness: what every study uses to run scenes, measure them against
+//! exact references, store cases and write reports (the studies themselves are
+//! in [`crate::studies`]).
+//!
+//! - running a case: [`case`] ([`run_case`], the one place that turns a scene
+//!   into a finished, measured case; every study and `study run` use it) on the
+//!   scene runner [`run`] (checkpoints, signal handling, the progress line);
+//! - exact solutions and errors: [`exact`] (the adapter of the reference crate
+//!   and the solution a scene names), [`errors`] (error norms of a case),
+//!   [`analysis`] (norms, observed orders, fits), [`radial`] (blast-wave
+//!   measures against a radial reference);
+//! - cases as units of work: [`store`] (the case store), [`cache`] (stored
+//!   cases and their fingerprints), [`sweep`] (the sweep driver), [`cost`] (the
+//!   cost model), [`slurm`] (job arrays);
+//! - shared study pieces: [`convergence`] (convergence studies),
+//!   [`ringleb_setup`] (the Ringleb studies' command line and study file);
+//! - output: [`run_dir`] (`study run`'s directory), [`output`] (particle files),
+//!   [`provenance`].
 
 pub mod analysis;
 pub mod cache;

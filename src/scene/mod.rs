@@ -161,11 +161,38 @@ pub enum Initial {
     /// (non-zero `vortex.velocity`) it is set to the solution at each stage's time.
     Exact {
         /// Name of the solution.
-        name: String,
+        name: ExactName,
         /// Parameters of `isentropic-vortex` (omitted for other solutions).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         vortex: Option<VortexSpec>,
     },
+}
+
+/// The exact solutions a scene can name (`initial.name`; paper §4.1–4.2):
+/// written in scene files as `ringleb` and `isentropic-vortex`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ExactName {
+    /// Ringleb's steady transonic flow (paper §4.1, Table 1).
+    Ringleb,
+    /// Shu's isentropic vortex (exact at every time; needs `initial.vortex`).
+    IsentropicVortex,
+}
+
+impl ExactName {
+    /// The name as written in a scene file.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ExactName::Ringleb => "ringleb",
+            ExactName::IsentropicVortex => "isentropic-vortex",
+        }
+    }
+}
+
+impl std::fmt::Display for ExactName {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
 }
 
 /// Parameters of Shu's isentropic vortex (`initial.vortex`): with
@@ -351,6 +378,16 @@ fn diagnose_table(table: &str, v: &Value) -> Option<String> {
             "generators" | "seed" | "layers" => {
                 if !is_count(x) {
                     return bad("a non-negative integer");
+                }
+            }
+            "name" if table == "initial" && obj.get("type") == Some(&Value::from("exact")) => {
+                let known =
+                    [ExactName::Ringleb, ExactName::IsentropicVortex].map(ExactName::as_str);
+                if !known.iter().any(|n| x.as_str() == Some(*n)) {
+                    return Some(format!(
+                        "field `initial.name`: known exact solutions: {}; got {x}",
+                        known.join(", ")
+                    ));
                 }
             }
             "layout" | "type" | "set" | "name" | "path" => {
@@ -545,19 +582,14 @@ impl Scene {
                 check_state("initial.ambient", ambient)?;
             }
             Initial::Exact { name, vortex } => {
-                if name != "ringleb" && name != "isentropic-vortex" {
-                    return Err(format!(
-                        "field `initial.name`: known exact solutions: ringleb, isentropic-vortex; got `{name}`"
-                    ));
-                }
                 if d != 2 {
                     return Err(format!("field `initial.name`: {name} needs dimension 2"));
                 }
-                match (name.as_str(), vortex) {
-                    ("isentropic-vortex", None) => {
+                match (name, vortex) {
+                    (ExactName::IsentropicVortex, None) => {
                         return Err("field `initial.vortex`: isentropic-vortex needs its parameters {strength, center, velocity}".into());
                     }
-                    ("isentropic-vortex", Some(v)) => {
+                    (ExactName::IsentropicVortex, Some(v)) => {
                         check_vec("initial.vortex.center", &v.center, 2)?;
                         check_vec("initial.vortex.velocity", &v.velocity, 2)?;
                         let t0 = 1.0
@@ -571,12 +603,12 @@ impl Scene {
                             ));
                         }
                     }
-                    (_, Some(_)) => {
+                    (ExactName::Ringleb, Some(_)) => {
                         return Err(format!(
                             "field `initial.vortex`: only isentropic-vortex takes parameters, not {name}"
                         ));
                     }
-                    _ => {}
+                    (ExactName::Ringleb, None) => {}
                 }
             }
         }

@@ -251,12 +251,12 @@ fn exact_columns(ex: &(Riemann, f64, (f64, f64)), gamma: f64) -> (Vec<f64>, [Vec
     let mut cols: [Vec<f64>; 5] = Default::default();
     for &x in &xs {
         let s = r.at(x, *t);
-        let e = s[2] / ((gamma - 1.0) * s[0]);
-        cols[0].push(s[0]);
-        cols[1].push(s[1]);
-        cols[2].push(s[2]);
+        let e = s.p / ((gamma - 1.0) * s.rho);
+        cols[0].push(s.rho);
+        cols[1].push(s.u);
+        cols[2].push(s.p);
         cols[3].push(e);
-        cols[4].push(e + 0.5 * s[1] * s[1]);
+        cols[4].push(e + 0.5 * s.u * s.u);
     }
     (xs, cols)
 }
