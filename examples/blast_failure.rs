@@ -12,7 +12,7 @@ use sphmood::solver::physics::{IdealGas, Prim, Vect};
 use sphmood::solver::settings::SchemeParams;
 use sphmood::solver::sph_ale::SphAle;
 use sphmood::solver::time::ssp_rk3_step;
-use sphmood::study::StoredCase;
+use sphmood::harness::StoredCase;
 
 fn main() -> Result<(), String> {
     let path = std::env::args()

@@ -24,7 +24,7 @@ use sphmood::solver::mood::SphAleMood;
 use sphmood::solver::particles::Particles;
 use sphmood::solver::physics::IdealGas;
 use sphmood::solver::time::{Scheme, ssp_rk3_step};
-use sphmood::study::named_scene;
+use sphmood::harness::named_scene;
 
 /// Count and largest relative size of the new extrema of `f` (values by
 /// particle) in `next` against the window of ±2 neighbours (in position order
