@@ -1,258 +1,16 @@
-//! Studies: sweeps of scenes with errors against exact references, reports and
-//! gates. `run_case` is the one place that turns a scene into a finished,
-//! measured case; every study and the `study run` command use it.
+//! Cases in a study's case store: what a stored case holds ([`StoredCase`]),
+//! its fingerprint (the scene as run and the solver's source hash), lookup with
+//! the reason a stale entry is not reused, and computing a case into the store.
 
-pub mod analysis;
-pub mod convergence;
-pub mod cost;
-pub mod exact;
-pub mod output;
-pub mod provenance;
-pub mod run;
-pub mod slurm;
-pub mod store;
-pub mod sweep;
-
-pub mod bench;
-pub mod blast;
-pub mod extremes;
-pub mod ringleb;
-pub mod ringleb_disorder;
-pub mod sod;
-pub mod vortex;
-pub mod work_precision;
-
-use crate::scene::setup::build;
-use crate::scene::{Boundary, Initial, Scene};
+use crate::harness::case::{DynParticles, run_case};
+use crate::harness::errors::Errors;
+use crate::harness::run::{CheckpointFile, RunOptions};
+use crate::harness::store::{self, CaseStore};
+use crate::scene::Scene;
 use crate::solver::particles::Particles;
-use crate::solver::physics::{IdealGas, Prim, Vect};
-use crate::solver::sph_ale::scheme::GhostState;
+use crate::solver::physics::IdealGas;
 use crate::solver::time::RunSummary;
-use crate::study::analysis::{Norms, weighted_norms};
-use crate::study::provenance::Provenance;
-use crate::study::run::{RunOptions, run, run_with_ghosts};
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::sync::Arc;
-
-/// Particles of either dimension.
-#[derive(Clone, Debug)]
-pub enum DynParticles {
-    /// 1D particles.
-    One(Particles<1>),
-    /// 2D particles.
-    Two(Particles<2>),
-}
-
-/// Errors of a case against its exact solution: per variable, volume-weighted norms
-/// (SCHEME.md §7). Keys: `rho`, `u`, `v`, `p`, `e` and, for Ringleb, `entropy`
-/// (relative deviation of `p/ρ^γ`, eq. 17).
-pub type Errors = BTreeMap<String, Norms>;
-
-/// A finished case.
-#[derive(Clone, Debug)]
-pub struct CaseOutput {
-    /// What the run did.
-    pub summary: RunSummary,
-    /// Errors against the exact solution (empty if none exists or the run failed).
-    pub errors: Errors,
-    /// Final particles.
-    pub particles: DynParticles,
-}
-
-/// A pointwise exact solution `(x, t) ↦ [ρ, u, v, p]`.
-type ExactAt = Arc<dyn Fn(&[f64], f64) -> Result<Vec<f64>, String> + Send + Sync>;
-
-/// Reference data for a scene, if it has an exact solution, and whether it
-/// depends on time.
-fn exact_fn(scene: &Scene) -> Result<Option<(ExactAt, bool)>, String> {
-    match &scene.initial {
-        Initial::Exact { name, .. } if name == "ringleb" => Ok(Some((
-            Arc::new(|x: &[f64], _t: f64| exact::ringleb(x)),
-            false,
-        ))),
-        Initial::Exact {
-            name,
-            vortex: Some(v),
-        } if name == "isentropic-vortex" => {
-            let vx = exact::Vortex::new(scene.gamma, v.strength, &v.center, &v.velocity)?;
-            Ok(Some((
-                Arc::new(move |x: &[f64], t: f64| vx.state(x, t)),
-                v.moves(),
-            )))
-        }
-        _ => Ok(None),
-    }
-}
-
-/// Builds, runs and measures a scene. A ghost layer holds the exact solution;
-/// when that depends on time, at each stage's time.
-pub fn run_case(scene: &Scene, opts: &RunOptions) -> Result<CaseOutput, String> {
-    let ex = exact_fn(scene)?;
-    let at0 = ex.clone().map(|(f, _)| move |x: &[f64]| f(x, 0.0));
-    let exd: Option<&(dyn Fn(&[f64]) -> Result<Vec<f64>, String> + Sync)> = at0
-        .as_ref()
-        .map(|f| f as &(dyn Fn(&[f64]) -> Result<Vec<f64>, String> + Sync));
-    match scene.dimension {
-        1 => {
-            let p = build::<1>(scene, exd)?;
-            let r = run(scene, p, opts)?;
-            let errors = if r.summary.failure.is_none() {
-                errors_1d(scene, &r.particles, r.summary.t_final)?
-            } else {
-                Errors::new()
-            };
-            Ok(CaseOutput {
-                summary: r.summary,
-                errors,
-                particles: DynParticles::One(r.particles),
-            })
-        }
-        2 => {
-            let p = build::<2>(scene, exd)?;
-            let ghost: Option<GhostState<2>> = match &ex {
-                Some((f, true)) if matches!(scene.boundary, Boundary::Ghost { .. }) => {
-                    let f = f.clone();
-                    Some(Arc::new(move |r: &Vect<2>, t: f64| {
-                        let s = f(&[r[0], r[1]], t)?;
-                        Ok(Prim {
-                            rho: s[0],
-                            vel: Vect::<2>::new(s[1], s[2]),
-                            p: s[3],
-                        })
-                    }))
-                }
-                _ => None,
-            };
-            let r = run_with_ghosts(scene, p, opts, ghost)?;
-            let errors = if r.summary.failure.is_none() {
-                errors_2d(scene, &r.particles, r.summary.t_final)?
-            } else {
-                Errors::new()
-            };
-            Ok(CaseOutput {
-                summary: r.summary,
-                errors,
-                particles: DynParticles::Two(r.particles),
-            })
-        }
-        d => Err(format!("field `dimension`: must be 1 or 2, got {d}")),
-    }
-}
-
-fn norms_of(errs: &BTreeMap<String, Vec<f64>>, w: &[f64]) -> Result<Errors, String> {
-    errs.iter()
-        .map(|(k, e)| Ok((k.clone(), weighted_norms(e, w)?)))
-        .collect()
-}
-
-/// Errors of a 1D Riemann-problem scene against the exact solution at time `t`.
-pub fn errors_1d(scene: &Scene, p: &Particles<1>, t: f64) -> Result<Errors, String> {
-    let Initial::Riemann {
-        interface,
-        left,
-        right,
-    } = &scene.initial
-    else {
-        return Ok(Errors::new());
-    };
-    let gas = IdealGas::new(scene.gamma)?;
-    let ex = exact::Riemann::new(left, right, scene.gamma, *interface)?;
-    let mut e: BTreeMap<String, Vec<f64>> = BTreeMap::new();
-    let mut w = Vec::new();
-    for i in (0..p.len()).filter(|&i| !p.fixed[i]) {
-        let s = gas.to_prim(&p.u(i));
-        let x = ex.at(p.pos[i][0], t);
-        w.push(p.vol[i]);
-        e.entry("rho".into()).or_default().push(s.rho - x[0]);
-        e.entry("u".into()).or_default().push(s.vel[0] - x[1]);
-        e.entry("p".into()).or_default().push(s.p - x[2]);
-        e.entry("e".into())
-            .or_default()
-            .push(gas.internal_energy(s.rho, s.p) - gas.internal_energy(x[0], x[2]));
-    }
-    norms_of(&e, &w)
-}
-
-/// Errors of a 2D scene with a pointwise exact solution (Ringleb; the isentropic
-/// vortex at time `t`), including the entropy error of eq. 17.
-pub fn errors_2d(scene: &Scene, p: &Particles<2>, t: f64) -> Result<Errors, String> {
-    let Some((f, _)) = exact_fn(scene)? else {
-        return Ok(Errors::new());
-    };
-    let gas = IdealGas::new(scene.gamma)?;
-    let mut e: BTreeMap<String, Vec<f64>> = BTreeMap::new();
-    let mut w = Vec::new();
-    for i in (0..p.len()).filter(|&i| !p.fixed[i]) {
-        let s = gas.to_prim(&p.u(i));
-        let x = f(&[p.pos[i][0], p.pos[i][1]], t)?;
-        w.push(p.vol[i]);
-        let s_ex = gas.entropy(x[0], x[3]);
-        e.entry("entropy".into())
-            .or_default()
-            .push((gas.entropy(s.rho, s.p) - s_ex) / s_ex);
-        e.entry("rho".into()).or_default().push(s.rho - x[0]);
-        e.entry("u".into()).or_default().push(s.vel[0] - x[1]);
-        e.entry("v".into()).or_default().push(s.vel[1] - x[2]);
-        e.entry("p".into()).or_default().push(s.p - x[3]);
-    }
-    norms_of(&e, &w)
-}
-
-/// `summary.json` of a run directory.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct RunRecord {
-    /// The scene as run (after overrides).
-    pub scene: Scene,
-    /// What happened.
-    pub summary: RunSummary,
-    /// Errors against the exact solution.
-    pub errors: Errors,
-    /// Commit, machine, date, threads.
-    pub provenance: Provenance,
-}
-
-/// Writes `particles.csv`, `summary.json` (and `particles.vtk` if asked) to `dir`.
-pub fn write_run_dir(dir: &Path, scene: &Scene, case: &CaseOutput) -> Result<Vec<PathBuf>, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let gas = IdealGas::new(scene.gamma)?;
-    let csv = dir.join("particles.csv");
-    let mut written = vec![csv.clone()];
-    match &case.particles {
-        DynParticles::One(p) => crate::study::output::write_particles_csv(&csv, p, &gas)?,
-        DynParticles::Two(p) => crate::study::output::write_particles_csv(&csv, p, &gas)?,
-    }
-    if scene.output.vtk {
-        let vtk = dir.join("particles.vtk");
-        match &case.particles {
-            DynParticles::One(p) => crate::study::output::write_vtk(&vtk, p, &gas)?,
-            DynParticles::Two(p) => crate::study::output::write_vtk(&vtk, p, &gas)?,
-        }
-        written.push(vtk);
-    }
-    let rec = RunRecord {
-        scene: scene.clone(),
-        summary: case.summary.clone(),
-        errors: case.errors.clone(),
-        provenance: Provenance::collect(rayon::current_num_threads()),
-    };
-    let js = dir.join("summary.json");
-    let text = serde_json::to_string_pretty(&rec).map_err(|e| e.to_string())?;
-    std::fs::write(&js, text + "\n").map_err(|e| format!("{}: {e}", js.display()))?;
-    written.push(js);
-    Ok(written)
-}
-
-/// The repository's `reports/` directory.
-pub fn reports_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("reports")
-}
-
-/// Loads a named scene with overrides.
-pub fn named_scene(name: &str, sets: &[String]) -> Result<Scene, String> {
-    Scene::load(&crate::scene::resolve(name)?, sets)
-}
 
 /// The final particle table of a case (non-fixed particles), kept for figures.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -328,7 +86,7 @@ impl StoredCase {
 /// plotting or study code), so editing a report does not force a rerun but any
 /// change to the numerics does.
 pub fn cached_case(
-    store: &crate::study::store::CaseStore,
+    store: &CaseStore,
     id: &str,
     scene: &Scene,
     keep_profile: bool,
@@ -342,7 +100,7 @@ pub fn cached_case(
 fn case_fingerprint(scene: &Scene, code: &str, keep_profile: bool) -> Result<String, String> {
     let scene_json = serde_json::to_string(scene).map_err(|e| e.to_string())?;
     let tag = if keep_profile { "profile" } else { "" };
-    Ok(crate::study::store::fingerprint(&[&scene_json, code, tag]))
+    Ok(store::fingerprint(&[&scene_json, code, tag]))
 }
 
 /// Fingerprint of a scene as run by this code (the scene and the solver
@@ -365,13 +123,13 @@ pub fn code_hash(scene: &Scene) -> &'static str {
 /// code, or by the solver hash `alt_code`: the second value is then true);
 /// never runs anything.
 pub fn stored_case(
-    store: &crate::study::store::CaseStore,
+    store: &CaseStore,
     id: &str,
     scene: &Scene,
     keep_profile: bool,
     alt_code: Option<&str>,
 ) -> Result<Option<(StoredCase, bool)>, String> {
-    use crate::study::store::Lookup;
+    use store::Lookup;
     let fp = case_fingerprint(scene, code_hash(scene), keep_profile)?;
     let why = match store.lookup::<StoredCase>(id, &fp) {
         Lookup::Hit(c) => {
@@ -501,7 +259,7 @@ fn json_differences(
 /// reusing results of an earlier code version that the caller has shown to give
 /// the same numbers; reports must say which cases were reused that way.
 pub fn cached_case_from(
-    store: &crate::study::store::CaseStore,
+    store: &CaseStore,
     id: &str,
     scene: &Scene,
     keep_profile: bool,
@@ -513,40 +271,30 @@ pub fn cached_case_from(
             return Ok(found);
         }
     }
-    compute_case(store, id, scene, keep_profile, true).map(|c| (c, false))
-}
-
-/// The label the progress line of the running case starts with (`case k/N,
-/// study ETA …`), set by the sweep driver; empty outside a sweep.
-static CASE_LABEL: std::sync::Mutex<String> = std::sync::Mutex::new(String::new());
-
-/// Sets the label of the progress line of the case about to run.
-pub fn set_case_label(label: String) {
-    if let Ok(mut l) = CASE_LABEL.lock() {
-        *l = label;
-    }
+    compute_case(store, id, scene, keep_profile, Some("")).map(|c| (c, false))
 }
 
 /// Runs a case and stores it under `id` (replacing any entry), with a progress
-/// bar if `progress`; never looks in the store first.
+/// line if `progress` is given (the text before it: a sweep's `case k/N, study
+/// ETA …`, empty outside a sweep); never looks in the store first.
 pub fn compute_case(
-    store: &crate::study::store::CaseStore,
+    store: &CaseStore,
     id: &str,
     scene: &Scene,
     keep_profile: bool,
-    progress: bool,
+    progress: Option<&str>,
 ) -> Result<StoredCase, String> {
     let fp = case_fingerprint(scene, code_hash(scene), keep_profile)?;
     eprintln!("  {id}: running");
     // A checkpoint beside the case, keyed by its fingerprint, continued by a
     // rerun and removed once the case is stored.
-    let checkpoint = crate::study::run::CheckpointFile::new(store.checkpoint_path(id), fp.clone());
+    let checkpoint = CheckpointFile::new(store.checkpoint_path(id), fp.clone());
     let out = run_case(
         scene,
         &RunOptions {
-            progress,
+            progress: progress.is_some(),
             checkpoint: Some(checkpoint.clone()),
-            prefix: CASE_LABEL.lock().map(|l| l.clone()).unwrap_or_default(),
+            prefix: progress.unwrap_or_default().to_string(),
             ..Default::default()
         },
     )?;
@@ -583,14 +331,6 @@ pub const SOLVER_HASH: &str = env!("SPHMOOD_SOLVER_HASH");
 
 /// As [`SOLVER_HASH`], also covering the AV-SPH module (for AV-SPH cases).
 pub const AV_HASH: &str = env!("SPHMOOD_AV_HASH");
-
-/// Formats an optional number in scientific notation, "n/a" when absent.
-pub fn sci(x: Option<f64>) -> String {
-    match x {
-        Some(v) if v.is_finite() => crate::study::analysis::fmt_sci(v, 3),
-        _ => "n/a".into(),
-    }
-}
 
 #[cfg(test)]
 mod tests {
