@@ -12,10 +12,16 @@
 //! Byte format (little-endian):
 //!
 //! ```text
-//! sphmood-checkpoint 1\n
+//! sphmood-checkpoint 2\n
 //! {"text": {NAME: STRING, ...}, "arrays": [[NAME, "f64"|"u64", LEN], ...]}\n
 //! the words of every array, in the order of "arrays", 8 bytes each
+//! XXH3-128 of all the bytes above, 16 bytes
 //! ```
+//!
+//! The trailing checksum is checked on read: a record whose bytes changed (a
+//! flipped bit in the header or the data, a truncation) is refused as damaged,
+//! never continued. Records of format 1 (written before the checksum) are
+//! refused too, as damaged: the run that finds one starts over.
 //!
 //! The record does no I/O: the harness writes the bytes (atomically, to a
 //! temporary name and renamed) and reads them back.
@@ -25,7 +31,11 @@ use crate::solver::physics::{Cons, Vect};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-const MAGIC: &[u8] = b"sphmood-checkpoint 1\n";
+const MAGIC: &[u8] = b"sphmood-checkpoint 2\n";
+/// The first line of records written before the checksum (format 1).
+const MAGIC_1: &[u8] = b"sphmood-checkpoint 1\n";
+/// Bytes of the trailing checksum.
+const SUM_LEN: usize = 16;
 
 /// One named array of 64-bit words.
 #[derive(Clone, Debug, PartialEq)]
@@ -152,7 +162,7 @@ impl Record {
         };
         let words: usize = header.arrays.iter().map(|a| a.2).sum();
         let head = serde_json::to_string(&header).unwrap_or_default();
-        let mut out = Vec::with_capacity(MAGIC.len() + head.len() + 1 + 8 * words);
+        let mut out = Vec::with_capacity(MAGIC.len() + head.len() + 1 + 8 * words + SUM_LEN);
         out.extend_from_slice(MAGIC);
         out.extend_from_slice(head.as_bytes());
         out.push(b'\n');
@@ -166,15 +176,35 @@ impl Record {
                     .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
             }
         }
+        let sum = xxhash_rust::xxh3::xxh3_128(&out);
+        out.extend_from_slice(&sum.to_le_bytes());
         out
     }
 
     /// Reads bytes written by [`Record::to_bytes`]; an error says what is wrong
-    /// (not a checkpoint, a damaged header, a truncated file).
+    /// (not a checkpoint, written before checksums, a checksum that does not
+    /// match the bytes, a damaged header, a truncated file).
     pub fn from_bytes(b: &[u8]) -> Result<Record, String> {
-        let rest = b
+        if b.starts_with(MAGIC_1) {
+            return Err(
+                "damaged checkpoint: format 1, written before checkpoints carried a checksum"
+                    .into(),
+            );
+        }
+        let body = b
             .strip_prefix(MAGIC)
-            .ok_or("not a checkpoint of this format (no `sphmood-checkpoint 1` line)")?;
+            .ok_or("not a checkpoint of this format (no `sphmood-checkpoint 2` line)")?;
+        if body.len() < SUM_LEN {
+            return Err("damaged checkpoint: shorter than its checksum".into());
+        }
+        let (rest, sum) = body.split_at(body.len() - SUM_LEN);
+        let stored = u128::from_le_bytes(sum.try_into().unwrap_or([0; SUM_LEN]));
+        let actual = xxhash_rust::xxh3::xxh3_128(&b[..b.len() - SUM_LEN]);
+        if stored != actual {
+            return Err(format!(
+                "damaged checkpoint: checksum {actual:032x} of the bytes, {stored:032x} recorded"
+            ));
+        }
         let nl = rest
             .iter()
             .position(|&c| c == b'\n')
@@ -347,5 +377,32 @@ mod tests {
         assert!(back.u64s("x").unwrap_err().contains("floats"));
         assert!(back.f64("x").unwrap_err().contains("expected 1"));
         assert!(back.f64s("y").unwrap_err().contains("missing"));
+    }
+
+    #[test]
+    fn every_flipped_bit_is_caught_by_the_checksum() {
+        let mut r = Record::default();
+        r.put_f64("x", vec![1.0, 0.1 + 0.2]);
+        r.put_u64("n", vec![7]);
+        r.put_text("key", "0123456789abcdef");
+        let b = r.to_bytes();
+        let mut caught = 0;
+        for i in 0..b.len() {
+            for bit in 0..8 {
+                let mut d = b.clone();
+                d[i] ^= 1 << bit;
+                let e = Record::from_bytes(&d).unwrap_err();
+                assert!(e.contains("damaged") || e.contains("not a checkpoint"), "{e}");
+                caught += 1;
+            }
+        }
+        assert_eq!(caught, 8 * b.len());
+        // A record of format 1 (no checksum) is refused as damaged.
+        let mut old = MAGIC_1.to_vec();
+        old.extend_from_slice(&b[MAGIC.len()..b.len() - SUM_LEN]);
+        let e = Record::from_bytes(&old).unwrap_err();
+        assert!(e.contains("damaged") && e.contains("format 1"), "{e}");
+        assert!(Record::from_bytes(&b[..10]).is_err());
+        assert!(Record::from_bytes(MAGIC).unwrap_err().contains("damaged"));
     }
 }

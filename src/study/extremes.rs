@@ -52,7 +52,7 @@ pub struct Args {
     /// Run only the first L sizes of each 1D case and the first L − 2 (at
     /// least 1) of each 2D case (default: all), for a partial sweep on a busy
     /// machine; the cases are stored, so a later full run reuses them.
-    #[arg(long)]
+    #[arg(long, value_parser = parse_levels)]
     pub levels: Option<usize>,
     /// Output directory (default reports/extremes, or reports/extremes-quick with --quick).
     #[arg(long)]
@@ -592,6 +592,15 @@ pub fn sweep(args: &Args) -> Result<Option<Swept>, String> {
         }
     }
     Ok(Some((rows, cfl, missing)))
+}
+
+/// `--levels L`: a whole number of sizes, at least 1 (clap names the option
+/// and exits 2 otherwise).
+fn parse_levels(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(l) if l >= 1 => Ok(l),
+        _ => Err(format!("must be a whole number of sizes >= 1, got {s:?}")),
+    }
 }
 
 /// The suite with the sizes `--levels` keeps.

@@ -3,13 +3,16 @@
 //! measured case; every study and the `study run` command use it.
 
 pub mod analysis;
+pub mod checksum;
 pub mod convergence;
 pub mod cost;
 pub mod exact;
+pub mod fault;
 pub mod output;
 pub mod provenance;
 pub mod run;
 pub mod slurm;
+pub mod slurm_options;
 pub mod store;
 pub mod sweep;
 
@@ -510,6 +513,9 @@ pub fn cached_case_from(
 ) -> Result<(StoredCase, bool), String> {
     if !fresh {
         if let Some(found) = stored_case(store, id, scene, keep_profile, alt_code)? {
+            // A process killed after storing the case but before removing its
+            // checkpoint left the checkpoint behind: it is of no further use.
+            let _ = std::fs::remove_file(store.checkpoint_path(id));
             return Ok(found);
         }
     }

@@ -104,6 +104,10 @@ impl CheckpointFile {
     /// written under another key or is damaged (both said on stderr; the run
     /// then starts from the beginning and later overwrites it).
     pub fn load(&self) -> Result<Option<Record>, String> {
+        // Temporary files of processes killed while writing a checkpoint here.
+        if let Some(dir) = self.path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            crate::study::store::remove_dead_temps(dir);
+        }
         let shown = self.path.display();
         let bytes = match std::fs::read(&self.path) {
             Ok(b) => b,
@@ -166,7 +170,10 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), String> {
             std::fs::create_dir_all(dir)?;
         }
         let mut f = std::fs::File::create(&temp)?;
-        f.write_all(bytes)?;
+        let (head, tail) = bytes.split_at(bytes.len() / 2);
+        f.write_all(head)?;
+        crate::study::fault::hit(crate::study::fault::Point::CheckpointWrite);
+        f.write_all(tail)?;
         f.sync_all()?;
         std::fs::rename(&temp, path)
     })();

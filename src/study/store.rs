@@ -8,7 +8,11 @@
 //! or code recompute the case instead of reusing a stale answer.
 //!
 //! File format (one file per case, `<sanitised id>-<hash of id>.json`):
-//! `{"format": "sphmood-case-store/1", "case_id": …, "fingerprint": …, "value": …}`.
+//! `{"format": "sphmood-case-store/1", "case_id": …, "fingerprint": …, "value": …,
+//! "checksum": "xxh3-128:…"}`. The checksum ([`crate::study::checksum`]) covers
+//! everything else in the entry and is checked on read: an entry without one
+//! (written before checksums were kept) or whose content no longer matches it
+//! is [`Lookup::Corrupt`] — recomputed by a sweep, missing for `--report`.
 
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -85,6 +89,8 @@ struct EntryOut<'a, T> {
     #[serde(skip_serializing_if = "Option::is_none")]
     about: Option<&'a serde_json::Value>,
     value: &'a T,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    checksum: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -116,6 +122,7 @@ impl CaseStore {
                 dir.display()
             ));
         }
+        remove_dead_temps(dir);
         Ok(CaseStore {
             dir: dir.to_path_buf(),
         })
@@ -151,7 +158,16 @@ impl CaseStore {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Lookup::Missing,
             Err(e) => return Lookup::Corrupt(format!("cannot read {}: {e}", path.display())),
         };
-        let entry: EntryIn = match serde_json::from_str(&text) {
+        let mut raw: serde_json::Value = match serde_json::from_str(&text) {
+            Ok(v) => v,
+            Err(e) => {
+                return Lookup::Corrupt(format!("{} is not a store entry: {e}", path.display()));
+            }
+        };
+        if let Err(e) = crate::study::checksum::verify_and_strip(&mut raw) {
+            return Lookup::Corrupt(format!("{}: {e}", path.display()));
+        }
+        let entry: EntryIn = match serde_json::from_value(raw) {
             Ok(en) => en,
             Err(e) => {
                 return Lookup::Corrupt(format!("{} is not a store entry: {e}", path.display()));
@@ -249,23 +265,33 @@ impl CaseStore {
             std::process::id(),
             TEMP_COUNTER.fetch_add(1, Ordering::Relaxed)
         ));
-        let entry = EntryOut {
+        let mut entry = EntryOut {
             format: FORMAT,
             case_id,
             fingerprint,
             about,
             value,
+            checksum: None,
         };
+        let canonical = serde_json::to_value(&entry)
+            .map_err(|e| format!("CaseStore::put: cannot serialise case {case_id:?}: {e}"))?;
+        entry.checksum = Some(crate::study::checksum::of_value(&canonical));
         let write = || -> Result<(), String> {
             let file = fs::OpenOptions::new()
                 .write(true)
                 .create_new(true)
                 .open(&temp)
                 .map_err(|e| format!("cannot create {}: {e}", temp.display()))?;
-            let mut w = BufWriter::new(file);
-            serde_json::to_writer_pretty(&mut w, &entry)
+            let mut bytes = serde_json::to_vec_pretty(&entry)
                 .map_err(|e| format!("cannot serialise case {case_id:?}: {e}"))?;
-            w.write_all(b"\n")
+            bytes.push(b'\n');
+            let mut w = BufWriter::new(file);
+            let (head, tail) = bytes.split_at(bytes.len() / 2);
+            w.write_all(head)
+                .and_then(|_| w.flush())
+                .map_err(|e| format!("cannot write {}: {e}", temp.display()))?;
+            crate::study::fault::hit(crate::study::fault::Point::StoreWrite);
+            w.write_all(tail)
                 .map_err(|e| format!("cannot write {}: {e}", temp.display()))?;
             let file = w
                 .into_inner()
@@ -367,6 +393,37 @@ impl CaseStore {
         }
         Ok(removed)
     }
+}
+
+/// Removes the temporary files (entries and checkpoints, `.tmp-<pid>-…`) left
+/// in `dir` by processes that no longer run — killed in the middle of a write.
+/// Those of running processes (another sweep into the same store) are left
+/// alone; failures are ignored (the files are never read).
+pub(crate) fn remove_dead_temps(dir: &Path) {
+    let Ok(entries) = fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(pid) = name
+            .to_str()
+            .and_then(|n| n.strip_prefix(TEMP_PREFIX))
+            .and_then(|rest| rest.split('-').next())
+            .and_then(|pid| pid.parse::<i32>().ok())
+        else {
+            continue;
+        };
+        if pid > 0 && pid != std::process::id() as i32 && !process_alive(pid) {
+            let _ = fs::remove_file(e.path());
+        }
+    }
+}
+
+/// Whether a process with id `pid` exists (signal 0: no signal is sent).
+fn process_alive(pid: i32) -> bool {
+    // SAFETY: kill with signal 0 only checks for the process.
+    let r = unsafe { libc::kill(pid, 0) };
+    r == 0 || std::io::Error::last_os_error().raw_os_error() != Some(libc::ESRCH)
 }
 
 /// `<sanitised id>-<16 hex digits>.json`; see [`CaseStore::path_for`].

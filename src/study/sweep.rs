@@ -98,6 +98,9 @@ pub struct SweepArgs {
     /// --slurm: CPUs per task (sbatch --cpus-per-task; the task runs that many threads), default 1.
     #[arg(long, value_name = "C", requires = "slurm")]
     pub cpus: Option<usize>,
+    /// --slurm: the account charged (sbatch --account).
+    #[arg(long, value_name = "A", requires = "slurm")]
+    pub account: Option<String>,
 }
 
 impl SweepArgs {
@@ -124,6 +127,16 @@ impl SweepArgs {
         }
         if self.cpus == Some(0) {
             return Err("--cpus: must be >= 1, got 0".into());
+        }
+        use crate::study::slurm_options::{check_name, check_time};
+        if let Some(t) = &self.time {
+            check_time(t)?;
+        }
+        if let Some(p) = &self.partition {
+            check_name("--partition", p, true)?;
+        }
+        if let Some(a) = &self.account {
+            check_name("--account", a, false)?;
         }
         Ok(())
     }
@@ -369,6 +382,7 @@ pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Option<Reported<T>>, String> {
             partition: a.partition.clone(),
             time: a.time.clone(),
             cpus: a.cpus,
+            account: a.account.clone(),
         };
         crate::study::slurm::write(
             w.study,
