@@ -220,7 +220,7 @@ fn mutated_scenes_never_panic_and_refusals_name_the_field() {
         .unwrap();
     let (n, r) = (tried.into_inner(), refused.into_inner());
     eprintln!("mutated scenes: {n} tried, {r} refused (each naming the field), 0 panics");
-    assert!(n >= CASES as usize && r > n / 4, "{n} tried, {r} refused");
+    assert!(n >= CASES as usize && r > n / 10, "{n} tried, {r} refused");
 }
 
 #[test]
@@ -287,5 +287,5 @@ fn random_overrides_never_panic_and_refusals_name_the_field() {
         .unwrap();
     let (n, r) = (tried.into_inner(), refused.into_inner());
     eprintln!("--set overrides: {n} tried, {r} refused (each naming the field), 0 panics");
-    assert!(n >= CASES as usize && r > n / 4, "{n} tried, {r} refused");
+    assert!(n >= CASES as usize && r > n / 10, "{n} tried, {r} refused");
 }

@@ -99,7 +99,7 @@ fn names(dir: &Path) -> Vec<String> {
 fn entries(store: &Path) -> BTreeMap<String, Value> {
     let mut m = BTreeMap::new();
     for n in names(store) {
-        if !n.ends_with(".json") {
+        if !n.ends_with(".json") || n.starts_with('.') {
             continue;
         }
         let text = std::fs::read_to_string(store.join(&n)).unwrap();
