@@ -31,10 +31,8 @@ struct Tree(PathBuf);
 impl Tree {
     fn new(tag: &str) -> Tree {
         let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-        let dir = std::env::temp_dir().join(format!(
-            "sphmood-srchash-{tag}-{}",
-            std::process::id()
-        ));
+        let dir =
+            std::env::temp_dir().join(format!("sphmood-srchash-{tag}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         for r in ROOTS {
             copy_dir(&root.join(r), &dir.join(r));
@@ -131,16 +129,22 @@ fn presentation_comments_and_tests_do_not_count_but_new_files_do() {
         text.push_str(s);
         std::fs::write(&p, text).unwrap();
     };
-    append("src/plot.rs", "\npub fn an_edited_plot() {}\n");
-    append("src/study/convergence.rs", "\npub fn an_edited_footer() {}\n");
-    append("src/study/mod.rs", "\n// a comment\n\n");
+    // Code goes first: after a file's `#[cfg(test)]` nothing counts.
+    let prepend = |rel: &str, s: &str| {
+        let p = t.0.join(rel);
+        let text = std::fs::read_to_string(&p).unwrap();
+        std::fs::write(&p, format!("{s}{text}")).unwrap();
+    };
+    prepend("src/plot.rs", "pub fn an_edited_plot() {}\n");
+    prepend("src/study/convergence.rs", "pub fn an_edited_footer() {}\n");
+    prepend("src/study/mod.rs", "// a comment\n\n");
     append(
         "src/study/analysis.rs",
         "\n#[cfg(test)]\nmod more_tests { fn t() {} }\n",
     );
     assert_eq!(source_hashes(&t.0).unwrap(), base);
     // AV-SPH: its own hash only.
-    append(source_hash::AV_SPH, "\npub fn an_edited_av_term() {}\n");
+    prepend(source_hash::AV_SPH, "pub fn an_edited_av_term() {}\n");
     let av = source_hashes(&t.0).unwrap();
     assert_eq!(av.solver, base.solver);
     assert_ne!(av.av, base.av);

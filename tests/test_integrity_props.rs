@@ -88,7 +88,9 @@ fn pools() -> (Vec<String>, Vec<String>) {
     for d in docs() {
         walk(&d, &mut k, &mut s);
     }
-    for x in ["", "x", "polar", "random", "bounded", "robust", "paper", "av-sph", "∞"] {
+    for x in [
+        "", "x", "polar", "random", "bounded", "robust", "paper", "av-sph", "∞",
+    ] {
         s.push(x.into());
     }
     k.sort();
@@ -188,10 +190,7 @@ fn mutated_scenes_never_panic_and_refusals_name_the_field() {
         value(strs.clone(), keys.clone()),
         prop::sample::select(keys.clone()),
     );
-    let strategy = (
-        0..base.len(),
-        prop::collection::vec(mutation, 1..4),
-    );
+    let strategy = (0..base.len(), prop::collection::vec(mutation, 1..4));
     let (tried, refused) = (AtomicUsize::new(0), AtomicUsize::new(0));
     runner()
         .run(&strategy, |(k, muts)| {
@@ -243,7 +242,18 @@ fn random_overrides_never_panic_and_refusals_name_the_field() {
             dotted.push(s.join("."));
         }
     }
-    dotted.extend(["", ".", "a..b", "scheme.", ".scheme", "=", "scheme.degree.x"].map(String::from));
+    dotted.extend(
+        [
+            "",
+            ".",
+            "a..b",
+            "scheme.",
+            ".scheme",
+            "=",
+            "scheme.degree.x",
+        ]
+        .map(String::from),
+    );
     dotted.sort();
     dotted.dedup();
     let key = prop_oneof![

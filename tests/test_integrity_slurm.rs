@@ -16,9 +16,7 @@ fn root() -> &'static Path {
 
 fn study(args: &[&str]) -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_study"));
-    c.args(args)
-        .current_dir(root())
-        .env_remove("SPHMOOD_STORE");
+    c.args(args).current_dir(root()).env_remove("SPHMOOD_STORE");
     c
 }
 
@@ -52,15 +50,30 @@ fn bad_scheduler_options_exit_2_naming_the_option() {
     ] {
         let err = done(
             &format!("{opt} {val}"),
-            study(&["ringleb", "--resolutions", "8", "--slurm", "--store", store, opt, val])
-                .output()
-                .unwrap(),
+            study(&[
+                "ringleb",
+                "--resolutions",
+                "8,12",
+                "--slurm",
+                "--store",
+                store,
+                opt,
+                val,
+            ])
+            .output()
+            .unwrap(),
             2,
         );
-        assert!(err.contains(&format!("{opt}:")) && err.contains(val), "{opt} {val}: {err}");
-        assert!(!Path::new(store).join("slurm").exists(), "{opt} {val}: scripts written");
+        assert!(
+            err.contains(&format!("{opt}:")) && err.contains(val),
+            "{opt} {val}: {err}"
+        );
+        assert!(
+            !Path::new(store).join("slurm").exists(),
+            "{opt} {val}: scripts written"
+        );
     }
-    for l in ["0", "-1", "x"] {
+    for l in ["0", "x", "1.5"] {
         let err = done(
             &format!("--levels {l}"),
             study(&["extremes", "--quick", "--levels", l, "--list-cases"])
@@ -105,10 +118,17 @@ fn every_value_in_the_scripts_is_quoted() {
     let set = "name=ringleb a'b; echo \"hi\" $(x)";
     let err = done(
         "--slurm",
-        study(&["ringleb", "--resolutions", "8", "--set", set, "--slurm"])
+        study(&["ringleb", "--resolutions", "8,12", "--set", set, "--slurm"])
             .arg("--store")
             .arg(&store)
-            .args(["--time", "2-12:30", "--partition", "cpu,gpu", "--account", "proj_1.x"])
+            .args([
+                "--time",
+                "2-12:30",
+                "--partition",
+                "cpu,gpu",
+                "--account",
+                "proj_1.x",
+            ])
             .output()
             .unwrap(),
         0,
@@ -125,13 +145,24 @@ fn every_value_in_the_scripts_is_quoted() {
             dir.join("logs/case-%a.out").display().to_string(),
         ),
     ] {
-        let line = array.lines().find(|x| x.starts_with(l)).unwrap_or_else(|| panic!("{l}: {array}"));
+        let line = array
+            .lines()
+            .find(|x| x.starts_with(l))
+            .unwrap_or_else(|| panic!("{l}: {array}"));
         assert_eq!(sbatch_unquote(&line[l.len()..]), want, "{line}");
     }
     // Every script parses.
     for f in ["array.sbatch", "report.sbatch", "submit.sh"] {
-        let o = Command::new("bash").arg("-n").arg(dir.join(f)).output().unwrap();
-        assert!(o.status.success(), "{f}: {}", String::from_utf8_lossy(&o.stderr));
+        let o = Command::new("bash")
+            .arg("-n")
+            .arg(dir.join(f))
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "{f}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
     }
     // Run the array task 0 and the report job with a stand-in binary that
     // records its arguments, one per line.
@@ -155,14 +186,25 @@ fn every_value_in_the_scripts_is_quoted() {
             .env("SLURM_CPUS_PER_TASK", "1")
             .output()
             .unwrap();
-        assert!(o.status.success(), "{script}: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(
+            o.status.success(),
+            "{script}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         let args = std::fs::read_to_string(&record).unwrap();
         let args: Vec<&str> = args.lines().collect();
         let after = |flag: &str| args.iter().position(|a| *a == flag).map(|i| args[i + 1]);
-        assert_eq!(after("--store"), Some(store.to_str().unwrap()), "{script}: {args:?}");
+        assert_eq!(
+            after("--store"),
+            Some(store.to_str().unwrap()),
+            "{script}: {args:?}"
+        );
         assert_eq!(after("--set"), Some(set), "{script}: {args:?}");
         assert!(args.contains(&tail), "{script}: {args:?}");
-        assert!(!args.contains(&"--account") && !args.contains(&"--slurm"), "{args:?}");
+        assert!(
+            !args.contains(&"--account") && !args.contains(&"--slurm"),
+            "{args:?}"
+        );
     }
     // Without the override, the default binary is the one that wrote them.
     let o = Command::new("bash")

@@ -15,7 +15,8 @@
 //! - two processes running the same sweep into one store at once: both exit 0,
 //!   each case stored once and whole, the report equal to a one-process run's.
 //!
-//! The sweep is Ringleb at lattices 8², 12² and degrees 0, 1 (4 cases).
+//! The sweep is Ringleb at lattices 8², 12² and degrees 0, 1 (8 cases: each
+//! degree with and without MOOD).
 
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -56,7 +57,11 @@ fn sweep(store: &Path, out: &Path, extra: &[&str]) -> Command {
         "--degrees",
         "0,1",
     ]);
-    c.arg("--store").arg(store).arg("--out").arg(out).args(extra);
+    c.arg("--store")
+        .arg(store)
+        .arg("--out")
+        .arg(out)
+        .args(extra);
     c
 }
 
@@ -65,7 +70,12 @@ fn stderr(o: &Output) -> String {
 }
 
 fn done(what: &str, o: Output, code: i32) -> Output {
-    assert_eq!(o.status.code(), Some(code), "{what}: stderr:\n{}", stderr(&o));
+    assert_eq!(
+        o.status.code(),
+        Some(code),
+        "{what}: stderr:\n{}",
+        stderr(&o)
+    );
     o
 }
 
@@ -184,13 +194,20 @@ fn damaged_checkpoints_start_over_and_end_bitwise() {
             "{what}: {err}"
         );
         let got = std::fs::read(out.join("particles.csv")).unwrap();
-        assert!(got == expected, "{what}: particles differ from the uninterrupted run");
+        assert!(
+            got == expected,
+            "{what}: particles differ from the uninterrupted run"
+        );
         assert!(!out.join("checkpoint.bin").exists());
     }
     // The undamaged checkpoint is continued, bitwise; the killed writer's
     // temporary file is gone.
     let o = done("undamaged", run(&killed, "0").output().unwrap(), 0);
-    assert!(stderr(&o).contains("continuing from the checkpoint"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("continuing from the checkpoint"),
+        "{}",
+        stderr(&o)
+    );
     assert!(std::fs::read(killed.join("particles.csv")).unwrap() == expected);
     let left: Vec<_> = names(&killed)
         .into_iter()
@@ -207,11 +224,13 @@ fn damaged_entries_soak_and_concurrent_sweeps() {
     let (ref_store, ref_out) = (t.join("ref-store"), t.join("ref-out"));
     done(
         "uninterrupted",
-        sweep(&ref_store, &ref_out, &["--jobs", "2"]).output().unwrap(),
+        sweep(&ref_store, &ref_out, &["--jobs", "2"])
+            .output()
+            .unwrap(),
         0,
     );
     let expected = entries(&ref_store);
-    assert_eq!(expected.len(), 4);
+    assert_eq!(expected.len(), 8, "{:?}", expected.keys());
     let expected_rows = report_rows(&ref_out);
     assert_clean(&ref_store, "uninterrupted");
 
@@ -227,22 +246,37 @@ fn damaged_entries_soak_and_concurrent_sweeps() {
     }
     let text = std::fs::read_to_string(s.join(&files[0])).unwrap();
     let at = text.find("\"l2\": ").unwrap() + 6;
-    let at = at + text[at..].find(|c: char| c.is_ascii_digit() && c != '0').unwrap();
+    let at = at
+        + text[at..]
+            .find(|c: char| c.is_ascii_digit() && c != '0')
+            .unwrap();
     let mut edited = text.clone().into_bytes();
-    edited[at] = if edited[at] == b'9' { b'1' } else { edited[at] + 1 };
+    edited[at] = if edited[at] == b'9' {
+        b'1'
+    } else {
+        edited[at] + 1
+    };
     std::fs::write(s.join(&files[0]), &edited).unwrap();
     let mut old: Value =
         serde_json::from_str(&std::fs::read_to_string(s.join(&files[1])).unwrap()).unwrap();
     old.as_object_mut().unwrap().remove("checksum");
-    std::fs::write(s.join(&files[1]), serde_json::to_string_pretty(&old).unwrap()).unwrap();
+    std::fs::write(
+        s.join(&files[1]),
+        serde_json::to_string_pretty(&old).unwrap(),
+    )
+    .unwrap();
     let o = done(
         "--report on damaged entries",
-        sweep(&s, &t.join("damaged-out"), &["--report"]).output().unwrap(),
+        sweep(&s, &t.join("damaged-out"), &["--report"])
+            .output()
+            .unwrap(),
         1,
     );
     let err = stderr(&o);
     assert!(
-        err.contains("damaged: checksum") && err.contains("written before") && err.contains("2 case(s) missing"),
+        err.contains("damaged: checksum")
+            && err.contains("written before")
+            && err.contains("2 case(s) missing"),
         "{err}"
     );
     let o = done(
@@ -272,8 +306,16 @@ fn damaged_entries_soak_and_concurrent_sweeps() {
             .env("SPHMOOD_FAULT", fault)
             .output()
             .unwrap();
-        assert_eq!(o.status.signal(), Some(9), "{fault}: not killed: {}", stderr(&o));
-        assert!(stderr(&o).contains(&format!("killing the process at {}", fault.replace(':', " "))));
+        assert_eq!(
+            o.status.signal(),
+            Some(9),
+            "{fault}: not killed: {}",
+            stderr(&o)
+        );
+        assert!(stderr(&o).contains(&format!(
+            "killing the process at {}",
+            fault.replace(':', " ")
+        )));
         kills += 1;
     }
     // From outside, once the sweep is under way.
@@ -292,7 +334,11 @@ fn damaged_entries_soak_and_concurrent_sweeps() {
     }
     eprintln!("soak: {kills} kills survived");
     assert!(kills >= 4);
-    done("finish", sweep(&s, &out, &["--jobs", "2"]).output().unwrap(), 0);
+    done(
+        "finish",
+        sweep(&s, &out, &["--jobs", "2"]).output().unwrap(),
+        0,
+    );
     assert_eq!(entries(&s), expected, "soaked results differ");
     assert_eq!(report_rows(&out), expected_rows);
     assert_clean(&s, "soak");
@@ -311,7 +357,11 @@ fn damaged_entries_soak_and_concurrent_sweeps() {
     done("process b", b.wait_with_output().unwrap(), 0);
     assert_eq!(entries(&s), expected, "concurrent results differ");
     assert_clean(&s, "two processes");
-    done("report", sweep(&s, &out, &["--report"]).output().unwrap(), 0);
+    done(
+        "report",
+        sweep(&s, &out, &["--report"]).output().unwrap(),
+        0,
+    );
     assert_eq!(report_rows(&out), expected_rows);
     assert_eq!(report_rows(&t.join("two-a")), expected_rows);
     assert_eq!(report_rows(&t.join("two-b")), expected_rows);

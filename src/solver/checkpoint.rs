@@ -392,7 +392,10 @@ mod tests {
                 let mut d = b.clone();
                 d[i] ^= 1 << bit;
                 let e = Record::from_bytes(&d).unwrap_err();
-                assert!(e.contains("damaged") || e.contains("not a checkpoint"), "{e}");
+                assert!(
+                    e.contains("damaged") || e.contains("not a checkpoint"),
+                    "{e}"
+                );
                 caught += 1;
             }
         }

@@ -48,11 +48,7 @@ pub fn check_name(option: &str, v: &str, list: bool) -> Result<(), String> {
             && n.bytes()
                 .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'_' | b'-' | b'.'))
     };
-    let ok = if list {
-        v.split(',').all(one)
-    } else {
-        one(v)
-    };
+    let ok = if list { v.split(',').all(one) } else { one(v) };
     if ok {
         Ok(())
     } else {
@@ -70,15 +66,43 @@ mod tests {
     #[test]
     fn slurm_time_formats_and_nothing_else() {
         for ok in [
-            "0", "30", "90", "30:30", "4:30:30", "01:00:00", "100:00:00", "4-12", "4-12:15",
-            "4-12:15:30", "0-00:00:01", "UNLIMITED", "infinite",
+            "0",
+            "30",
+            "90",
+            "30:30",
+            "4:30:30",
+            "01:00:00",
+            "100:00:00",
+            "4-12",
+            "4-12:15",
+            "4-12:15:30",
+            "0-00:00:01",
+            "UNLIMITED",
+            "infinite",
         ] {
             assert!(check_time(ok).is_ok(), "{ok}");
         }
         for bad in [
-            "", "forever", "1h", "-1", "1:2:3:4", "1-2:3:4:5", "4-24", "1:60", "1:00:60",
-            "1-", "-12", "1--2", ":30", "30:", "1::1", "1 0", "01:00:00; rm -rf /", "1.5",
-            "１２", "9999999999",
+            "",
+            "forever",
+            "1h",
+            "-1",
+            "1:2:3:4",
+            "1-2:3:4:5",
+            "4-24",
+            "1:60",
+            "1:00:60",
+            "1-",
+            "-12",
+            "1--2",
+            ":30",
+            "30:",
+            "1::1",
+            "1 0",
+            "01:00:00; rm -rf /",
+            "1.5",
+            "１２",
+            "9999999999",
         ] {
             let e = check_time(bad).unwrap_err();
             assert!(e.starts_with("--time:"), "{bad}: {e}");
@@ -91,7 +115,16 @@ mod tests {
             assert!(check_name("--account", ok, false).is_ok(), "{ok}");
         }
         assert!(check_name("--partition", "cpu,gpu", true).is_ok());
-        for bad in ["", "x; rm -rf /", "a b", "it's", "a\"b", "$(id)", "a,b", "é"] {
+        for bad in [
+            "",
+            "x; rm -rf /",
+            "a b",
+            "it's",
+            "a\"b",
+            "$(id)",
+            "a,b",
+            "é",
+        ] {
             let e = check_name("--account", bad, false).unwrap_err();
             assert!(e.starts_with("--account:"), "{bad}: {e}");
         }
