@@ -85,7 +85,7 @@ mod tests {
         verify_and_strip(&mut back).unwrap();
         assert!(back.get(FIELD).is_none());
         // One digit changed.
-        let edited = pretty.replace("1.118884e-3", "1.218884e-3");
+        let edited = pretty.replace("0.001118884", "0.001218884");
         assert_ne!(edited, pretty);
         let mut back: serde_json::Value = serde_json::from_str(&edited).unwrap();
         assert!(verify_and_strip(&mut back).unwrap_err().contains("damaged"));
