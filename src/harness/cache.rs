@@ -268,6 +268,9 @@ pub fn cached_case_from(
 ) -> Result<(StoredCase, bool), String> {
     if !fresh {
         if let Some(found) = stored_case(store, id, scene, keep_profile, alt_code)? {
+            // A process killed after storing the case but before removing its
+            // checkpoint left the checkpoint behind: it is of no further use.
+            let _ = std::fs::remove_file(store.checkpoint_path(id));
             return Ok(found);
         }
     }

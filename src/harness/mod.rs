@@ -20,10 +20,12 @@
 pub mod analysis;
 pub mod cache;
 pub mod case;
+pub mod checksum;
 pub mod convergence;
 pub mod cost;
 pub mod errors;
 pub mod exact;
+pub mod fault;
 pub mod output;
 pub mod provenance;
 pub mod radial;
@@ -31,6 +33,7 @@ pub mod ringleb_setup;
 pub mod run;
 pub mod run_dir;
 pub mod slurm;
+pub mod slurm_options;
 pub mod store;
 pub mod sweep;
 

@@ -76,7 +76,7 @@
 //!
 //! **Failures.** A non-finite or non-positive density or internal energy stops
 //! the run cleanly with `summary.failure` naming the step, stage, time, particle
-//! and state; the last accepted particles are returned (as in [`crate::study::run`]).
+//! and state; the last accepted particles are returned (as in [`crate::harness::run`]).
 
 use crate::solver::checkpoint::{self, Record};
 use crate::solver::kernel::{CubicSpline, Kernel};
