@@ -12,6 +12,7 @@
 //! --include-ignored` rewrites it) and say why in its commit message.
 
 use serde_json::Value;
+use sphmood::solver::exec::Exec;
 use sphmood::solver::physics::IdealGas;
 use sphmood::study::output::write_particles_csv;
 use sphmood::study::run::RunOptions;
@@ -79,10 +80,14 @@ fn strip_times(v: &mut Value) {
 }
 
 /// The two hashes of one case: `particles.csv` and the filtered summary.
-fn run_and_hash(scene_name: &str, sets: &[&str], dir: &Path) -> (String, String) {
+fn run_and_hash(scene_name: &str, sets: &[&str], dir: &Path, exec: Exec) -> (String, String) {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let scene = named_scene(scene_name, &sets).unwrap();
-    let case = run_case(&scene, &RunOptions::default()).unwrap();
+    let opts = RunOptions {
+        exec,
+        ..Default::default()
+    };
+    let case = run_case(&scene, &opts).unwrap();
     assert!(case.summary.failure.is_none(), "{:?}", case.summary.failure);
     let gas = IdealGas::new(scene.gamma).unwrap();
     let csv = dir.join("particles.csv");
@@ -100,19 +105,15 @@ fn run_and_hash(scene_name: &str, sets: &[&str], dir: &Path) -> (String, String)
     (particles, summary)
 }
 
-/// Runs `f` on a pool of `threads` threads; on more than one, every loop of
-/// the operator runs on the pool however small.
-fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
-    sphmood::solver::exec::set_min_parallel(if threads > 1 {
-        1
+/// The context of a run on `threads` threads; on more than one, every loop
+/// of the operator runs on the pool however small.
+fn on_threads(threads: usize) -> Exec {
+    let exec = Exec::with_threads(threads).unwrap();
+    if threads > 1 {
+        exec.with_min_parallel(1)
     } else {
-        sphmood::solver::exec::MIN_PARALLEL
-    });
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap()
-        .install(f)
+        exec
+    }
 }
 
 fn golden_file() -> PathBuf {
@@ -127,7 +128,7 @@ fn golden_cases_are_bitwise_unchanged_on_one_and_two_threads() {
     let mut got: BTreeMap<String, BTreeMap<String, String>> = BTreeMap::new();
     for (name, scene, sets) in CASES {
         for threads in [1, 2] {
-            let (particles, summary) = on_threads(threads, || run_and_hash(scene, sets, &tmp));
+            let (particles, summary) = run_and_hash(scene, sets, &tmp, on_threads(threads));
             let row = got.entry(name.to_string()).or_default();
             for (key, h) in [("particles.csv", particles), ("summary", summary)] {
                 // The two thread counts must agree before either is compared.

@@ -10,6 +10,7 @@
 use serde_json::json;
 use sphmood::scene::setup::build;
 use sphmood::scene::{Scene, scenes_dir};
+use sphmood::solver::exec::Exec;
 use sphmood::solver::mood::detectors::{MoodLoop, MoodStats, admissible};
 use sphmood::solver::mood::forward_euler;
 use sphmood::solver::particles::Particles;
@@ -25,12 +26,24 @@ fn named(name: &str, sets: &[&str]) -> Scene {
 }
 
 fn try_solve<const D: usize>(scene: &Scene) -> RunResult<D> {
+    try_solve_on(scene, Exec::sequential())
+}
+
+fn try_solve_on<const D: usize>(scene: &Scene, exec: Exec) -> RunResult<D> {
     let p0 = build::<D>(scene, None).unwrap();
-    run(scene, p0, &RunOptions::default()).unwrap()
+    let opts = RunOptions {
+        exec,
+        ..Default::default()
+    };
+    run(scene, p0, &opts).unwrap()
 }
 
 fn solve<const D: usize>(scene: &Scene) -> RunResult<D> {
-    let r = try_solve::<D>(scene);
+    solve_on(scene, Exec::sequential())
+}
+
+fn solve_on<const D: usize>(scene: &Scene, exec: Exec) -> RunResult<D> {
+    let r = try_solve_on::<D>(scene, exec);
     assert!(r.summary.failure.is_none(), "{:?}", r.summary.failure);
     assert!(!r.summary.hit_step_cap);
     assert_eq!(r.summary.t_final, scene.time.t_end);
@@ -583,23 +596,21 @@ fn degree0_is_the_base_scheme_bit_for_bit_small_bwp1() {
     degree0_variants_agree::<2>("bwp1", &["particles.generators=800"]);
 }
 
-/// Runs `f` on a pool of `k` threads; with `k > 1` every loop of the operator
-/// runs on the pool, however small (the default sends small loops down the
-/// sequential path, which 1 thread takes), so the comparison covers both paths.
-fn on_threads<T: Send>(k: usize, f: impl FnOnce() -> T + Send) -> T {
+/// A pool of `k` threads; with `k > 1` every loop of the operator runs on the
+/// pool, however small (the default sends small loops down the sequential
+/// path, which 1 thread takes), so the comparison covers both paths.
+fn on_threads(k: usize) -> Exec {
+    let exec = Exec::with_threads(k).unwrap();
     if k > 1 {
-        sphmood::solver::exec::set_min_parallel(1);
+        exec.with_min_parallel(1)
+    } else {
+        exec
     }
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(k)
-        .build()
-        .unwrap()
-        .install(f)
 }
 
 fn threads_agree<const D: usize>(scene: &Scene) {
-    let r1 = on_threads(1, || solve::<D>(scene));
-    let r2 = on_threads(2, || solve::<D>(scene));
+    let r1 = solve_on::<D>(scene, on_threads(1));
+    let r2 = solve_on::<D>(scene, on_threads(2));
     // MOOD acted, so the comparison covers the loop.
     assert!(r1.summary.mood.dmp > 0, "{:?}", r1.summary.mood);
     assert_eq!(r1.summary.mood, r2.summary.mood);

@@ -6,6 +6,7 @@
 use serde_json::json;
 use sphmood::scene::setup::build;
 use sphmood::scene::{Scene, scenes_dir};
+use sphmood::solver::exec::Exec;
 use sphmood::solver::particles::Particles;
 use sphmood::solver::physics::IdealGas;
 use sphmood::study::analysis::lsq_order;
@@ -19,8 +20,16 @@ fn sod_t1(sets: &[&str]) -> Scene {
 }
 
 fn solve<const D: usize>(scene: &Scene) -> RunResult<D> {
+    solve_on(scene, Exec::sequential())
+}
+
+fn solve_on<const D: usize>(scene: &Scene, exec: Exec) -> RunResult<D> {
     let p0 = build::<D>(scene, None).unwrap();
-    let r = run(scene, p0, &RunOptions::default()).unwrap();
+    let opts = RunOptions {
+        exec,
+        ..Default::default()
+    };
+    let r = run(scene, p0, &opts).unwrap();
     assert!(r.summary.failure.is_none(), "{:?}", r.summary.failure);
     assert!(!r.summary.hit_step_cap);
     assert_eq!(r.summary.t_final, scene.time.t_end);
@@ -175,18 +184,16 @@ fn sod_t1_base_scheme_is_mirror_symmetric() {
     assert!((sa[0][2] - sa[n - 1][2]).abs() > 0.5);
 }
 
-/// Runs `f` on a pool of `k` threads; with `k > 1` every loop of the operator
-/// runs on the pool, however small (the default sends small loops down the
-/// sequential path, which 1 thread takes), so the comparison covers both paths.
-fn on_threads<T: Send>(k: usize, f: impl FnOnce() -> T + Send) -> T {
+/// A pool of `k` threads; with `k > 1` every loop of the operator runs on the
+/// pool, however small (the default sends small loops down the sequential
+/// path, which 1 thread takes), so the comparison covers both paths.
+fn on_threads(k: usize) -> Exec {
+    let exec = Exec::with_threads(k).unwrap();
     if k > 1 {
-        sphmood::solver::exec::set_min_parallel(1);
+        exec.with_min_parallel(1)
+    } else {
+        exec
     }
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(k)
-        .build()
-        .unwrap()
-        .install(f)
 }
 
 fn assert_bitwise<const D: usize>(a: &Particles<D>, b: &Particles<D>) {
@@ -222,8 +229,8 @@ fn small_bwp1() -> Scene {
 #[test]
 fn one_and_two_threads_give_bitwise_identical_particles_2d_bwp1_cubic_mood() {
     let scene = small_bwp1();
-    let r1 = on_threads(1, || solve::<2>(&scene));
-    let r2 = on_threads(2, || solve::<2>(&scene));
+    let r1 = solve_on::<2>(&scene, on_threads(1));
+    let r2 = solve_on::<2>(&scene, on_threads(2));
     // MOOD must actually have acted, or the comparison would not cover it.
     assert!(r1.summary.mood.dmp > 0, "{:?}", r1.summary.mood);
     assert_eq!(r1.summary.mood, r2.summary.mood);
@@ -234,8 +241,8 @@ fn one_and_two_threads_give_bitwise_identical_particles_2d_bwp1_cubic_mood() {
 #[test]
 fn one_and_two_threads_give_bitwise_identical_particles_sod_t1_cubic_mood() {
     let scene = sod_t1(&["scheme.degree=3", "scheme.mood=true"]);
-    let r1 = on_threads(1, || solve::<1>(&scene));
-    let r2 = on_threads(2, || solve::<1>(&scene));
+    let r1 = solve_on::<1>(&scene, on_threads(1));
+    let r2 = solve_on::<1>(&scene, on_threads(2));
     assert!(r1.summary.mood.dmp > 0, "{:?}", r1.summary.mood);
     assert_eq!(r1.summary.mood, r2.summary.mood);
     assert_bitwise(&r1.particles, &r2.particles);

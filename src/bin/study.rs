@@ -19,10 +19,12 @@
 //! the same command continues from it, bitwise; it is removed when the run ends.
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
+use sphmood::solver::exec::Exec;
 use sphmood::study;
 use sphmood::study::run::{CheckpointFile, RunOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Arc;
 
 #[derive(Parser)]
 #[command(
@@ -109,42 +111,23 @@ fn main() -> ExitCode {
     );
     let command = Cli::command().mut_subcommand("run", |c| c.mut_arg("scene", |a| a.help(help)));
     let cli = Cli::from_arg_matches(&command.get_matches()).unwrap_or_else(|e| e.exit());
-    if let Some(t) = cli.threads {
-        if t == 0 {
-            eprintln!("error: --threads: must be >= 1, got 0");
-            return ExitCode::from(EXIT_ERROR);
-        }
-        if let Err(e) = rayon::ThreadPoolBuilder::new()
-            .num_threads(t)
-            .build_global()
-        {
+    let exec = match pool(cli.threads) {
+        Ok(exec) => exec,
+        Err(e) => {
             eprintln!("error: --threads: {e}");
             return ExitCode::from(EXIT_ERROR);
         }
-    }
+    };
     if let Some(s) = cli.checkpoint_every {
         if let Err(e) = study::run::set_checkpoint_interval(s) {
             eprintln!("error: {e}");
             return ExitCode::from(EXIT_ERROR);
         }
     }
-    let result = match cli.cmd {
-        Cmd::Run {
-            scene,
-            out,
-            sets,
-            residual_log,
-            resume,
-            stop_after_steps,
-        } => run_one(&scene, &out, &sets, residual_log, resume, stop_after_steps),
-        Cmd::Sod(args) => study::sod::run(&args).map_err(Stop::from),
-        Cmd::Ringleb(args) => study::ringleb::run(&args).map_err(Stop::from),
-        Cmd::Vortex(args) => study::vortex::run(&args).map_err(Stop::from),
-        Cmd::Blast(args) => study::blast::run(&args).map_err(Stop::from),
-        Cmd::Extremes(args) => study::extremes::run(&args).map_err(Stop::from),
-        Cmd::WorkPrecision(args) => study::work_precision::run(&args).map_err(Stop::from),
-        Cmd::Bench(args) => study::bench::run(&args).map(|()| true).map_err(Stop::from),
-    };
+    study::run::set_study_exec(exec.clone());
+    // The whole command inside the pool: its loops and the provenance's
+    // thread count are the pool's.
+    let result = exec.install(|| run_command(cli.cmd, &exec));
     match result {
         Ok(true) => ExitCode::from(EXIT_FINISHED),
         Ok(false) => ExitCode::from(EXIT_FAILED),
@@ -153,6 +136,49 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             ExitCode::from(EXIT_ERROR)
         }
+    }
+}
+
+/// The pool of the process: `threads` threads (default: rayon's, all cores
+/// or `RAYON_NUM_THREADS`), with the main thread's stack size.
+fn pool(threads: Option<usize>) -> Result<Exec, String> {
+    if threads == Some(0) {
+        return Err("must be >= 1, got 0".into());
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .stack_size(8 << 20)
+        .build()
+        .map_err(|e| e.to_string())?;
+    Ok(Exec::on(Arc::new(pool)))
+}
+
+/// Runs one command of the binary with the loops in `exec`.
+fn run_command(cmd: Cmd, exec: &Exec) -> Result<bool, Stop> {
+    match cmd {
+        Cmd::Run {
+            scene,
+            out,
+            sets,
+            residual_log,
+            resume,
+            stop_after_steps,
+        } => run_one(
+            &scene,
+            &out,
+            &sets,
+            residual_log,
+            resume,
+            stop_after_steps,
+            exec,
+        ),
+        Cmd::Sod(args) => study::sod::run(&args).map_err(Stop::from),
+        Cmd::Ringleb(args) => study::ringleb::run(&args).map_err(Stop::from),
+        Cmd::Vortex(args) => study::vortex::run(&args).map_err(Stop::from),
+        Cmd::Blast(args) => study::blast::run(&args).map_err(Stop::from),
+        Cmd::Extremes(args) => study::extremes::run(&args).map_err(Stop::from),
+        Cmd::WorkPrecision(args) => study::work_precision::run(&args).map_err(Stop::from),
+        Cmd::Bench(args) => study::bench::run(&args).map(|()| true).map_err(Stop::from),
     }
 }
 
@@ -192,6 +218,7 @@ fn run_one(
     residual_log: Option<PathBuf>,
     resume: bool,
     stop_after_steps: Option<u64>,
+    exec: &Exec,
 ) -> Result<bool, Stop> {
     let scene = study::named_scene(scene, sets)?;
     let checkpoint = CheckpointFile {
@@ -203,6 +230,7 @@ fn run_one(
         progress: true,
         residual_log,
         checkpoint: Some(checkpoint.clone()),
+        exec: exec.clone(),
         ..Default::default()
     };
     let case = study::run_case(&scene, &opts)?;

@@ -79,13 +79,13 @@
 //! and state; the last accepted particles are returned (as in [`crate::study::run`]).
 
 use crate::solver::checkpoint::{self, Record};
+use crate::solver::exec::Exec;
 use crate::solver::kernel::{CubicSpline, Kernel};
 use crate::solver::neighbors::PairList;
 use crate::solver::particles::{Particles, Work};
 use crate::solver::physics::{Cons, IdealGas, Vect};
 use crate::solver::settings::{AvEdge, AvParams, DensityForm, SchemeParams};
 use crate::solver::time::Scheme;
-use rayon::prelude::*;
 use std::borrow::Cow;
 
 /// The evolving variables of the particles (fixed ones never change).
@@ -154,17 +154,17 @@ pub struct AvSph<const D: usize> {
     h: Vec<f64>,
     /// Rates of the current step's first stage (from [`Scheme::time_step`]).
     first: Option<Rates<D>>,
+    /// Where the loops run ([`AvSph::with_exec`]; sequential by default).
+    exec: Exec,
 }
 
 impl<const D: usize> AvSph<D> {
     /// `h_i = σ (m_i/ρ_i)^(1/D)`.
     fn smoothing(&self, rho: &[f64]) -> Vec<f64> {
-        let sigma = self.sigma;
-        self.mass
-            .par_iter()
-            .zip(rho)
-            .map(|(m, r)| sigma * (m / r).powf(1.0 / D as f64))
-            .collect()
+        let (sigma, mass) = (self.sigma, &self.mass);
+        self.exec.map(mass.len().min(rho.len()), |i| {
+            sigma * (mass[i] / rho[i]).powf(1.0 / D as f64)
+        })
     }
 
     /// The scene's particles plus, with walls, the mirror ghosts of the moving
@@ -201,25 +201,21 @@ impl<const D: usize> AvSph<D> {
     fn geometry(&mut self, pos: &[Vect<D>], h: &[f64], fixed: &[bool]) -> PairGeometry<D> {
         let k = CubicSpline;
         let active: Vec<bool> = fixed.iter().map(|f| !f).collect();
-        let (list, _) = PairList::build(pos, h, k.support(), &active);
+        let (list, _) = PairList::build(&self.exec, pos, h, k.support(), &active);
         // One cell search per pair list (counted as SPH-ALE counts its searches).
         self.work.neighbour_searches += 1;
-        let geo: Vec<(f64, Vect<D>, Vect<D>)> = list
-            .pairs
-            .par_iter()
-            .map(|pr| {
-                let sep = pos[pr.i] - pos[pr.j];
-                let r = sep.norm();
-                let hij = 0.5 * (h[pr.i] + h[pr.j]);
-                // Coincident particles: the gradient vanishes (∂W/∂r(0) = 0).
-                let grad = if r > 0.0 {
-                    sep * (k.d_dr(r, hij, D) / r)
-                } else {
-                    Vect::<D>::zeros()
-                };
-                (k.value(r, hij, D), grad, sep)
-            })
-            .collect();
+        let geo: Vec<(f64, Vect<D>, Vect<D>)> = self.exec.map_slice(&list.pairs, |pr| {
+            let sep = pos[pr.i] - pos[pr.j];
+            let r = sep.norm();
+            let hij = 0.5 * (h[pr.i] + h[pr.j]);
+            // Coincident particles: the gradient vanishes (∂W/∂r(0) = 0).
+            let grad = if r > 0.0 {
+                sep * (k.d_dr(r, hij, D) / r)
+            } else {
+                Vect::<D>::zeros()
+            };
+            (k.value(r, hij, D), grad, sep)
+        });
         self.work.geometry_evaluations += list.pairs.len() as u64;
         PairGeometry {
             w: geo.iter().map(|g| g.0).collect(),
@@ -236,20 +232,17 @@ impl<const D: usize> AvSph<D> {
         let n = held.len();
         let mut rho: Vec<f64> = match self.params.density {
             DensityForm::Continuity => held.to_vec(),
-            DensityForm::Summation => (0..n)
-                .into_par_iter()
-                .map(|i| {
-                    if self.fixed[i] {
-                        return held[i];
-                    }
-                    let mut s = x.mass[i] * CubicSpline.value(0.0, x.h[i], D);
-                    for &k in g.list.of(i) {
-                        let (j, _) = g.list.other(k, i);
-                        s += x.mass[j] * g.w[k];
-                    }
-                    s
-                })
-                .collect(),
+            DensityForm::Summation => self.exec.map(n, |i| {
+                if self.fixed[i] {
+                    return held[i];
+                }
+                let mut s = x.mass[i] * CubicSpline.value(0.0, x.h[i], D);
+                for &k in g.list.of(i) {
+                    let (j, _) = g.list.other(k, i);
+                    s += x.mass[j] * g.w[k];
+                }
+                s
+            }),
         };
         let ghosts: Vec<f64> = x.image.iter().map(|&i| rho[i]).collect();
         rho.extend(ghosts);
@@ -275,9 +268,9 @@ impl<const D: usize> AvSph<D> {
                 && vel[i].iter().all(|v| v.is_finite())
                 && pos[i].iter().all(|v| v.is_finite())
         };
-        let bad = (0..self.fixed.len())
-            .into_par_iter()
-            .find_first(|&i| !self.fixed[i] && !admissible(i));
+        let bad = self
+            .exec
+            .find_first(self.fixed.len(), |i| !self.fixed[i] && !admissible(i));
         match bad {
             None => Ok(()),
             Some(i) => Err(Bad {
@@ -314,56 +307,48 @@ impl<const D: usize> AvSph<D> {
         } = self.params;
         let visc_signal = if self.params.viscous_dt { 0.6 } else { 0.0 };
         // Per pair: P_ij ∇_i W_ij, ½ P_ij u_ij·∇_i W_ij, u_ij·∇_i W_ij, |μ_ij|.
-        let terms: Vec<(Vect<D>, f64, f64, f64)> = g
-            .list
-            .pairs
-            .par_iter()
-            .enumerate()
-            .map(|(k, pr)| {
-                let (i, j) = (pr.i, pr.j);
-                let uij = x.vel[i] - x.vel[j];
-                let sep = g.sep[k];
-                let vr = uij.dot(&sep);
-                let (visc, mu_abs) = if vr < 0.0 {
-                    let hij = 0.5 * (x.h[i] + x.h[j]);
-                    let mu = hij * vr / (sep.norm_squared() + eta2 * hij * hij);
-                    let cbar = 0.5 * (c[i] + c[j]);
-                    let rbar = 0.5 * (rho[i] + rho[j]);
-                    ((-alpha * cbar * mu + beta * mu * mu) / rbar, mu.abs())
-                } else {
-                    (0.0, 0.0)
-                };
-                let pij = pr2[i] + pr2[j] + visc;
-                let ug = uij.dot(&g.grad[k]);
-                (g.grad[k] * pij, 0.5 * pij * ug, ug, mu_abs)
-            })
-            .collect();
+        let terms: Vec<(Vect<D>, f64, f64, f64)> = self.exec.map(g.list.pairs.len(), |k| {
+            let pr = &g.list.pairs[k];
+            let (i, j) = (pr.i, pr.j);
+            let uij = x.vel[i] - x.vel[j];
+            let sep = g.sep[k];
+            let vr = uij.dot(&sep);
+            let (visc, mu_abs) = if vr < 0.0 {
+                let hij = 0.5 * (x.h[i] + x.h[j]);
+                let mu = hij * vr / (sep.norm_squared() + eta2 * hij * hij);
+                let cbar = 0.5 * (c[i] + c[j]);
+                let rbar = 0.5 * (rho[i] + rho[j]);
+                ((-alpha * cbar * mu + beta * mu * mu) / rbar, mu.abs())
+            } else {
+                (0.0, 0.0)
+            };
+            let pij = pr2[i] + pr2[j] + visc;
+            let ug = uij.dot(&g.grad[k]);
+            (g.grad[k] * pij, 0.5 * pij * ug, ug, mu_abs)
+        });
         self.work.flux_evaluations += terms.len() as u64;
         let continuity = self.params.density == DensityForm::Continuity;
-        let per: Vec<(Vect<D>, f64, f64, f64)> = (0..y.pos.len())
-            .into_par_iter()
-            .map(|a| {
-                if self.fixed[a] {
-                    return (Vect::<D>::zeros(), 0.0, 0.0, 0.0);
-                }
-                let mut acc = Vect::<D>::zeros();
-                let mut de = 0.0;
-                let mut drho = 0.0;
-                let mut mu_max: f64 = 0.0;
-                for &k in g.list.of(a) {
-                    let (b, sg) = g.list.other(k, a);
-                    let mb = x.mass[b];
-                    let (gp, s, ug, mu) = terms[k];
-                    // ∇_b W_ba = −∇_a W_ab; u_ba·∇_b W_ba = u_ab·∇_a W_ab.
-                    acc -= gp * (sg * mb);
-                    de += mb * s;
-                    drho += mb * ug;
-                    mu_max = mu_max.max(mu);
-                }
-                let signal = c[a] + y.vel[a].norm() + visc_signal * (alpha * c[a] + beta * mu_max);
-                (acc, de, if continuity { drho } else { 0.0 }, signal)
-            })
-            .collect();
+        let per: Vec<(Vect<D>, f64, f64, f64)> = self.exec.map(y.pos.len(), |a| {
+            if self.fixed[a] {
+                return (Vect::<D>::zeros(), 0.0, 0.0, 0.0);
+            }
+            let mut acc = Vect::<D>::zeros();
+            let mut de = 0.0;
+            let mut drho = 0.0;
+            let mut mu_max: f64 = 0.0;
+            for &k in g.list.of(a) {
+                let (b, sg) = g.list.other(k, a);
+                let mb = x.mass[b];
+                let (gp, s, ug, mu) = terms[k];
+                // ∇_b W_ba = −∇_a W_ab; u_ba·∇_b W_ba = u_ab·∇_a W_ab.
+                acc -= gp * (sg * mb);
+                de += mb * s;
+                drho += mb * ug;
+                mu_max = mu_max.max(mu);
+            }
+            let signal = c[a] + y.vel[a].norm() + visc_signal * (alpha * c[a] + beta * mu_max);
+            (acc, de, if continuity { drho } else { 0.0 }, signal)
+        });
         Ok(Rates {
             acc: per.iter().map(|v| v.0).collect(),
             de: per.iter().map(|v| v.1).collect(),
@@ -482,12 +467,14 @@ impl<const D: usize> AvSph<D> {
     /// `av`), and its starting state. `walls` is the box whose faces are
     /// mirror walls ([`AvEdge::Mirror`]; ignored for [`AvEdge::Vacuum`] and
     /// when `initial` has fixed particles of its own); the caller finds it
-    /// from the layout.
+    /// from the layout. The loops (the starting densities' too) run in the
+    /// execution context `exec` (results do not depend on it).
     pub fn new(
         gas: IdealGas,
         params: &SchemeParams,
         walls: Option<(Vect<D>, Vect<D>)>,
         initial: &Particles<D>,
+        exec: Exec,
     ) -> Result<(Self, State<D>), String> {
         if !(1..=3).contains(&D) {
             return Err(format!(
@@ -565,6 +552,7 @@ impl<const D: usize> AvSph<D> {
             template: initial.clone(),
             h: Vec::new(),
             first: None,
+            exec,
         };
         let h0 = scheme.smoothing(&y.rho);
         if scheme.params.density == DensityForm::Summation {
@@ -741,6 +729,7 @@ mod tests {
             },
             h: Vec::new(),
             first: None,
+            exec: Exec::sequential(),
         }
     }
 

@@ -7,7 +7,7 @@
 //! Results come in a fixed order (cell by cell, particle index within a cell), so
 //! everything built from them is independent of the number of threads.
 
-use crate::solver::exec;
+use crate::solver::exec::Exec;
 use crate::solver::physics::Vect;
 
 /// Particles binned into a dense grid of cells.
@@ -23,7 +23,7 @@ pub struct CellGrid<const D: usize> {
 
 impl<const D: usize> CellGrid<D> {
     /// Bin `pos` into cells of edge `cell` (> 0).
-    pub fn new(pos: &[Vect<D>], cell: f64) -> Self {
+    pub fn new(exec: &Exec, pos: &[Vect<D>], cell: f64) -> Self {
         assert!(cell > 0.0 && cell.is_finite(), "cell edge must be positive");
         let mut lo = Vect::<D>::repeat(f64::INFINITY);
         let mut hi = Vect::<D>::repeat(f64::NEG_INFINITY);
@@ -47,7 +47,7 @@ impl<const D: usize> CellGrid<D> {
             start: vec![0; ncell + 1],
             order: vec![0; pos.len()],
         };
-        let ids: Vec<usize> = exec::map_slice(pos, |p| grid.cell_id(&grid.coords(p)));
+        let ids: Vec<usize> = exec.map_slice(pos, |p| grid.cell_id(&grid.coords(p)));
         for &c in &ids {
             grid.start[c + 1] += 1;
         }
@@ -191,6 +191,7 @@ impl PairList {
     /// queries visit few particles. The list is sorted by `(i, j)`, whatever
     /// the search.
     pub fn build<const D: usize>(
+        exec: &Exec,
         pos: &[Vect<D>],
         h: &[f64],
         support: f64,
@@ -204,8 +205,8 @@ impl PairList {
         } else {
             hmin.max(0.25 * hmax)
         };
-        let grid = CellGrid::new(pos, (support * hcell).max(1e-300));
-        let (found, _, _) = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<Pair>| {
+        let grid = CellGrid::new(exec, pos, (support * hcell).max(1e-300));
+        let (found, _, _) = exec.flat_map(n, |i, _: &mut (), v: &mut Vec<Pair>| {
             let hi = h[i];
             grid.for_each_within(pos, &pos[i], support * hi, |j, d2| {
                 let owner = h[j] < hi || (h[j] == hi && j > i);
@@ -388,7 +389,13 @@ impl Verlet {
 
     /// Candidate lists of `pos` with smoothing lengths `h`, kernel support
     /// factor `support` and skin width `skin ≥ 0`.
-    pub fn build<const D: usize>(pos: &[Vect<D>], h: &[f64], support: f64, skin: f64) -> Self {
+    pub fn build<const D: usize>(
+        exec: &Exec,
+        pos: &[Vect<D>],
+        h: &[f64],
+        support: f64,
+        skin: f64,
+    ) -> Self {
         let n = pos.len();
         let hmax = h.iter().cloned().fold(0.0, f64::max);
         let hmin = h.iter().cloned().fold(f64::INFINITY, f64::min).min(hmax);
@@ -397,12 +404,12 @@ impl Verlet {
         } else {
             hmin.max(0.25 * hmax)
         };
-        let grid = CellGrid::new(pos, (support * hcell + skin).max(1e-300));
+        let grid = CellGrid::new(exec, pos, (support * hcell + skin).max(1e-300));
         // On the pool with smoothing lengths within a factor 2 (one ring of
         // cells for every query, whatever its radius up to support·h_max +
         // skin): each row on its own, the same set as the closure below.
-        if exec::parallel(n) && hmax <= 2.0 * hmin {
-            let (cand, start, _) = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<usize>| {
+        if exec.parallel(n) && hmax <= 2.0 * hmin {
+            let (cand, start, _) = exec.flat_map(n, |i, _: &mut (), v: &mut Vec<usize>| {
                 let base = v.len();
                 let hi = h[i];
                 let ri = support * hi + skin;
@@ -429,7 +436,7 @@ impl Verlet {
         }
         // From each i, the j within support·h_i + skin with h_j ≤ h_i (ties:
         // both directions); the symmetric closure then covers support·max h.
-        let (found, _, _) = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<(usize, usize)>| {
+        let (found, _, _) = exec.flat_map(n, |i, _: &mut (), v: &mut Vec<(usize, usize)>| {
             let hi = h[i];
             grid.for_each_within(pos, &pos[i], support * hi + skin, |j, _| {
                 if j != i && h[j] <= hi {
@@ -481,7 +488,7 @@ impl Verlet {
 
     /// Whether the lists still cover `pos`, `h` (same particle count, every
     /// drift `m_i ≤ 0.49 skin`, see the type's docs).
-    pub fn valid<const D: usize>(&self, pos: &[Vect<D>], h: &[f64]) -> bool {
+    pub fn valid<const D: usize>(&self, exec: &Exec, pos: &[Vect<D>], h: &[f64]) -> bool {
         if pos.len() != self.h0.len() || self.start.is_empty() {
             return false;
         }
@@ -496,8 +503,8 @@ impl Verlet {
             let grow = self.support * (hi - self.h0[i]).max(0.0);
             d2.sqrt() + grow <= half
         };
-        if exec::parallel(pos.len()) {
-            return exec::all(pos.len(), |i| within_half(i, &pos[i], h[i]));
+        if exec.parallel(pos.len()) {
+            return exec.all(pos.len(), |i| within_half(i, &pos[i], h[i]));
         }
         pos.iter()
             .zip(h)
@@ -513,9 +520,15 @@ impl Verlet {
     /// The pair list of [`PairList::build`] (same pairs, same order): the
     /// candidates `j > i` with `|r_j − r_i|² < (support (h_i + h_j)/2)²`, skipping
     /// pairs of two inactive particles.
-    pub fn pairs<const D: usize>(&self, pos: &[Vect<D>], h: &[f64], active: &[bool]) -> PairList {
+    pub fn pairs<const D: usize>(
+        &self,
+        exec: &Exec,
+        pos: &[Vect<D>],
+        h: &[f64],
+        active: &[bool],
+    ) -> PairList {
         let mut out = PairList::default();
-        self.pairs_into(pos, h, active, &mut out);
+        self.pairs_into(exec, pos, h, active, &mut out);
         out
     }
 
@@ -523,14 +536,15 @@ impl Verlet {
     /// every stage allocates nothing once they are large enough).
     pub fn pairs_into<const D: usize>(
         &self,
+        exec: &Exec,
         pos: &[Vect<D>],
         h: &[f64],
         active: &[bool],
         out: &mut PairList,
     ) {
         let n = pos.len();
-        if exec::parallel(n) {
-            return self.pairs_into_pool(pos, h, active, out);
+        if exec.parallel(n) {
+            return self.pairs_into_pool(exec, pos, h, active, out);
         }
         let support = self.support;
         let row = |i: usize, v: &mut Vec<Pair>| {
@@ -558,6 +572,7 @@ impl Verlet {
     #[inline(never)]
     fn pairs_into_pool<const D: usize>(
         &self,
+        exec: &Exec,
         pos: &[Vect<D>],
         h: &[f64],
         active: &[bool],
@@ -565,7 +580,7 @@ impl Verlet {
     ) {
         let n = pos.len();
         let support = self.support;
-        exec::flat_map_into(&mut out.pairs, n, |i, _: &mut (), v: &mut Vec<Pair>| {
+        exec.flat_map_into(&mut out.pairs, n, |i, _: &mut (), v: &mut Vec<Pair>| {
             let cand = self.of(i);
             let above = cand.partition_point(|&j| j <= i);
             for &j in &cand[above..] {
@@ -633,7 +648,7 @@ mod tests {
             h.push(2.0 / 160.0);
         }
         let n = pos.len();
-        let (list, _) = PairList::build(&pos, &h, 2.0, &vec![true; n]);
+        let (list, _) = PairList::build(&Exec::sequential(), &pos, &h, 2.0, &vec![true; n]);
         assert_eq!(list.pairs, brute_pairs(&pos, &h));
     }
 
@@ -648,7 +663,7 @@ mod tests {
         let h0: Vec<f64> = (0..n).map(|_| 0.01 + 0.03 * rnd()).collect();
         let active: Vec<bool> = (0..n).map(|i| i % 7 != 0).collect();
         let skin = 0.5 * 2.0 * 0.01;
-        let v = Verlet::build(&pos0, &h0, 2.0, skin);
+        let v = Verlet::build(&Exec::sequential(), &pos0, &h0, 2.0, skin);
         let mut checked = 0;
         for step in 0..6 {
             // Drift of up to 0.42 skin per particle (position and h together).
@@ -658,9 +673,9 @@ mod tests {
                 .map(|p| p + Vect::<2>::new(a * (rnd() - 0.5), a * (rnd() - 0.5)))
                 .collect();
             let h: Vec<f64> = h0.iter().map(|h| h + 0.25 * a * rnd()).collect();
-            assert!(v.valid(&pos, &h), "step {step}");
-            let (cell, grid) = PairList::build(&pos, &h, 2.0, &active);
-            let verlet = v.pairs(&pos, &h, &active);
+            assert!(v.valid(&Exec::sequential(), &pos, &h), "step {step}");
+            let (cell, grid) = PairList::build(&Exec::sequential(), &pos, &h, 2.0, &active);
+            let verlet = v.pairs(&Exec::sequential(), &pos, &h, &active);
             assert_eq!(cell.pairs, verlet.pairs);
             assert_eq!((cell.start, cell.of), (verlet.start, verlet.of));
             for i in 0..n {
@@ -681,11 +696,11 @@ mod tests {
         // One particle past half the skin: stale.
         let mut pos = pos0.clone();
         pos[3][0] += 0.51 * skin;
-        assert!(!v.valid(&pos, &h0));
+        assert!(!v.valid(&Exec::sequential(), &pos, &h0));
         let mut h = h0.clone();
         h[5] += 0.26 * skin;
-        assert!(!v.valid(&pos0, &h));
-        assert!(!v.valid(&pos0[1..], &h0[1..]));
+        assert!(!v.valid(&Exec::sequential(), &pos0, &h));
+        assert!(!v.valid(&Exec::sequential(), &pos0[1..], &h0[1..]));
     }
 
     /// Above the parallel threshold the candidate rows and the pair list are
@@ -696,25 +711,20 @@ mod tests {
     #[test]
     fn verlet_lists_and_pairs_are_the_same_on_one_and_two_threads() {
         let mut rnd = lcg(7);
-        let n = exec::MIN_PARALLEL + 904;
+        let n = crate::solver::exec::MIN_PARALLEL + 904;
         let pos: Vec<Vect<2>> = (0..n).map(|_| Vect::<2>::new(rnd(), rnd())).collect();
         let active: Vec<bool> = (0..n).map(|i| i % 11 != 0).collect();
         for spread in [0.5, 3.0] {
             let h: Vec<f64> = (0..n).map(|_| 0.006 * (1.0 + spread * rnd())).collect();
             let on = |k: usize| {
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(k)
-                    .build()
-                    .unwrap()
-                    .install(|| {
-                        let v = Verlet::build(&pos, &h, 2.0, 0.004);
-                        let p = v.pairs(&pos, &h, &active);
-                        (v.to_words(), p.pairs, p.start, p.of, p.lower)
-                    })
+                let exec = Exec::with_threads(k).unwrap();
+                let v = Verlet::build(&exec, &pos, &h, 2.0, 0.004);
+                let p = v.pairs(&exec, &pos, &h, &active);
+                (v.to_words(), p.pairs, p.start, p.of, p.lower)
             };
             let (a, b) = (on(1), on(2));
             assert_eq!(a, b, "spread {spread}");
-            let (cell, _) = PairList::build(&pos, &h, 2.0, &active);
+            let (cell, _) = PairList::build(&Exec::sequential(), &pos, &h, 2.0, &active);
             assert_eq!((cell.pairs, cell.start, cell.of), (b.1, b.2, b.3));
             assert_eq!(cell.lower, b.4);
         }
@@ -742,7 +752,7 @@ mod tests {
         let pos: Vec<Vect<2>> = (0..n).map(|_| Vect::<2>::new(rnd(), rnd() * 0.5)).collect();
         let h: Vec<f64> = (0..n).map(|_| h0 + 0.04 * rnd()).collect();
         let active = vec![true; n];
-        let (list, _) = PairList::build(&pos, &h, 2.0, &active);
+        let (list, _) = PairList::build(&Exec::sequential(), &pos, &h, 2.0, &active);
         assert_eq!(list.pairs, brute_pairs(&pos, &h));
         for p in 0..n {
             for &k in list.of(p) {

@@ -65,6 +65,7 @@
 
 use crate::scene::setup;
 use crate::scene::{Scene, apply_overrides, scenes_dir};
+use crate::solver::exec::Exec;
 use crate::solver::mood::detectors::MoodStats;
 use crate::solver::particles::{Motion, Particles, Phases, Work};
 use crate::solver::physics::{IdealGas, Prim, Vect};
@@ -497,9 +498,11 @@ struct CaseSetup<const D: usize> {
     steps: Steps,
     repeats: usize,
     n_axis: Option<usize>,
+    /// The pool the case runs on (the harness's, one per thread count).
+    exec: Exec,
 }
 
-/// Warms up and times one configuration in the current rayon pool; the
+/// Warms up and times one configuration in its execution context; the
 /// peak memory counts from `peak_reset` (before the case's set-up).
 fn measure<const D: usize>(
     c: CaseSetup<D>,
@@ -508,7 +511,8 @@ fn measure<const D: usize>(
     let load0 = load_average().map(|l| l[0]);
     let sc = &c.scene;
     let gas = IdealGas::new(sc.gamma)?;
-    let mut scheme = SphAleMood::<D>::new(gas, sc.scheme.clone(), sc.motion)?;
+    let mut scheme =
+        SphAleMood::<D>::new(gas, sc.scheme.clone(), sc.motion)?.with_exec(c.exec.clone());
     let p0 = if c.warmup > 0 {
         advance(&mut scheme, &c.particles, c.warmup).map_err(|e| format!("warm-up: {e}"))?
     } else {
@@ -808,7 +812,7 @@ impl Config {
         }
     }
 
-    fn run(&self, cli: &Args, repeats: usize) -> Result<(Measurement, Work), String> {
+    fn run(&self, cli: &Args, repeats: usize, exec: &Exec) -> Result<(Measurement, Work), String> {
         let reset = reset_peak_memory();
         match *self {
             Config::Sod(d) => {
@@ -824,6 +828,7 @@ impl Config {
                         steps: Steps::ToEnd,
                         repeats,
                         n_axis: None,
+                        exec: exec.clone(),
                     },
                     reset,
                 )
@@ -845,6 +850,7 @@ impl Config {
                         steps: Steps::Count(cli.steps),
                         repeats,
                         n_axis: Some(n),
+                        exec: exec.clone(),
                     },
                     reset,
                 )
@@ -862,6 +868,7 @@ impl Config {
                         steps: Steps::Count(1),
                         repeats: 1,
                         n_axis: None,
+                        exec: exec.clone(),
                     },
                     reset,
                 )
@@ -922,13 +929,11 @@ pub fn run(cli: &Args) -> Result<(), String> {
         let label = config.label(cli);
         let mut base: Option<(f64, Work, [Option<f64>; 2])> = None;
         for &k in &threads {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(k)
-                .build()
-                .map_err(|e| format!("--threads-list: cannot build a pool of {k}: {e}"))?;
+            let exec = Exec::with_threads(k).map_err(|e| format!("--threads-list: {e}"))?;
             eprintln!("bench: {label}, {k} thread(s) …");
-            let (mut x, work) = pool
-                .install(|| config.run(cli, repeats))
+            // Inside the pool, so that the case's provenance reports its threads.
+            let (mut x, work) = exec
+                .install(|| config.run(cli, repeats, &exec))
                 .map_err(|e| format!("{label}, {k} threads: {e}"))?;
             match base {
                 None => base = Some((x.step_s_median, work, x.load_1min)),
@@ -1025,28 +1030,26 @@ mod tests {
     fn counters_are_deterministic_on_a_small_lattice() {
         // Two thread counts give the same work (the bench's own consistency check).
         let run = |k: usize| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(k)
-                .build()
-                .unwrap()
-                .install(|| {
-                    let scene = lattice_scene(12, Motion::Lagrangian, 3, &[]).unwrap();
-                    let gas = IdealGas::new(scene.gamma).unwrap();
-                    let mut particles = setup::build::<2>(&scene, None).unwrap();
-                    overlay_density(&mut particles, &gas);
-                    let c = CaseSetup {
-                        kind: Kind::Lattice,
-                        case: "lattice 12²".into(),
-                        scene,
-                        particles,
-                        warmup: 1,
-                        steps: Steps::Count(1),
-                        repeats: 2,
-                        n_axis: Some(12),
-                    };
-                    measure(c, false)
-                })
-                .unwrap()
+            let exec = Exec::with_threads(k).unwrap();
+            exec.install(|| {
+                let scene = lattice_scene(12, Motion::Lagrangian, 3, &[]).unwrap();
+                let gas = IdealGas::new(scene.gamma).unwrap();
+                let mut particles = setup::build::<2>(&scene, None).unwrap();
+                overlay_density(&mut particles, &gas);
+                let c = CaseSetup {
+                    kind: Kind::Lattice,
+                    case: "lattice 12²".into(),
+                    scene,
+                    particles,
+                    warmup: 1,
+                    steps: Steps::Count(1),
+                    repeats: 2,
+                    n_axis: Some(12),
+                    exec: exec.clone(),
+                };
+                measure(c, false)
+            })
+            .unwrap()
         };
         let (a, wa) = run(1);
         let (b, wb) = run(2);
@@ -1123,6 +1126,7 @@ mod tests {
                 steps: Steps::Count(1),
                 repeats: 1,
                 n_axis: Some(16),
+                exec: Exec::sequential(),
             };
             measure(c, false).unwrap().0
         };

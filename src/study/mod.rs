@@ -547,6 +547,7 @@ pub fn compute_case(
             progress,
             checkpoint: Some(checkpoint.clone()),
             prefix: CASE_LABEL.lock().map(|l| l.clone()).unwrap_or_default(),
+            exec: crate::study::run::study_exec(),
             ..Default::default()
         },
     )?;

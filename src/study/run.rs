@@ -8,6 +8,7 @@ use crate::scene::setup::layout_box;
 use crate::scene::{Scene, SchemeName};
 use crate::solver::av_sph::AvSph;
 use crate::solver::checkpoint::Record;
+use crate::solver::exec::Exec;
 use crate::solver::particles::{Motion, Particles};
 use crate::solver::physics::IdealGas;
 use crate::solver::sph_ale::scheme::{GhostState, SphAleMood};
@@ -39,6 +40,25 @@ pub struct RunOptions {
     /// Checkpoints of the run (none when absent; SIGINT/SIGTERM then end the
     /// process as they would without this program's handler).
     pub checkpoint: Option<CheckpointFile>,
+    /// Where the scheme's loops run (the pool and parallel threshold; default
+    /// sequential). Results do not depend on it.
+    pub exec: Exec,
+}
+
+/// The execution context of the studies' cases ([`study_exec`]): the pool the
+/// binary owns, set once at its start; the studies' cases run on it.
+static STUDY_EXEC: std::sync::OnceLock<Exec> = std::sync::OnceLock::new();
+
+/// Sets the execution context of the studies' cases, once per process (the
+/// binary's pool; later calls are ignored). Results do not depend on it.
+pub fn set_study_exec(exec: Exec) {
+    let _ = STUDY_EXEC.set(exec);
+}
+
+/// The execution context the studies' cases run in ([`set_study_exec`];
+/// sequential when none was set).
+pub fn study_exec() -> Exec {
+    STUDY_EXEC.get().cloned().unwrap_or_default()
 }
 
 /// Where and how often a run writes its checkpoint, and under which key.
@@ -341,7 +361,8 @@ pub fn run_with_ghosts<const D: usize>(
     match scene.scheme.name {
         SchemeName::SphAle => {
             let gas = IdealGas::new(scene.gamma)?;
-            let mut scheme = SphAleMood::<D>::new(gas, scene.scheme.clone(), scene.motion)?;
+            let mut scheme = SphAleMood::<D>::new(gas, scene.scheme.clone(), scene.motion)?
+                .with_exec(opts.exec.clone());
             if let Some(g) = ghost {
                 scheme = scheme.with_ghost_state(g);
             }
@@ -373,7 +394,8 @@ pub fn run_with_ghosts<const D: usize>(
             } else {
                 None
             };
-            let (mut scheme, y) = AvSph::<D>::new(gas, &scene.scheme, walls, &initial)?;
+            let (mut scheme, y) =
+                AvSph::<D>::new(gas, &scene.scheme, walls, &initial, opts.exec.clone())?;
             drive(&mut scheme, y, &gas, scene, opts)
         }
     }

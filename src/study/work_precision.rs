@@ -357,7 +357,10 @@ fn scene_for(case: &str, n: usize, cfg: &Config) -> Result<crate::scene::Scene, 
 /// Measures one configuration with the timing protocol of the module doc.
 pub fn measure(case: &str, n: usize, cfg: &Config, repeats: usize) -> Result<Point, String> {
     let scene = scene_for(case, n, cfg)?;
-    let opts = RunOptions::default();
+    let opts = RunOptions {
+        exec: crate::study::run::study_exec(),
+        ..Default::default()
+    };
     let warm = run_case(&scene, &opts)?;
     let mut walls = Vec::new();
     for _ in 0..repeats.max(1) {

@@ -16,7 +16,7 @@
 //! implements it in `crate::solver::sph_ale`. This folder imports nothing above
 //! it: its settings come as a [`MoodParams`] the operator builds.
 
-use crate::solver::exec;
+use crate::solver::exec::Exec;
 use crate::solver::mood::detectors::{
     Candidate, DetectorChain, DmpVar, MoodLoop, MoodStats, Outcome, admissible,
 };
@@ -165,6 +165,8 @@ pub trait Operator<const D: usize> {
     fn rates(&self, s: &Self::Stage, particles: &[usize], flux: &[Cons<D>]) -> Vec<Cons<D>>;
     /// The operator's phase timers (MOOD adds its own time and the rates').
     fn phases_mut(&mut self) -> &mut Phases;
+    /// The execution context the pass runs its detector loop on.
+    fn exec(&self) -> &Exec;
 }
 
 /// One forward-Euler stage `Y* = Y + dt L(Y)` with the MOOD loop (SCHEME.md §4):
@@ -193,6 +195,8 @@ struct Pass<const D: usize> {
     cand: Particles<D>,
     /// Candidate evaluations so far (1: the first).
     passes: u64,
+    /// Where the detector loop runs (the operator's context).
+    exec: Exec,
 }
 
 /// The loop over a stage, in steps: (1) the candidate at the initial degrees;
@@ -266,6 +270,7 @@ fn first_candidate<const D: usize, O: Operator<D>>(
         fluid,
         cand,
         passes: 1,
+        exec: op.exec().clone(),
     }
 }
 
@@ -296,12 +301,15 @@ fn detect<const D: usize>(
     let ppd = &pass.ppd;
     let examine = |&i: &usize| (ppd[i] > 0).then(|| (i, chain.examine(&view, i)));
     let rejected = |x: &(usize, Outcome)| x.1 != Outcome::Accepted;
-    let outcomes: Vec<(usize, Outcome)> = if exec::parallel(check.len()) {
-        check
-            .par_iter()
-            .filter_map(examine)
-            .filter(rejected)
-            .collect()
+    let exec = &pass.exec;
+    let outcomes: Vec<(usize, Outcome)> = if exec.parallel(check.len()) {
+        exec.install(|| {
+            check
+                .par_iter()
+                .filter_map(examine)
+                .filter(rejected)
+                .collect()
+        })
     } else {
         check.iter().filter_map(examine).filter(rejected).collect()
     };

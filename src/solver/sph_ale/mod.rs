@@ -20,7 +20,7 @@
 use crate::solver::checkpoint::{self, Record};
 use crate::solver::divergence;
 use crate::solver::divergence::Divergence;
-use crate::solver::exec;
+use crate::solver::exec::Exec;
 use crate::solver::flux::{FaceState, FluxKind};
 use crate::solver::kernel::{CubicSpline, Kernel};
 use crate::solver::mls::{self, MlsOperator, MlsSettings};
@@ -123,6 +123,7 @@ fn pair_monomials<const D: usize>(
 /// Geometry step 2: `A_ij = 2 V_i V_j |∇W_ij|`, `n_ij` and `W_ij` per pair
 /// (eq. 3–5), written in place into `sp`'s buffers (on the pool when large).
 fn pair_geometry<const D: usize>(
+    exec: &Exec,
     p: &Particles<D>,
     h: &[f64],
     pairs: &PairList,
@@ -149,12 +150,14 @@ fn pair_geometry<const D: usize>(
     let write = |(((ak, nk), wk), pr): (((&mut f64, &mut Vect<D>), &mut f64), &Pair)| {
         (*ak, *nk, *wk) = geo_of(pr)
     };
-    if exec::parallel(np) {
-        a.par_iter_mut()
-            .zip(nn.par_iter_mut())
-            .zip(w.par_iter_mut())
-            .zip(pairs.pairs.par_iter())
-            .for_each(write);
+    if exec.parallel(np) {
+        exec.install(|| {
+            a.par_iter_mut()
+                .zip(nn.par_iter_mut())
+                .zip(w.par_iter_mut())
+                .zip(pairs.pairs.par_iter())
+                .for_each(write)
+        });
     } else {
         a.iter_mut()
             .zip(nn.iter_mut())
@@ -177,6 +180,7 @@ fn pair_geometry<const D: usize>(
 /// particles (ghosts have no ghost–ghost pairs) and `R > 1` query the
 /// candidate lists (the set a cell search within `2 h_i` gives).
 fn stencils<const D: usize>(
+    exec: &Exec,
     p: &Particles<D>,
     h: &[f64],
     pairs: &PairList,
@@ -186,7 +190,7 @@ fn stencils<const D: usize>(
 ) -> (Vec<usize>, Vec<usize>, usize) {
     let want = mls::basis_len(D, dmax) + 1;
     let support = CubicSpline.support();
-    let (stencil, st_start, ext) = exec::flat_map(
+    let (stencil, st_start, ext) = exec.flat_map(
         p.len(),
         |i, cand: &mut Vec<(f64, usize)>, v: &mut Vec<usize>| {
             let limit = support * h[i];
@@ -226,6 +230,7 @@ fn stencils<const D: usize>(
 /// every pair ([`Geometry::mono`]), once: the same values `reconstruct` would
 /// compute at each flux evaluation.
 fn midpoint_monomials<const D: usize>(
+    exec: &Exec,
     p: &Particles<D>,
     h: &[f64],
     pairs: &PairList,
@@ -237,8 +242,8 @@ fn midpoint_monomials<const D: usize>(
     let fill = |(pk, out): (usize, &mut [f64])| {
         pair_monomials(&p.pos, h, pairs.pairs[pk], mm, out);
     };
-    if exec::parallel(pairs.pairs.len()) {
-        flat.par_chunks_mut(stride).enumerate().for_each(fill);
+    if exec.parallel(pairs.pairs.len()) {
+        exec.install(|| flat.par_chunks_mut(stride).enumerate().for_each(fill));
     } else {
         flat.chunks_mut(stride).enumerate().for_each(fill);
     }
@@ -292,6 +297,8 @@ pub struct SphAle<const D: usize> {
     pub work: Work,
     /// Wall time per phase so far.
     pub phases: Phases,
+    /// Where the loops run ([`SphAle::with_exec`]; sequential by default).
+    exec: Exec,
 }
 
 /// Per-stage data at the stage start: primitive/reconstruction variables and velocities.
@@ -362,7 +369,20 @@ impl<const D: usize> SphAle<D> {
             bufs: StageBufs::default(),
             work: Work::default(),
             phases: Phases::default(),
+            exec: Exec::sequential(),
         })
+    }
+
+    /// The same operator with its loops run in the context `exec` (the
+    /// harness's pool and parallel threshold; results do not depend on it).
+    pub fn with_exec(mut self, exec: Exec) -> Self {
+        self.exec = exec;
+        self
+    }
+
+    /// The context the operator's loops run in.
+    pub fn exec(&self) -> &Exec {
+        &self.exec
     }
 
     /// The next lower degree of the cascade below `d` (0 if none).
@@ -385,14 +405,14 @@ impl<const D: usize> SphAle<D> {
         let mut sp = self.spare.take().unwrap_or_default();
         let (h, pairs) = self.neighbour_search(p, &mut sp);
         self.phases.neighbours += clock.lap();
-        let (mut a, mut nn, w) = pair_geometry(p, &h, &pairs, &mut sp);
+        let (mut a, mut nn, w) = pair_geometry(&self.exec, p, &h, &pairs, &mut sp);
         self.work.geometry_evaluations += pairs.pairs.len() as u64;
         if self.params.effective_divergence().normalises() {
             let (pos, vol) = (&p.pos, &p.vol);
             divergence::normalise(&pairs.pairs, pos, vol, &p.fixed, &mut a, &mut nn);
         }
         let mut g = std::mem::take(&mut sp.g);
-        exec::map_into(&mut g, n, |i| {
+        self.exec.map_into(&mut g, n, |i| {
             let mut s = Vect::<D>::zeros();
             pairs.for_each_of(i, |kk, _, sg| s += nn[kk] * (sg * a[kk]));
             s
@@ -404,14 +424,22 @@ impl<const D: usize> SphAle<D> {
             st_start.resize(n + 1, 0);
             (Vec::new(), st_start, 0)
         } else {
-            stencils(p, &h, &pairs, verlet, self.params.mls_radius, dmax)
+            stencils(
+                &self.exec,
+                p,
+                &h,
+                &pairs,
+                verlet,
+                self.params.mls_radius,
+                dmax,
+            )
         };
         let stencil_of = |i: usize| &stencil[st_start[i]..st_start[i + 1]];
         let (dmp, dmp_start) = if dmax == 0 {
             (Vec::new(), Vec::new())
         } else {
             let kind = self.params.dmp_neighbours;
-            let (dmp, dmp_start, _) = exec::flat_map(n, |i, _: &mut (), v: &mut Vec<usize>| {
+            let (dmp, dmp_start, _) = self.exec.flat_map(n, |i, _: &mut (), v: &mut Vec<usize>| {
                 dmp_set(&p.pos, i, stencil_of(i), kind, v)
             });
             (dmp, dmp_start)
@@ -420,7 +448,7 @@ impl<const D: usize> SphAle<D> {
         let (ops, cap, capped) = self.fits(p, &h, &stencil_of, &mut sp);
         self.phases.mls_fits += clock.lap();
         let mono = if self.motion == Motion::Eulerian && dmax > 0 {
-            let flat = midpoint_monomials(p, &h, &pairs, dmax);
+            let flat = midpoint_monomials(&self.exec, p, &h, &pairs, dmax);
             self.phases.geometry += clock.lap();
             flat
         } else {
@@ -472,7 +500,11 @@ impl<const D: usize> SphAle<D> {
         active.clear();
         active.extend(p.fixed.iter().map(|f| !f));
         let support = CubicSpline.support();
-        if !self.verlet.as_ref().is_some_and(|v| v.valid(&p.pos, &h)) {
+        if !self
+            .verlet
+            .as_ref()
+            .is_some_and(|v| v.valid(&self.exec, &p.pos, &h))
+        {
             let skin = match self.motion {
                 Motion::Lagrangian => {
                     let hmin = h.iter().copied().fold(f64::INFINITY, f64::min);
@@ -480,12 +512,12 @@ impl<const D: usize> SphAle<D> {
                 }
                 Motion::Eulerian => 0.0,
             };
-            self.verlet = Some(Verlet::build(&p.pos, &h, support, skin));
+            self.verlet = Some(Verlet::build(&self.exec, &p.pos, &h, support, skin));
             self.work.neighbour_searches += 1;
         }
         let verlet = self.verlet.as_ref().expect("built above");
         let mut pairs = std::mem::take(&mut sp.pairs);
-        verlet.pairs_into(&p.pos, &h, &active, &mut pairs);
+        verlet.pairs_into(&self.exec, &p.pos, &h, &active, &mut pairs);
         self.bufs.active = active;
         (h, pairs)
     }
@@ -534,30 +566,32 @@ impl<const D: usize> SphAle<D> {
             cap.resize(n, 0);
             return (ops, cap, capped);
         }
-        let fits = exec::flat_map(n, |i, offs: &mut Vec<Vect<D>>, _: &mut Vec<()>| {
-            if unchanged(i) {
-                return None;
-            }
-            let mut ops = vec![None; dmax + 1];
-            offs.clear();
-            offs.extend(stencil_of(i).iter().map(|&j| p.pos[j] - p.pos[i]));
-            let offs = &offs[..];
-            // Inputs are validated (finite positions, h > 0), so only a
-            // degenerate stencil can lower the degree; an invalid-argument
-            // error leaves the particle at degree 0.
-            let achieved = match mls::fit_capped(offs, h[i], dmax, &settings) {
-                Ok(fit) => {
-                    let a = fit.achieved;
-                    if a > 0 {
-                        ops[a] = derivs.apply(offs, h[i], settings.shape, fit.operator).ok();
-                    }
-                    a
+        let fits = self
+            .exec
+            .flat_map(n, |i, offs: &mut Vec<Vect<D>>, _: &mut Vec<()>| {
+                if unchanged(i) {
+                    return None;
                 }
-                Err(_) => 0,
-            };
-            Some((ops, achieved, offs.len() as u64))
-        })
-        .2;
+                let mut ops = vec![None; dmax + 1];
+                offs.clear();
+                offs.extend(stencil_of(i).iter().map(|&j| p.pos[j] - p.pos[i]));
+                let offs = &offs[..];
+                // Inputs are validated (finite positions, h > 0), so only a
+                // degenerate stencil can lower the degree; an invalid-argument
+                // error leaves the particle at degree 0.
+                let achieved = match mls::fit_capped(offs, h[i], dmax, &settings) {
+                    Ok(fit) => {
+                        let a = fit.achieved;
+                        if a > 0 {
+                            ops[a] = derivs.apply(offs, h[i], settings.shape, fit.operator).ok();
+                        }
+                        a
+                    }
+                    Err(_) => 0,
+                };
+                Some((ops, achieved, offs.len() as u64))
+            })
+            .2;
         let mut prev = prev;
         for (i, fit) in fits.into_iter().enumerate() {
             let (o, c, cost) = match (fit, prev.as_mut()) {
@@ -621,7 +655,7 @@ impl<const D: usize> SphAle<D> {
                 vel.clear();
                 vel.extend(u.iter().map(|s| s.mom / s.rho));
                 let vel = &*vel;
-                exec::map_into(&mut w, n, |i| {
+                self.exec.map_into(&mut w, n, |i| {
                     if p.fixed[i] {
                         return Vect::<D>::zeros();
                     }
@@ -643,7 +677,7 @@ impl<const D: usize> SphAle<D> {
                 dvol.clear();
                 dvol.resize(n, 0.0);
             }
-            Motion::Lagrangian => exec::map_into(&mut dvol, n, |i| {
+            Motion::Lagrangian => self.exec.map_into(&mut dvol, n, |i| {
                 if p.fixed[i] {
                     return 0.0;
                 }
@@ -656,10 +690,11 @@ impl<const D: usize> SphAle<D> {
             }),
         }
         let mut hg = b.hg;
-        exec::map_into(&mut hg, n, |i| gas.flux_moving(&u[i], &w[i], &geom.g[i]));
+        self.exec
+            .map_into(&mut hg, n, |i| gas.flux_moving(&u[i], &w[i], &geom.g[i]));
         let recon = self.params.reconstruct;
         let mut face = b.face;
-        exec::map_into(&mut face, n, |i| {
+        self.exec.map_into(&mut face, n, |i| {
             FaceState::new(&gas, to_cons(&gas, recon, &x[i]))
         });
         let dmax = self.params.degree;
@@ -711,8 +746,10 @@ impl<const D: usize> SphAle<D> {
                     pair_monomials(&p.pos, h, pr, mm, out);
                 }
             };
-            if exec::parallel(pairs.pairs.len()) {
-                g.mono.par_chunks_mut(stride).enumerate().for_each(fill);
+            if self.exec.parallel(pairs.pairs.len()) {
+                let mono = &mut g.mono;
+                self.exec
+                    .install(|| mono.par_chunks_mut(stride).enumerate().for_each(fill));
             } else {
                 g.mono.chunks_mut(stride).enumerate().for_each(fill);
             }
@@ -914,7 +951,7 @@ impl<const D: usize> SphAle<D> {
         let todo: Vec<usize> = (0..n)
             .filter(|&i| need[i] && !have[i] && geom.ops[i][k].is_none() && geom.cap[i] >= k)
             .collect();
-        let missing: Vec<(usize, Option<MlsOperator<D>>)> = exec::map_slice(&todo, |&i| {
+        let missing: Vec<(usize, Option<MlsOperator<D>>)> = self.exec.map_slice(&todo, |&i| {
             let offs: Vec<Vect<D>> = geom.stencil(i).iter().map(|&j| pos[j] - pos[i]).collect();
             let op = mls::fit(&offs, geom.h[i], k, &settings)
                 .and_then(|op| derivs.apply(&offs, geom.h[i], settings.shape, op));
@@ -960,12 +997,14 @@ impl<const D: usize> SphAle<D> {
             }
             (true, st.len() as u64)
         };
-        let done: Vec<(bool, u64)> = if exec::parallel(n) {
-            s.coef[k]
-                .par_chunks_mut(m)
-                .enumerate()
-                .map_init(Vec::new, sum)
-                .collect()
+        let done: Vec<(bool, u64)> = if self.exec.parallel(n) {
+            let coef = &mut s.coef[k];
+            self.exec.install(|| {
+                coef.par_chunks_mut(m)
+                    .enumerate()
+                    .map_init(Vec::new, sum)
+                    .collect()
+            })
         } else {
             let mut xs = Vec::new();
             s.coef[k]
@@ -1055,7 +1094,7 @@ impl<const D: usize> SphAle<D> {
             pass.flux(all[pk], &normals[pk], t)
         };
         match pairs {
-            None if stride > 0 && !exec::parallel(npairs) => {
+            None if stride > 0 && !self.exec.parallel(npairs) => {
                 // Fixed particles on one thread: stream through the pairs,
                 // their normals and cached monomials in step.
                 let rows = all.iter().zip(normals).zip(mono.chunks_exact(stride));
@@ -1065,11 +1104,11 @@ impl<const D: usize> SphAle<D> {
                 self.work.flux_evaluations += npairs as u64;
             }
             None => {
-                exec::fill(flux, one);
+                self.exec.fill(flux, one);
                 self.work.flux_evaluations += npairs as u64;
             }
             Some(list) => {
-                let out: Vec<Cons<D>> = exec::map_slice(list, |&pk| one(pk));
+                let out: Vec<Cons<D>> = self.exec.map_slice(list, |&pk| one(pk));
                 for (&pk, f) in list.iter().zip(out) {
                     flux[pk] = f;
                 }
@@ -1081,7 +1120,7 @@ impl<const D: usize> SphAle<D> {
 
     /// `d(V_i U_i)/dt` of the listed particles from the current pair fluxes (eq. 3).
     pub fn rates(&self, s: &StageStart<D>, particles: &[usize], flux: &[Cons<D>]) -> Vec<Cons<D>> {
-        exec::map_slice(particles, |&i| {
+        self.exec.map_slice(particles, |&i| {
             let mut acc = s.hg[i];
             let a = &s.geom.a;
             s.geom
@@ -1104,12 +1143,14 @@ impl<const D: usize> SphAle<D> {
         };
         // The minimum is exact, so its order does not matter.
         let fluid = |i: &usize| !p.fixed[*i];
-        if exec::parallel(p.len()) {
-            (0..p.len())
-                .into_par_iter()
-                .filter(fluid)
-                .map(dt)
-                .reduce(|| f64::INFINITY, f64::min)
+        if self.exec.parallel(p.len()) {
+            self.exec.install(|| {
+                (0..p.len())
+                    .into_par_iter()
+                    .filter(fluid)
+                    .map(dt)
+                    .reduce(|| f64::INFINITY, f64::min)
+            })
         } else {
             (0..p.len())
                 .filter(fluid)

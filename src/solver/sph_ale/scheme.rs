@@ -6,6 +6,7 @@
 
 use super::{SphAle, StageStart};
 use crate::solver::checkpoint::{self, Record};
+use crate::solver::exec::Exec;
 use crate::solver::mood::{MoodParams, Operator, StageView, forward_euler};
 use crate::solver::particles::{Lap, MoodStats, Motion, Particles, Phases, Work};
 use crate::solver::physics::{Cons, IdealGas, Prim, Vect};
@@ -57,6 +58,13 @@ impl<const D: usize> SphAleMood<D> {
             t: 0.0,
             dt: 0.0,
         })
+    }
+
+    /// The same scheme with its loops run in the execution context `exec`
+    /// (the harness's pool and parallel threshold; results do not depend on it).
+    pub fn with_exec(mut self, exec: Exec) -> Self {
+        self.op = self.op.with_exec(exec);
+        self
     }
 
     /// The same scheme with the fixed particles set to `ghost(r_i, t_s)` before
@@ -266,5 +274,9 @@ impl<const D: usize> Operator<D> for SphAle<D> {
 
     fn phases_mut(&mut self) -> &mut Phases {
         &mut self.phases
+    }
+
+    fn exec(&self) -> &Exec {
+        SphAle::exec(self)
     }
 }
