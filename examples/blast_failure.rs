@@ -5,6 +5,7 @@
 //! `cargo run --release --example blast_failure -- target/sphmood-store/blast/<case>.json`
 //! (the known failure: BWP1 random cubic with the paper's density-only DMP).
 
+use sphmood::harness::StoredCase;
 use sphmood::solver::mood::detectors::{DmpVar, MoodStats};
 use sphmood::solver::mood::forward_euler;
 use sphmood::solver::particles::{Motion, Particles};
@@ -13,7 +14,6 @@ use sphmood::solver::settings::SchemeParams;
 use sphmood::solver::sph_ale::SphAle;
 use sphmood::solver::sph_ale::scheme::SphAleMood;
 use sphmood::solver::time::ssp_rk3_step;
-use sphmood::harness::StoredCase;
 
 fn main() -> Result<(), String> {
     let path = std::env::args()

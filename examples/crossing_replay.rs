@@ -19,12 +19,12 @@
 //!  'initial.left=[1,-19.59745,1000]' 'initial.right=[1,-19.59745,0.01]'
 //!  initial.interface=0.8 time.t_end=0.012`.
 
+use sphmood::harness::named_scene;
 use sphmood::scene::setup::build;
 use sphmood::solver::particles::Particles;
 use sphmood::solver::physics::IdealGas;
 use sphmood::solver::sph_ale::scheme::SphAleMood;
 use sphmood::solver::time::{Scheme, ssp_rk3_step};
-use sphmood::harness::named_scene;
 
 /// Count and largest relative size of the new extrema of `f` (values by
 /// particle) in `next` against the window of ±2 neighbours (in position order

@@ -136,7 +136,10 @@ fn presentation_comments_and_tests_do_not_count_but_new_files_do() {
         std::fs::write(&p, format!("{s}{text}")).unwrap();
     };
     prepend("src/plot.rs", "pub fn an_edited_plot() {}\n");
-    prepend("src/harness/convergence.rs", "pub fn an_edited_footer() {}\n");
+    prepend(
+        "src/harness/convergence.rs",
+        "pub fn an_edited_footer() {}\n",
+    );
     prepend("src/harness/errors.rs", "// a comment\n\n");
     append(
         "src/harness/analysis.rs",

@@ -298,6 +298,7 @@ pub fn compute_case(
             progress: progress.is_some(),
             checkpoint: Some(checkpoint.clone()),
             prefix: progress.unwrap_or_default().to_string(),
+            exec: crate::harness::run::study_exec(),
             ..Default::default()
         },
     )?;

@@ -6,9 +6,9 @@ use crate::harness::exact;
 use crate::harness::run::{RunOptions, run, run_with_ghosts};
 use crate::scene::setup::build;
 use crate::scene::{Boundary, Scene};
-use crate::solver::sph_ale::scheme::GhostState;
 use crate::solver::particles::Particles;
 use crate::solver::physics::{Prim, Vect};
+use crate::solver::sph_ale::scheme::GhostState;
 use crate::solver::time::RunSummary;
 use std::sync::Arc;
 
