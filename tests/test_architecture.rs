@@ -122,15 +122,11 @@ fn blank(src: &str) -> String {
                 i += 1;
                 continue;
             }
-            for _ in i..=j {
-                out.push(' ');
-            }
+            out.extend(std::iter::repeat_n(' ', j + 1 - i));
             i = j + 1;
             while i < b.len() {
                 if b[i] == '"' && (1..=hashes).all(|k| b.get(i + k) == Some(&'#')) {
-                    for _ in 0..=hashes {
-                        out.push(' ');
-                    }
+                    out.extend(std::iter::repeat_n(' ', hashes + 1));
                     i += hashes + 1;
                     break;
                 }
@@ -164,9 +160,7 @@ fn blank(src: &str) -> String {
                 while j < b.len() && b[j] != '\'' {
                     j += 1;
                 }
-                for _ in i..=j.min(b.len() - 1) {
-                    out.push(' ');
-                }
+                out.extend(std::iter::repeat_n(' ', j.min(b.len() - 1) + 1 - i));
                 i = j + 1;
             } else if b.get(i + 2) == Some(&'\'') {
                 out.extend([' ', ' ', ' ']);
