@@ -14,7 +14,7 @@
 //!   cost model), [`slurm`] (job arrays);
 //! - shared study pieces: [`convergence`] (convergence studies),
 //!   [`ringleb_setup`] (the Ringleb studies' command line and study file);
-//! - output: [`run_dir`] (`study run`'s directory), [`output`] (particle files),
+//! - output: [`table`] (markdown tables of the reports), [`run_dir`] (`study run`'s directory), [`output`] (particle files),
 //!   [`provenance`].
 
 pub mod analysis;
@@ -33,6 +33,7 @@ pub mod run_dir;
 pub mod slurm;
 pub mod store;
 pub mod sweep;
+pub mod table;
 
 pub use cache::{
     AV_HASH, Profile, SOLVER_HASH, StoredCase, cached_case, cached_case_from, code_hash,
