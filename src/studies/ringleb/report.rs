@@ -1,0 +1,298 @@
+//! The Ringleb study's report text (paper §4.1, Table 1, Fig. 5): results.json,
+//! report.md, table1.tex and the convergence figure, written from the measured
+//! rows. Presentation only: the numbers come from the study's module.
+
+use super::Results;
+use crate::harness::analysis::{LsqOrder, fmt_opt};
+use crate::harness::convergence::{
+    self, NAMES, error_panel, error_series, footer, generated_by, order_guide, out_flag,
+    overrides_line, residual_text, resolutions_flag, set_flags,
+};
+use crate::harness::sci;
+use crate::plot::{Figure, Marker, Series, Style, save};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Writes `results.csv`, `results.json`, `report.md`, `table1.tex` and the
+/// convergence figure into `out`.
+pub(super) fn write_outputs(out: &Path, r: &Results, note: &str) -> Result<(), String> {
+    // results.csv (the columns scripts read) and results.json (everything).
+    let mut csv = String::from("degree,n,entropy_l2,order,wall_s,steps,residual\n");
+    for row in &r.rows {
+        let s = &row.case.summary;
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{:.3},{},{}",
+            row.degree,
+            row.n,
+            row.entropy_l2
+                .map(|e| format!("{e:.6e}"))
+                .unwrap_or_else(|| "n/a".into()),
+            row.order
+                .map(|e| format!("{e:.4}"))
+                .unwrap_or_else(|| "n/a".into()),
+            s.wall_s,
+            s.steps,
+            s.steady
+                .map(|x| format!("{:.3e}", x.residual))
+                .unwrap_or_else(|| "n/a".into()),
+        );
+    }
+    std::fs::write(out.join("results.csv"), csv).map_err(|e| e.to_string())?;
+    let js = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("results.json"), js + "\n").map_err(|e| e.to_string())?;
+    figure(out, r)?;
+    std::fs::write(out.join("table1.tex"), latex(r)).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("report.md"), markdown(r) + note).map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// The convergence figure (paper Fig. 5): L2 entropy error against N per
+/// degree, with order guides.
+fn figure(out: &Path, r: &Results) -> Result<(), String> {
+    let mut series = Vec::new();
+    let mut guides = Vec::new();
+    // Colour tells the degree; a filled circle on a line is ours, a larger empty square
+    // (drawn first, so both stay visible where they agree) the paper's.
+    for &d in &r.study.degrees {
+        let paper: Vec<(f64, f64)> = sphmood_reference::published::table1()
+            .map_err(|e| e.to_string())?
+            .iter()
+            .map(|t| (t.n as f64, [t.base, t.linear, t.quadratic, t.cubic][d]))
+            .collect();
+        series.push(
+            Series::new(
+                format!("{} (paper)", NAMES[d]),
+                paper.iter().map(|p| p.0).collect(),
+                paper.iter().map(|p| p.1).collect(),
+                Style::Markers(Marker::Square),
+            )
+            .with_color(d)
+            .with_filled(false)
+            .with_size(1.5),
+        );
+        let pts: Vec<(f64, f64)> = r
+            .rows
+            .iter()
+            .filter(|x| x.degree == d)
+            .filter_map(|x| x.entropy_l2.map(|e| (x.n as f64, e)))
+            .collect();
+        if !pts.is_empty() {
+            // Nominal order d + 1 in h; N = n² particles, so the error falls as N^-(d+1)/2.
+            guides.push(order_guide(d + 1, series.len(), Some(d)));
+            series.push(error_series(
+                format!("{} (ours)", NAMES[d]),
+                pts.into_iter().unzip(),
+                d,
+                true,
+            ));
+        }
+    }
+    let fig = Figure {
+        panels: vec![error_panel(
+            "Ringleb flow: L2 entropy error (paper Fig. 5); triangles: order p in h, slope −p/2 in N",
+            "L2 entropy error",
+            series,
+            guides,
+        )],
+        columns: 1,
+        panel_width: 960,
+        panel_height: 640,
+        title: None,
+    };
+    save(&fig, &out.join("fig5")).map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// A least-squares order with its 95 % interval, `n/a` when not computed.
+fn lsq_text(o: &Option<LsqOrder>) -> String {
+    convergence::lsq_text(o, 3, "(2 points: no interval)")
+}
+
+/// The markdown of `report.md`: Table 1 beside the paper's, the orders, the
+/// claims and the provenance.
+pub(super) fn markdown(r: &Results) -> String {
+    let mut m = String::new();
+    let _ = writeln!(
+        m,
+        "# Ringleb convergence study (paper §4.1, Table 1, Fig. 5)\n"
+    );
+    let ran: Vec<usize> = r
+        .rows
+        .iter()
+        .filter(|x| x.degree == r.study.degrees[0])
+        .map(|x| x.n_axis)
+        .collect();
+    let mut flags = resolutions_flag(
+        &ran,
+        &r.study.resolutions,
+        r.quick.then_some(&r.study.quick_resolutions[..]),
+    );
+    flags.push_str(&set_flags(&r.sets));
+    if let Some((h, _)) = &r.reused_from_code {
+        let _ = write!(flags, " --reuse-code {h}");
+    }
+    flags.push_str(&out_flag(r.out_arg.as_deref()));
+    m.push_str(&generated_by("ringleb", &flags));
+    let _ = writeln!(
+        m,
+        "Eulerian particles on uniform lattices of `[−1.15, −0.75] × [0.15, 0.55]`, a fixed ghost layer filled from the exact hodograph solution, initial state exact, marched to a steady state (rule: `studies/scenes/ringleb.json`). Error: L2 norm of the relative entropy deviation (eq. 17); order: eq. 18. SPH-MOOD-MLS rows use MOOD with the cascade down to the parachute.\n"
+    );
+    m.push_str(&overrides_line(&r.sets));
+    let _ = writeln!(m, "## Table 1: ours beside the paper's\n");
+    let _ = writeln!(
+        m,
+        "| scheme | N | L2 entropy error (ours) | order (ours) | paper | paper order | ours / paper |"
+    );
+    let _ = writeln!(m, "|---|---|---|---|---|---|---|");
+    let porders = sphmood_reference::published::table1_orders().ok();
+    for row in &r.rows {
+        let porder = porders
+            .as_ref()
+            .and_then(|t| t.iter().find(|x| x.n == row.n))
+            .map(|x| [x.base, x.linear, x.quadratic, x.cubic][row.degree])
+            .filter(|x| x.is_finite());
+        let ratio = match (row.entropy_l2, row.paper) {
+            (Some(a), Some(b)) => format!("{:.2}", a / b),
+            _ => "n/a".into(),
+        };
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {} | {} | {} | {} |",
+            NAMES[row.degree],
+            row.n,
+            sci(row.entropy_l2),
+            fmt_opt(row.order, 3),
+            sci(row.paper),
+            fmt_opt(porder, 3),
+            ratio
+        );
+    }
+    let _ = writeln!(
+        m,
+        "\n![L2 entropy error against N](fig5.png)\n\n(`fig5.svg` and `fig5.pdf` are the vector versions. Colour: degree; filled circles on lines: ours; larger empty squares: the paper's Table 1; triangles: the nominal order d + 1 in h, slope −(d + 1)/2 in N.)\n"
+    );
+    let _ = writeln!(
+        m,
+        "## Observed orders (least squares of log E against log N^(−1/2), 95 % interval)\n"
+    );
+    let _ = writeln!(m, "| scheme | over the sweep | finest three levels |");
+    let _ = writeln!(m, "|---|---|---|");
+    for f in &r.fits {
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} |",
+            NAMES[f.degree],
+            lsq_text(&f.all),
+            lsq_text(&f.finest3)
+        );
+    }
+    let _ = writeln!(m, "\n## Gate\n");
+    let _ = writeln!(
+        m,
+        "Thresholds (`studies/ringleb.json`): base order over the sweep ≥ {}, linear order over the finest three ≥ {}, quadratic and cubic errors ≤ linear at every N: {}.\n",
+        r.study.gates.base_order_min,
+        r.study.gates.linear_order_min,
+        r.study.gates.higher_not_above_linear
+    );
+    if r.gate_failures.is_empty() {
+        let _ = writeln!(m, "**PASS**: every check holds on these results.\n");
+    } else {
+        let _ = writeln!(m, "**FAIL**:\n");
+        for g in &r.gate_failures {
+            let _ = writeln!(
+                m,
+                "- {}: measured {}, threshold {}, margin {}",
+                g.check,
+                fmt_opt(g.measured, 4),
+                g.threshold,
+                fmt_opt(g.margin, 4)
+            );
+        }
+        let _ = writeln!(m);
+    }
+    let _ = writeln!(m, "## Cost and MOOD statistics of each run\n");
+    let _ = writeln!(
+        m,
+        "Neighbour evaluations = pair flux evaluations + MLS stencil-point evaluations + pair-geometry evaluations (machine-independent).\n"
+    );
+    let _ = writeln!(
+        m,
+        "| scheme | N | steps | t | final residual | wall s | neighbour evals | MOOD passes mean / max | share at degree 0/1/2/3 | capped | DMP / PAD / plateau |"
+    );
+    let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|---|---|");
+    for row in &r.rows {
+        let s = &row.case.summary;
+        let sh = s.mood.degree_share();
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {:.3} | {} | {:.2} | {:.3e} | {:.3} / {} | {:.3} / {:.3} / {:.3} / {:.3} | {} | {} / {} / {} |",
+            NAMES[row.degree],
+            row.n,
+            s.steps,
+            s.t_final,
+            residual_text(s.steady),
+            s.wall_s,
+            s.neighbour_evaluations as f64,
+            s.mood.passes_mean(),
+            s.mood.passes_max,
+            sh[0],
+            sh[1],
+            sh[2],
+            sh[3],
+            s.mood.capped_max,
+            s.mood.dmp,
+            s.mood.pad,
+            s.mood.plateau
+        );
+    }
+    m.push('\n');
+    m.push_str(&footer(r.total_wall_s, &r.provenance, &r.solver_hash));
+    if let Some((h, ids)) = &r.reused_from_code {
+        let _ = writeln!(
+            m,
+            "- {} cases were computed by the solver with source hash {h} and reused here (`--reuse-code`): {}",
+            ids.len(),
+            ids.join(", ")
+        );
+    }
+    m
+}
+
+/// Table 1 as a LaTeX table (`table1.tex`).
+fn latex(r: &Results) -> String {
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "% Generated by `study ringleb`: L2 entropy error (eq. 17) and observed order (eq. 18)."
+    );
+    let _ = writeln!(
+        t,
+        "\\begin{{tabular}}{{lrrrrr}}\n\\hline\nScheme & $N$ & $L_2^{{ent,N}}$ & $O_2^{{ent,N}}$ & paper & ratio \\\\\n\\hline"
+    );
+    for row in &r.rows {
+        let tex = |x: Option<f64>| match x {
+            Some(v) => {
+                let e = v.abs().log10().floor() as i32;
+                format!("${:.2} \\times 10^{{{}}}$", v / 10f64.powi(e), e)
+            }
+            None => "n/a".into(),
+        };
+        let ratio = match (row.entropy_l2, row.paper) {
+            (Some(a), Some(b)) => format!("{:.2}", a / b),
+            _ => "n/a".into(),
+        };
+        let _ = writeln!(
+            t,
+            "{} & {} & {} & {} & {} & {} \\\\",
+            NAMES[row.degree],
+            row.n,
+            tex(row.entropy_l2),
+            fmt_opt(row.order, 3),
+            tex(row.paper),
+            ratio
+        );
+    }
+    let _ = writeln!(t, "\\hline\n\\end{{tabular}}");
+    t
+}
