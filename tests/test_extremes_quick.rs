@@ -147,7 +147,7 @@ fn robust_preset_converges_on_the_colliding_shocks_in_quick_form() {
 /// on `[0, 1]` to t = 2/3 (the Euler equations and the scheme are invariant
 /// under `(x, t) → (λx, λt)`): the base scheme at N = 50 takes the same steps
 /// and has the same length-normalised L1 errors up to rounding on both
-/// (src/studies/extremes.rs, module docs; docs/studies.md, § LeBlanc).
+/// (src/studies/extremes/mod.rs, module docs; docs/studies.md, § LeBlanc).
 #[test]
 fn leblanc_size_is_the_same_problem_as_n_per_unit_length() {
     use sphmood::studies::extremes::{SchemeKind, scene_with, suite};
