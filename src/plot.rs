@@ -2225,6 +2225,12 @@ fn emptiest(corners: &[(i32, i32)], (bw, bh): (i32, i32), occupied: &[(i32, i32)
     counts.iter().position(|&c| c == best).unwrap_or(0)
 }
 
+/// Draws a colour-map panel: the points of `(x, y)` coloured by `value` (discs of
+/// the cells' size when `sides` is given), with a colour bar at the right.
+///
+/// The steps: the colour scale, the colour bar's geometry (reserved before the
+/// layout), the axes, the coloured points and the frame, the colour bar with its
+/// ticks, then the value label beside it.
 fn draw_color_map<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     cell: &DrawingArea<DB, Shift>,
@@ -2241,7 +2247,33 @@ fn draw_color_map<DB: DrawingBackend>(
         x: axis_range(u.iter().copied(), axes.x_range, axes.log_x)?,
         y: axis_range(v.iter().copied(), axes.y_range, axes.log_y)?,
     };
-    // Colour scale: exactly the value extent (padded only if constant or empty).
+    let scale = color_scale(value)?;
+    let bar = color_bar_geometry(root, &area, scale, value_label, m)?;
+    let lay = layout(root, &area, axes, window, m, true, bar.total)?;
+    let chart = draw_axes(root, &area, axes, &lay, m)?;
+    let rect = pixel_rect(chart.plotting_area());
+    let inside: Vec<usize> = (0..u.len())
+        .filter(|&i| lay.window.contains((u[i], v[i])))
+        .collect();
+    let px: Vec<(i32, i32)> = inside
+        .iter()
+        .map(|&i| chart.backend_coord(&(u[i], v[i])))
+        .collect();
+    let points = ColoredPoints {
+        inside: &inside,
+        px: &px,
+        value,
+        sides,
+    };
+    draw_colored_points(root, &points, rect, &lay.window, scale, point_size)?;
+    draw_frame(root, rect, m.lw)?;
+    let bar_rect = draw_color_bar(root, rect, &bar, scale, m)?;
+    draw_value_label(root, bar_rect, &bar, value_label, m)
+}
+
+/// The colour scale of a colour map: exactly the value extent (padded only if
+/// constant or empty); an error if the span is not finite.
+fn color_scale(value: &[f64]) -> Result<(f64, f64), String> {
     let (vmin, vmax) = value
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &q| {
@@ -2259,24 +2291,48 @@ fn draw_color_map<DB: DrawingBackend>(
             "colour values span {vmin} to {vmax}, too wide for one scale"
         ));
     }
+    Ok((vmin, vmax))
+}
 
-    // Colour-bar geometry, reserved at the right of the cell.
+/// The colour bar's geometry, reserved at the right of the panel cell.
+struct ColorBar {
+    /// The bar's ticks over the colour scale.
+    ticks: Ticks,
+    /// The widest tick label, in pixels.
+    label_w: i32,
+    /// The gap after the tick labels and after the value label.
+    gap: i32,
+    /// The width of the bar itself.
+    bar_w: i32,
+    /// The whole width reserved: the space before the bar, the bar and its text.
+    total: i32,
+}
+
+/// Colour-bar geometry step: the bar's ticks and widths, reserved at the right
+/// of `area`; an error if the cell is too narrow for the map and its bar.
+fn color_bar_geometry<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    area: &DrawingArea<DB, Shift>,
+    (vmin, vmax): (f64, f64),
+    value_label: &str,
+    m: &Metrics,
+) -> Result<ColorBar, String> {
     let (ah_w, ah_h) = area.dim_in_pixel();
     let tick_style = font(m.tick);
-    let bar_ticks = axis_ticks(
+    let ticks = axis_ticks(
         (vmin, vmax),
         false,
         ah_h as i32 - 4 * m.tick_len,
         2.6 * m.label,
     );
-    let mut bar_label_w = 0;
-    for (_, s) in &bar_ticks.major {
-        bar_label_w = bar_label_w.max(text_width(root, s, &tick_style)?);
+    let mut label_w = 0;
+    for (_, s) in &ticks.major {
+        label_w = label_w.max(text_width(root, s, &tick_style)?);
     }
     let gap = (0.3 * m.label).round() as i32;
     let bar_w = (1.1 * m.label).round() as i32;
     let bar_text = 2 * m.tick_len
-        + bar_label_w
+        + label_w
         + gap
         + if value_label.is_empty() {
             0
@@ -2284,28 +2340,51 @@ fn draw_color_map<DB: DrawingBackend>(
             (1.25 * m.label).round() as i32
         }
         + gap;
-    let bar_total = (1.2 * m.label).round() as i32 + bar_w + bar_text;
-    if bar_total + 40 >= ah_w as i32 {
+    let total = (1.2 * m.label).round() as i32 + bar_w + bar_text;
+    if total + 40 >= ah_w as i32 {
         return Err(format!(
             "the panel cell of {ah_w} pixels is too narrow for a colour map with its \
              colour bar; use a larger Figure.panel_width"
         ));
     }
-    let lay = layout(root, &area, axes, window, m, true, bar_total)?;
-    let chart = draw_axes(root, &area, axes, &lay, m)?;
-    let rect = pixel_rect(chart.plotting_area());
-    let w = lay.window;
-    let scale = 1.0 / (vmax - vmin);
+    Ok(ColorBar {
+        ticks,
+        label_w,
+        gap,
+        bar_w,
+        total,
+    })
+}
 
-    let inside: Vec<usize> = (0..u.len()).filter(|&i| w.contains((u[i], v[i]))).collect();
-    let px: Vec<(i32, i32)> = inside
-        .iter()
-        .map(|&i| chart.backend_coord(&(u[i], v[i])))
-        .collect();
+/// The points of a colour map inside the plot window, in drawing order.
+struct ColoredPoints<'a> {
+    /// Indices (into `value` and `sides`) of the points inside the window.
+    inside: &'a [usize],
+    /// Pixel positions of the points inside, one per entry of `inside`.
+    px: &'a [(i32, i32)],
+    /// Values of all points (coloured on the scale).
+    value: &'a [f64],
+    /// Cell sides in data units of all points, or empty (plain markers).
+    sides: &'a [f64],
+}
+
+/// Coloured-points step: each point's colour on the scale `(vmin, vmax)`, the
+/// last point per pixel only; discs of its cell's size (over an underlay twice
+/// as large) when cell sides are given, else pixels or discs of `point_size`.
+fn draw_colored_points<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    points: &ColoredPoints,
+    rect: PixelRect,
+    w: &Window,
+    (vmin, vmax): (f64, f64),
+    point_size: u32,
+) -> Result<(), String> {
+    let scale = 1.0 / (vmax - vmin);
+    let (inside, px, value, sides) = (points.inside, points.px, points.value, points.sides);
     let r = point_size as i32;
     // Pixels per data unit (equal on both axes after the equal-aspect layout).
     let per_unit = f64::from(rect.x1 - rect.x0) / (w.x.1 - w.x.0);
-    let keep = last_per_pixel(&px, rect);
+    let keep = last_per_pixel(px, rect);
     // Where particles spread further apart than their cells say (a rarefied ring, whose
     // Lagrangian volumes lag the spacing), discs of the cells' size leave holes. An
     // underlay of discs twice as large fills them with the nearest particles' colours;
@@ -2334,14 +2413,25 @@ fn draw_color_map<DB: DrawingBackend>(
             root.draw(&Circle::new(px[k], r, color.filled())).msg()?;
         }
     }
-    draw_frame(root, rect, m.lw)?;
+    Ok(())
+}
 
-    // The colour bar spans the plot's height, one rectangle per pixel row.
+/// Colour-bar step: the bar spans the plot's height (`rect`), one rectangle per
+/// pixel row, framed, with its ticks and tick labels; returns the bar's rectangle.
+fn draw_color_bar<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    rect: PixelRect,
+    geom: &ColorBar,
+    (vmin, vmax): (f64, f64),
+    m: &Metrics,
+) -> Result<PixelRect, String> {
+    let scale = 1.0 / (vmax - vmin);
+    let tick_style = font(m.tick);
     let bx0 = rect.x1 + (1.2 * m.label).round() as i32;
     let bar = PixelRect {
         x0: bx0,
         y0: rect.y0,
-        x1: bx0 + bar_w,
+        x1: bx0 + geom.bar_w,
         y1: rect.y1,
     };
     let rows = bar.height().max(1);
@@ -2359,7 +2449,7 @@ fn draw_color_map<DB: DrawingBackend>(
         let t = (val - vmin) * scale;
         (f64::from(bar.y1 - 1) - t * f64::from(bar.y1 - 1 - bar.y0)).round() as i32
     };
-    for (val, s) in &bar_ticks.major {
+    for (val, s) in &geom.ticks.major {
         if *val < vmin || *val > vmax {
             continue;
         }
@@ -2378,16 +2468,29 @@ fn draw_color_map<DB: DrawingBackend>(
             VPos::Center,
         )?;
     }
-    if !value_label.is_empty() {
-        let lx = bar.x1 + 2 * m.tick_len + bar_label_w + gap + (0.6 * m.label).round() as i32;
-        let style = font(m.label).transform(FontTransform::Rotate270);
-        root.draw(&Text::new(
-            value_label.to_string(),
-            (lx, (bar.y0 + bar.y1) / 2),
-            style.pos(Pos::new(HPos::Center, VPos::Center)),
-        ))
-        .msg()?;
+    Ok(bar)
+}
+
+/// Value-label step: `value_label` (if any) rotated beside the colour bar
+/// `bar`, past its tick labels.
+fn draw_value_label<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    bar: PixelRect,
+    geom: &ColorBar,
+    value_label: &str,
+    m: &Metrics,
+) -> Result<(), String> {
+    if value_label.is_empty() {
+        return Ok(());
     }
+    let lx = bar.x1 + 2 * m.tick_len + geom.label_w + geom.gap + (0.6 * m.label).round() as i32;
+    let style = font(m.label).transform(FontTransform::Rotate270);
+    root.draw(&Text::new(
+        value_label.to_string(),
+        (lx, (bar.y0 + bar.y1) / 2),
+        style.pos(Pos::new(HPos::Center, VPos::Center)),
+    ))
+    .msg()?;
     Ok(())
 }
 

@@ -438,7 +438,22 @@ impl Scene {
     }
 
     /// Range checks; the error names the field and the allowed range.
+    ///
+    /// The steps run in a fixed order and the first error wins: the gas
+    /// (dimension, γ), the particle layout, the initial state, the boundary, the
+    /// time settings, then the scheme settings. Later steps may rely on what the
+    /// earlier ones checked (the dimension, the initial state's kind).
     pub fn validate(&self) -> Result<(), String> {
+        self.validate_gas()?;
+        self.validate_particles()?;
+        self.validate_initial()?;
+        self.validate_boundary()?;
+        self.validate_time()?;
+        self.validate_scheme()
+    }
+
+    /// Step 1, the gas: the dimension is 1 or 2 and γ is finite and > 1.
+    fn validate_gas(&self) -> Result<(), String> {
         let d = self.dimension;
         if !(1..=2).contains(&d) {
             return Err(format!("field `dimension`: must be 1 or 2, got {d}"));
@@ -449,56 +464,17 @@ impl Scene {
                 self.gamma
             ));
         }
-        let nstate = d + 2;
-        let check_vec = |name: &str, v: &[f64], len: usize| -> Result<(), String> {
-            if v.len() != len {
-                return Err(format!(
-                    "field `{name}`: needs {len} numbers, got {}",
-                    v.len()
-                ));
-            }
-            if v.iter().any(|x| !x.is_finite()) {
-                return Err(format!("field `{name}`: every number must be finite"));
-            }
-            Ok(())
-        };
-        let check_state = |name: &str, v: &[f64]| -> Result<(), String> {
-            check_vec(name, v, nstate)?;
-            if v[0] <= 0.0 || v[nstate - 1] <= 0.0 {
-                return Err(format!(
-                    "field `{name}`: density and pressure must be > 0, got rho = {}, p = {}",
-                    v[0],
-                    v[nstate - 1]
-                ));
-            }
-            Ok(())
-        };
-        let check_box = |prefix: &str, min: &[f64], max: &[f64], n: &Count| -> Result<(), String> {
-            check_vec(&format!("{prefix}.min"), min, d)?;
-            check_vec(&format!("{prefix}.max"), max, d)?;
-            for k in 0..d {
-                if max[k] <= min[k] {
-                    return Err(format!(
-                        "field `{prefix}.max`: must exceed `{prefix}.min` on every axis"
-                    ));
-                }
-            }
-            let c = n.per_axis(d);
-            if c.len() != d {
-                return Err(format!(
-                    "field `{prefix}.n`: needs {d} counts, got {}",
-                    c.len()
-                ));
-            }
-            if c.iter().any(|&x| !(2..=100_000_000).contains(&x)) {
-                return Err(format!(
-                    "field `{prefix}.n`: counts must be in 2..=100000000, got {c:?}"
-                ));
-            }
-            Ok(())
-        };
+        Ok(())
+    }
+
+    /// Step 2, the particle layout: each box (or zone) has corners of the
+    /// scene's dimension and valid counts; a perturbed layout's amplitude is in
+    /// [0, 0.5); a disk needs dimension 2, a positive radius and a generator
+    /// count in range.
+    fn validate_particles(&self) -> Result<(), String> {
+        let d = self.dimension;
         match &self.particles {
-            Layout::Lattice { min, max, n } => check_box("particles", min, max, n)?,
+            Layout::Lattice { min, max, n } => check_box("particles", min, max, n, d)?,
             Layout::Perturbed {
                 min,
                 max,
@@ -506,7 +482,7 @@ impl Scene {
                 amplitude,
                 ..
             } => {
-                check_box("particles", min, max, n)?;
+                check_box("particles", min, max, n, d)?;
                 if !(amplitude.is_finite() && (0.0..0.5).contains(amplitude)) {
                     return Err(format!(
                         "field `particles.amplitude`: must be in [0, 0.5), got {amplitude}"
@@ -518,7 +494,7 @@ impl Scene {
                     return Err("field `particles.zones`: needs at least one zone".into());
                 }
                 for (k, z) in zones.iter().enumerate() {
-                    check_box(&format!("particles.zones[{k}]"), &z.min, &z.max, &z.n)?;
+                    check_box(&format!("particles.zones[{k}]"), &z.min, &z.max, &z.n, d)?;
                 }
             }
             Layout::Csv { .. } => {}
@@ -540,6 +516,15 @@ impl Scene {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// Step 3, the initial state: interfaces, centres and radii are finite and
+    /// of the scene's dimension, every state has `dimension + 2` finite numbers
+    /// with positive density and pressure; exact solutions go to
+    /// [`Self::validate_exact`].
+    fn validate_initial(&self) -> Result<(), String> {
+        let d = self.dimension;
         match &self.initial {
             Initial::Riemann {
                 interface,
@@ -549,8 +534,8 @@ impl Scene {
                 if !interface.is_finite() {
                     return Err("field `initial.interface`: must be finite".into());
                 }
-                check_state("initial.left", left)?;
-                check_state("initial.right", right)?;
+                check_state("initial.left", left, d)?;
+                check_state("initial.right", right, d)?;
             }
             Initial::Radial {
                 center,
@@ -562,10 +547,10 @@ impl Scene {
                 if !(radius.is_finite() && *radius > 0.0) {
                     return Err(format!("field `initial.radius`: must be > 0, got {radius}"));
                 }
-                check_state("initial.inside", inside)?;
-                check_state("initial.outside", outside)?;
+                check_state("initial.inside", inside, d)?;
+                check_state("initial.outside", outside, d)?;
             }
-            Initial::Uniform { state } => check_state("initial.state", state)?,
+            Initial::Uniform { state } => check_state("initial.state", state, d)?,
             Initial::PointBlast {
                 center,
                 radius,
@@ -579,39 +564,51 @@ impl Scene {
                 if !(energy.is_finite() && *energy > 0.0) {
                     return Err(format!("field `initial.energy`: must be > 0, got {energy}"));
                 }
-                check_state("initial.ambient", ambient)?;
+                check_state("initial.ambient", ambient, d)?;
             }
-            Initial::Exact { name, vortex } => {
-                if d != 2 {
-                    return Err(format!("field `initial.name`: {name} needs dimension 2"));
-                }
-                match (name, vortex) {
-                    (ExactName::IsentropicVortex, None) => {
-                        return Err("field `initial.vortex`: isentropic-vortex needs its parameters {strength, center, velocity}".into());
-                    }
-                    (ExactName::IsentropicVortex, Some(v)) => {
-                        check_vec("initial.vortex.center", &v.center, 2)?;
-                        check_vec("initial.vortex.velocity", &v.velocity, 2)?;
-                        let t0 = 1.0
-                            - (self.gamma - 1.0) * v.strength * v.strength
-                                / (8.0 * self.gamma * std::f64::consts::PI.powi(2))
-                                * 1f64.exp();
-                        if !(v.strength.is_finite() && v.strength >= 0.0 && t0 > 0.0) {
-                            return Err(format!(
-                                "field `initial.vortex.strength`: must be >= 0 with a positive centre temperature 1 - (gamma-1) strength^2 e/(8 gamma pi^2), got {}",
-                                v.strength
-                            ));
-                        }
-                    }
-                    (ExactName::Ringleb, Some(_)) => {
-                        return Err(format!(
-                            "field `initial.vortex`: only isentropic-vortex takes parameters, not {name}"
-                        ));
-                    }
-                    (ExactName::Ringleb, None) => {}
-                }
-            }
+            Initial::Exact { name, vortex } => self.validate_exact(*name, vortex.as_ref())?,
         }
+        Ok(())
+    }
+
+    /// Step 3a, an exact initial state: it needs dimension 2; the isentropic
+    /// vortex needs its parameters (2-vectors, a strength giving a positive
+    /// centre temperature), Ringleb's flow takes none.
+    fn validate_exact(&self, name: ExactName, vortex: Option<&VortexSpec>) -> Result<(), String> {
+        if self.dimension != 2 {
+            return Err(format!("field `initial.name`: {name} needs dimension 2"));
+        }
+        match (name, vortex) {
+            (ExactName::IsentropicVortex, None) => {
+                return Err("field `initial.vortex`: isentropic-vortex needs its parameters {strength, center, velocity}".into());
+            }
+            (ExactName::IsentropicVortex, Some(v)) => {
+                check_vec("initial.vortex.center", &v.center, 2)?;
+                check_vec("initial.vortex.velocity", &v.velocity, 2)?;
+                let t0 = 1.0
+                    - (self.gamma - 1.0) * v.strength * v.strength
+                        / (8.0 * self.gamma * std::f64::consts::PI.powi(2))
+                        * 1f64.exp();
+                if !(v.strength.is_finite() && v.strength >= 0.0 && t0 > 0.0) {
+                    return Err(format!(
+                        "field `initial.vortex.strength`: must be >= 0 with a positive centre temperature 1 - (gamma-1) strength^2 e/(8 gamma pi^2), got {}",
+                        v.strength
+                    ));
+                }
+            }
+            (ExactName::Ringleb, Some(_)) => {
+                return Err(format!(
+                    "field `initial.vortex`: only isentropic-vortex takes parameters, not {name}"
+                ));
+            }
+            (ExactName::Ringleb, None) => {}
+        }
+        Ok(())
+    }
+
+    /// Step 4, the boundary: a ghost layer is 1..=20 spacings thick, is filled
+    /// from an exact initial state and surrounds a lattice or perturbed layout.
+    fn validate_boundary(&self) -> Result<(), String> {
         if let Boundary::Ghost { layers } = &self.boundary {
             if !(1..=20).contains(layers) {
                 return Err(format!(
@@ -631,6 +628,13 @@ impl Scene {
                 );
             }
         }
+        Ok(())
+    }
+
+    /// Step 5, the time settings: a finite positive end time, at least one step,
+    /// the solver's own checks of [`TimeSpec`], then the steady-state stop
+    /// (positive tolerance, floor in [0, 1e6], divergence factor 0 or > 1).
+    fn validate_time(&self) -> Result<(), String> {
         let t = &self.time;
         if !(t.t_end.is_finite() && t.t_end > 0.0) {
             return Err(format!(
@@ -663,9 +667,71 @@ impl Scene {
                 ));
             }
         }
-        self.scheme
-            .validate()
-            .map_err(|e| format!("field `{}", e.replacen(": ", "`: ", 1)))?;
         Ok(())
     }
+
+    /// Step 6, the scheme settings: the solver's own checks of
+    /// [`SchemeParams`], with the field named as a dotted path.
+    fn validate_scheme(&self) -> Result<(), String> {
+        self.scheme
+            .validate()
+            .map_err(|e| format!("field `{}", e.replacen(": ", "`: ", 1)))
+    }
+}
+
+/// Checks that the numbers at field `name` are `len` finite numbers.
+fn check_vec(name: &str, v: &[f64], len: usize) -> Result<(), String> {
+    if v.len() != len {
+        return Err(format!(
+            "field `{name}`: needs {len} numbers, got {}",
+            v.len()
+        ));
+    }
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(format!("field `{name}`: every number must be finite"));
+    }
+    Ok(())
+}
+
+/// Checks that field `name` is a conserved-variable state of dimension `d`
+/// (`d + 2` finite numbers) with positive density (first) and pressure (last).
+fn check_state(name: &str, v: &[f64], d: usize) -> Result<(), String> {
+    let nstate = d + 2;
+    check_vec(name, v, nstate)?;
+    if v[0] <= 0.0 || v[nstate - 1] <= 0.0 {
+        return Err(format!(
+            "field `{name}`: density and pressure must be > 0, got rho = {}, p = {}",
+            v[0],
+            v[nstate - 1]
+        ));
+    }
+    Ok(())
+}
+
+/// Checks a box of particles at `prefix` in dimension `d`: corners of `d`
+/// finite numbers with `max` above `min` on every axis, and `d` counts in
+/// 2..=100000000.
+fn check_box(prefix: &str, min: &[f64], max: &[f64], n: &Count, d: usize) -> Result<(), String> {
+    check_vec(&format!("{prefix}.min"), min, d)?;
+    check_vec(&format!("{prefix}.max"), max, d)?;
+    for k in 0..d {
+        if max[k] <= min[k] {
+            return Err(format!(
+                "field `{prefix}.max`: must exceed `{prefix}.min` on every axis"
+            ));
+        }
+    }
+    let c = n.per_axis(d);
+    if c.len() != d {
+        return Err(format!(
+            "field `{prefix}.n`: needs {d} counts, got {}",
+            c.len()
+        ));
+    }
+    if c.iter().any(|&x| !(2..=100_000_000).contains(&x)) {
+        return Err(format!(
+            "field `{prefix}.n`: counts must be in 2..=100000000, got {c:?}"
+        ));
+    }
+    Ok(())
 }
