@@ -706,13 +706,11 @@ fn no_import_circle_between_files_or_folders() {
 /// The functions over [`MAX_FN_LINES`] lines that are still to be split
 /// (issue 25, item 3, open): file, function, its length when listed. A listed
 /// function may not grow, and one split below the limit must leave the list.
-const NOT_YET_SPLIT: [(&str, &str, usize); 6] = [
+const NOT_YET_SPLIT: [(&str, &str, usize); 4] = [
     ("src/plot.rs", "draw_color_map", 165),
     ("src/scene/mod.rs", "validate", 230),
     ("src/studies/blast/mod.rs", "run", 258),
     ("src/studies/blast/mod.rs", "report", 231),
-    ("src/studies/extremes/mod.rs", "report", 208),
-    ("src/studies/work_precision/mod.rs", "case_section", 175),
 ];
 
 #[test]

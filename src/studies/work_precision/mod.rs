@@ -24,17 +24,19 @@
 //! the summation density at the end of each step) and MLS stencil points — so
 //! both schemes count their pair work the same way.
 
-use crate::harness::provenance::Provenance;
 use crate::harness::run::RunOptions;
 use crate::harness::store::{Lookup, fingerprint};
 use crate::harness::sweep::{
     Planned, Reported, Work, drive, first_table, missing_note, print_summary, report_complete,
 };
-use crate::harness::{named_scene, reports_dir, run_case, sci};
+use crate::harness::{named_scene, reports_dir, run_case};
 use crate::plot::{Axes, Figure, Marker, Panel, Series, SlopeGuide, Style, save};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::PathBuf;
+
+mod report;
+pub use report::case_section;
 
 /// Command-line options of `study work-precision`.
 #[derive(clap::Args, Debug, Clone)]
@@ -61,6 +63,13 @@ pub const SPH_ALE: &str = "sph-ale";
 pub const AV_SPH: &str = "av-sph";
 /// The cases of the study, with their error measure in [`measure`].
 pub const CASES: [&str; 2] = ["sod-t1", "ringleb"];
+
+/// The report's sections and figures: each case with the label of its error
+/// measure.
+const SECTIONS: [(&str, &str); 2] = [
+    ("sod-t1", "Sod T1, L1(ρ)"),
+    ("ringleb", "Ringleb, L2 entropy error"),
+];
 
 /// Sizes run for `case`: particles for Sod T1, particles per side for Ringleb.
 pub fn sizes(case: &str) -> &'static [usize] {
@@ -582,189 +591,6 @@ pub fn figure(case: &str, label: &str, pts: &[&Point]) -> Figure {
     fig
 }
 
-fn ratio(a: f64, b: f64) -> String {
-    format!("{:.2}×", a / b)
-}
-
-/// The section of the report on `case` (everything but the provenance): the
-/// figure link, the table of points, the Pareto front, the cheapest
-/// configuration per target error and, where AV-SPH ran, where it stands.
-pub fn case_section(case: &str, label: &str, pts: &[&Point]) -> String {
-    let mut m = String::new();
-    let _ = writeln!(
-        m,
-        "## {label}\n\n![work-precision]({case}_work_precision.png)\n"
-    );
-    let _ = writeln!(
-        m,
-        "| configuration | N | error | wall s (median) | spread (min–max) | warm-up s | cost | steps | MOOD passes / stage |"
-    );
-    let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|");
-    for cfg in configs(case) {
-        for p in pts.iter().filter(|p| cfg.matches(p)) {
-            let passes = if p.is_av_sph() {
-                "—".to_string()
-            } else {
-                format!("{:.2}", p.passes)
-            };
-            let _ = writeln!(
-                m,
-                "| {} | {} | {} | {:.4} | {:.4}–{:.4} | {:.4} | {:.3e} | {} | {} |",
-                p.label(),
-                p.n,
-                sci(p.error),
-                p.wall_s,
-                p.wall_min,
-                p.wall_max,
-                p.warmup_s,
-                p.cost as f64,
-                p.steps,
-                passes
-            );
-        }
-    }
-    let mut front = pareto(pts, |p| p.cost as f64);
-    front.sort_by_key(|p| p.cost);
-    let _ = writeln!(
-        m,
-        "\nPareto front (cost, error): {}\n",
-        front
-            .iter()
-            .map(|p| p.name())
-            .collect::<Vec<_>>()
-            .join("; ")
-    );
-    let errs: Vec<f64> = pts.iter().filter_map(|p| p.error).collect();
-    let has_av = pts.iter().any(|p| p.is_av_sph());
-    let _ = writeln!(m, "### Cheapest configuration that reaches error ε\n");
-    let _ = writeln!(
-        m,
-        "Over every series above; cost is machine-independent, wall time was measured under the load noted at the top.\n"
-    );
-    let _ = writeln!(
-        m,
-        "| ε | cheapest by cost | cost | cheapest by wall time | wall s |{}",
-        if has_av {
-            " cheapest AV-SPH by cost | its cost / cheapest SPH-ALE's | its wall / fastest SPH-ALE's |"
-        } else {
-            ""
-        }
-    );
-    let _ = writeln!(
-        m,
-        "|---|---|---|---|---|{}",
-        if has_av { "---|---|---|" } else { "" }
-    );
-    let mut words = Vec::new();
-    for t in targets(&errs) {
-        let c = cheapest(pts, t);
-        let nm = |p: Option<&Point>| p.map(|p| p.name()).unwrap_or_else(|| "none".into());
-        let mut row = format!(
-            "| {t:.0e} | {} | {} | {} | {} |",
-            nm(c.by_cost),
-            c.by_cost
-                .map(|p| format!("{:.3e}", p.cost as f64))
-                .unwrap_or_else(|| "n/a".into()),
-            nm(c.by_wall),
-            c.by_wall
-                .map(|p| format!("{:.4}", p.wall_s))
-                .unwrap_or_else(|| "n/a".into()),
-        );
-        let mut sentence = match (c.by_cost, c.by_wall) {
-            (Some(a), Some(b)) if a.name() == b.name() => format!(
-                "ε = {t:.0e}: cheapest both by cost and by wall time is {} ({:.3e} evaluations, {:.4} s)",
-                a.name(),
-                a.cost as f64,
-                a.wall_s
-            ),
-            (Some(a), Some(b)) => format!(
-                "ε = {t:.0e}: cheapest by cost is {} ({:.3e} evaluations), by wall time {} ({:.4} s)",
-                a.name(),
-                a.cost as f64,
-                b.name(),
-                b.wall_s
-            ),
-            _ => format!("ε = {t:.0e}: no configuration reaches it"),
-        };
-        if has_av {
-            match (c.av_sph_by_cost, c.sph_ale_by_cost, c.sph_ale_by_wall) {
-                (Some(a), Some(s), Some(w)) => {
-                    let aw = c.av_sph_by_wall.unwrap_or(a);
-                    let _ = write!(
-                        row,
-                        " {} | {} | {} |",
-                        a.name(),
-                        ratio(a.cost as f64, s.cost as f64),
-                        ratio(aw.wall_s, w.wall_s)
-                    );
-                    let _ = write!(
-                        sentence,
-                        "; AV-SPH reaches it with {} at {} the cost of the cheapest SPH-ALE configuration ({}) and, with {}, {} the wall time of the fastest ({})",
-                        a.name(),
-                        ratio(a.cost as f64, s.cost as f64),
-                        s.name(),
-                        aw.name(),
-                        ratio(aw.wall_s, w.wall_s),
-                        w.name()
-                    );
-                }
-                (Some(a), _, _) => {
-                    let _ = write!(row, " {} | no SPH-ALE run reaches it | |", a.name());
-                    let _ = write!(
-                        sentence,
-                        "; only AV-SPH reaches it, with {} ({:.3e} evaluations)",
-                        a.name(),
-                        a.cost as f64
-                    );
-                }
-                (None, _, _) => {
-                    let _ = write!(row, " none at these sizes | | |");
-                    let _ = write!(sentence, "; AV-SPH does not reach it at these sizes");
-                }
-            }
-        }
-        let _ = writeln!(m, "{row}");
-        words.push(format!("- {sentence}."));
-    }
-    let _ = writeln!(m, "\n{}\n", words.join("\n"));
-    if has_av {
-        let _ = writeln!(m, "### AV-SPH against SPH-ALE at the same N\n");
-        let _ = writeln!(
-            m,
-            "| N | AV-SPH error | AV-SPH cost | best SPH-ALE error (configuration) | its cost | AV-SPH error / best SPH-ALE error |"
-        );
-        let _ = writeln!(m, "|---|---|---|---|---|---|");
-        for a in pts
-            .iter()
-            .filter(|p| p.is_av_sph() && p.variant == "default")
-        {
-            let n = a.n;
-            let av = Some(a);
-            let best = pts
-                .iter()
-                .filter(|p| !p.is_av_sph() && p.n == n && p.error.is_some())
-                .min_by(|a, b| a.error.unwrap_or(1.0).total_cmp(&b.error.unwrap_or(1.0)));
-            if let (Some(a), Some(b)) = (av, best) {
-                let _ = writeln!(
-                    m,
-                    "| {n} | {} | {:.3e} | {} ({}) | {:.3e} | {} |",
-                    sci(a.error),
-                    a.cost as f64,
-                    sci(b.error),
-                    b.label(),
-                    b.cost as f64,
-                    match (a.error, b.error) {
-                        (Some(x), Some(y)) => format!("{:.2}", x / y),
-                        _ => "n/a".into(),
-                    }
-                );
-            }
-        }
-        let _ = writeln!(m);
-    }
-    m
-}
-
 /// The planned cases of the study: `(case, size, configuration)` for every case
 /// of [`CASES`], every configuration of [`configs`] and every size of [`sizes`],
 /// in that order (Ringleb's size is particles per side).
@@ -885,34 +711,12 @@ pub fn run(args: &Args) -> Result<bool, String> {
         );
     }
     std::fs::write(out.join("results.csv"), csv).map_err(|e| e.to_string())?;
-    let mut m = String::new();
-    let _ = writeln!(m, "# Work against precision\n");
-    let _ = writeln!(
-        m,
-        "Generated by `cargo run --release --bin study -- work-precision`. Do not edit: rerun the study.\n"
-    );
-    let _ = writeln!(
-        m,
-        "Sod T1 (`studies/scenes/sod-t1.json`; error: L1 density) and Ringleb (`studies/scenes/ringleb.json`; error: L2 entropy, eq. 17). Series: SPH-ALE with MOOD at every degree 0–3 with the paper's detector chain (`paper`; two cascades for degrees ≥ 2, the full cascade d→…→0 and the direct d→0, the latter dashed), the `robust` preset and the paper's chain with the opt-in `smooth` detector at degrees 1–3 (full cascade); on Sod T1 also AV-SPH (`scheme.name = \"av-sph\"`, default settings, and with `scheme.av.viscous_dt = false`). AV-SPH is not run on Ringleb: it needs Lagrangian motion and refuses a steady run, and Ringleb is a steady flow on fixed particles. Wall time: median of {} timed runs after a warm-up run, time loop only; spread = (min, max) of the timed runs; 1-minute load average when the configurations' timed runs ended: {}. Cost: neighbour evaluations, one per pair and pass over the pairs (pair fluxes including every MOOD recomputation, MLS stencil points, pair geometry; AV-SPH: its force pass, its pair geometry and summation density) — machine-independent, counted the same way for both schemes; an AV-SPH pair evaluation does less arithmetic than an SPH-ALE flux (no reconstruction, no Riemann solver), so at equal cost it is not equal work.\n",
-        args.repeats,
-        load_range(&points)
-    );
-    for (case, label) in [
-        ("sod-t1", "Sod T1, L1(ρ)"),
-        ("ringleb", "Ringleb, L2 entropy error"),
-    ] {
+    for (case, label) in SECTIONS {
         let pts: Vec<&Point> = points.iter().filter(|p| p.case == case).collect();
         let fig = figure(case, label, &pts);
         save(&fig, &out.join(format!("{case}_work_precision"))).map_err(|e| e.to_string())?;
-        m.push_str(&case_section(case, label, &pts));
     }
-    let _ = writeln!(
-        m,
-        "## Provenance\n\n{}- solver hash: {} (AV-SPH cases: {})\n",
-        Provenance::collect(rayon::current_num_threads()).to_markdown(),
-        crate::harness::SOLVER_HASH,
-        crate::harness::AV_HASH
-    );
+    let mut m = report::report(args.repeats, &points);
     m.push_str(&missing_note("work-precision", &missing));
     std::fs::write(out.join("report.md"), &m).map_err(|e| e.to_string())?;
     eprintln!("wrote {}", out.join("report.md").display());
