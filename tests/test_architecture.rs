@@ -703,39 +703,14 @@ fn no_import_circle_between_files_or_folders() {
     );
 }
 
-/// The functions over [`MAX_FN_LINES`] lines that are still to be split
-/// (issue 25, item 3, open): file, function, its length when listed. A listed
-/// function may not grow, and one split below the limit must leave the list.
-const NOT_YET_SPLIT: [(&str, &str, usize); 2] = [
-    ("src/studies/extremes/mod.rs", "report", 208),
-    ("src/studies/work_precision/mod.rs", "case_section", 175),
-];
-
+/// No function in `src/` is over [`MAX_FN_LINES`] lines (from its `fn` line
+/// to its closing brace; unit tests aside), issue 25 item 3.
 #[test]
 fn no_function_over_the_limit_outside_tests() {
     let mut long = Vec::new();
-    let mut listed_seen = BTreeSet::new();
     for f in rust_files("src") {
         for (name, line, n) in long_functions(&read(&f), MAX_FN_LINES) {
-            match NOT_YET_SPLIT
-                .iter()
-                .find(|(lf, ln, _)| *lf == f && *ln == name)
-            {
-                Some(&(_, _, was)) if n <= was => {
-                    listed_seen.insert((f.clone(), name));
-                }
-                Some(&(_, _, was)) => long.push(format!(
-                    "{f}:{line} fn {name}: {n} lines, grew from {was} (split it)"
-                )),
-                None => long.push(format!("{f}:{line} fn {name}: {n} lines")),
-            }
-        }
-    }
-    for (f, name, _) in NOT_YET_SPLIT {
-        if !listed_seen.contains(&(f.to_string(), name.to_string())) {
-            long.push(format!(
-                "{f} fn {name} is listed in NOT_YET_SPLIT but is no longer over the limit: remove it from the list"
-            ));
+            long.push(format!("{f}:{line} fn {name}: {n} lines"));
         }
     }
     assert!(
