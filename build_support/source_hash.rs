@@ -25,16 +25,27 @@ pub const ROOTS: [&str; 2] = ["src", "reference/src"];
 /// Presentation-only files and folders (relative paths; a folder excludes all
 /// below it). After moving a file, update its path here: the build fails until
 /// every listed path exists.
-pub const PRESENTATION: [&str; 7] = [
+pub const PRESENTATION: [&str; 17] = [
     // Figures.
     "src/plot.rs",
     // Command lines and their help (the scene they build is fingerprinted
     // itself, field by field).
     "src/bin",
     "reference/src/bin",
-    // Report text: provenance lines, report tables and footers.
+    // Report text: provenance lines, report tables and footers, the markdown
+    // table type, and each study's report (markdown, CSV/JSON, figures).
     "src/harness/provenance.rs",
     "src/harness/convergence.rs",
+    "src/harness/table.rs",
+    "src/studies/bench/report.rs",
+    "src/studies/blast/figures.rs",
+    "src/studies/blast/report.rs",
+    "src/studies/extremes/report.rs",
+    "src/studies/ringleb/report.rs",
+    "src/studies/ringleb_disorder/report.rs",
+    "src/studies/sod/report.rs",
+    "src/studies/vortex/report.rs",
+    "src/studies/work_precision/report.rs",
     // Job scripts and the cost model that orders and shards cases.
     "src/harness/slurm.rs",
     "src/harness/cost.rs",

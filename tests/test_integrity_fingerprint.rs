@@ -88,6 +88,8 @@ fn the_build_hashes_are_those_of_the_function() {
         "src/harness/analysis.rs",
         "src/harness/errors.rs",
         "src/harness/store.rs",
+        "src/studies/blast/mod.rs",
+        "src/studies/sod/mod.rs",
         "reference/src/riemann.rs",
     ] {
         assert!(h.files.iter().any(|x| x == f), "{f} not covered");
