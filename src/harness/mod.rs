@@ -14,7 +14,8 @@
 //!   cost model), [`slurm`] (job arrays);
 //! - shared study pieces: [`convergence`] (convergence studies),
 //!   [`ringleb_setup`] (the Ringleb studies' command line and study file);
-//! - output: [`table`] (markdown tables of the reports), [`run_dir`] (`study run`'s directory), [`output`] (particle files),
+//! - output: [`table`] (markdown tables of the reports, built from rows),
+//!   [`run_dir`] (`study run`'s directory), [`output`] (particle files),
 //!   [`provenance`].
 
 pub mod analysis;
