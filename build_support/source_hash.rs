@@ -25,7 +25,7 @@ pub const ROOTS: [&str; 2] = ["src", "reference/src"];
 /// Presentation-only files and folders (relative paths; a folder excludes all
 /// below it). After moving a file, update its path here: the build fails until
 /// every listed path exists.
-pub const PRESENTATION: [&str; 7] = [
+pub const PRESENTATION: [&str; 8] = [
     // Figures.
     "src/plot.rs",
     // Command lines and their help (the scene they build is fingerprinted
@@ -35,6 +35,8 @@ pub const PRESENTATION: [&str; 7] = [
     // Report text: provenance lines, report tables and footers.
     "src/harness/provenance.rs",
     "src/harness/convergence.rs",
+    // The common section of results.json and `study compare`.
+    "src/harness/compare.rs",
     // Job scripts and the cost model that orders and shards cases.
     "src/harness/slurm.rs",
     "src/harness/cost.rs",

@@ -112,6 +112,7 @@ fn readme_commands_parse() {
         "study -- ringleb",
         "study -- run sod-t1",
         "study -- ringleb --quick --gate",
+        "study -- compare reports/ringleb-quick",
     ] {
         assert!(
             all.iter().any(|c| c.line.contains(needle)),
@@ -182,6 +183,25 @@ fn readme_study_and_bench_commands_run_or_parse() {
                 ran += 1;
             }
             let _ = std::fs::remove_dir_all(&out);
+        } else if first == Some("compare") {
+            // Runs: report A (committed) against itself, written to a
+            // temporary directory; B (a fresh gate run) may not exist here.
+            let out = tmp(&format!("compare-{i}"));
+            let mut args = c.args.clone();
+            assert!(args.len() >= 3, "{}", c.line);
+            assert!(
+                root().join(&args[1]).join("results.json").is_file(),
+                "{}",
+                c.line
+            );
+            args[2] = args[1].clone();
+            set_flag(&mut args, "--out", out.to_str().unwrap());
+            let o = spawn(bin, &args);
+            assert_success(&c.line, &o);
+            assert!(String::from_utf8_lossy(&o.stderr).contains("compare: AGREE"));
+            assert!(out.join("compare.md").is_file(), "{}", c.line);
+            let _ = std::fs::remove_dir_all(&out);
+            ran += 1;
         } else if first.is_some_and(|f| LONG_STUDIES.contains(&f)) {
             validate(bin, &c.args).unwrap_or_else(|e| panic!("README line {:?}: {e}", c.line));
         } else {

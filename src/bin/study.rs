@@ -1,13 +1,13 @@
 //! The study runner: `study run SCENE --out DIR [--set KEY=VALUE ...]` runs one
 //! scene; `study sod`, `study ringleb`, … run a study and write its report under
-//! `reports/`.
+//! `reports/`; `study compare A B` compares two reports case by case.
 //!
 //! Exit codes (docs/scenes.md, docs/studies.md):
 //!
 //! | code | meaning |
 //! |---|---|
-//! | 0 | finished: `run` reached `t_end` (or its steady state); a study completed (and `ringleb --gate` / `vortex --gate` passed); `--list-cases`, `--case`, `--shard`, `--slurm` did their part |
-//! | 1 | failed: `run` stopped on an inadmissible state or a stall guard (`time.dt_floor`, `volume_floor`, `order_check`); `ringleb --gate` / `vortex --gate` found a failed gate; `--report` found cases missing from the store |
+//! | 0 | finished: `run` reached `t_end` (or its steady state); a study completed (and `ringleb --gate` / `vortex --gate` passed; `compare` found every error within its tolerance); `--list-cases`, `--case`, `--shard`, `--slurm` did their part |
+//! | 1 | failed: `run` stopped on an inadmissible state or a stall guard (`time.dt_floor`, `volume_floor`, `order_check`); `ringleb --gate` / `vortex --gate` found a failed gate; `compare` found an error that differs or a case on one side only; `--report` found cases missing from the store |
 //! | 2 | error: a bad command line (clap's usage errors use 2 too; an unknown `--case` id, a bad `--shard`), scene, override or study file, or an I/O error; nothing was computed, or the outputs could not be written |
 //! | 3 | `run` stopped at a cap before finishing: `time.max_steps` before `t_end`, or a steady run's step or time cap before its steady state |
 //! | 130 | interrupted by SIGINT (Ctrl-C) during a run: the checkpoint of the current step was written and the line printed says how to continue (a second SIGINT exits at once without it) |
@@ -85,6 +85,10 @@ enum Cmd {
     /// Not a sweep of cases: it has no --list-cases, --case, --shard, --report, --jobs, --store
     /// or --slurm (its timings need the machine to itself).
     Bench(studies::bench::Args),
+    /// Compare two report directories case by case (their results.json): error and
+    /// wall-time ratios and a figure in --out (default target/compare/<study>); exit 1
+    /// when an error differs by more than --tolerance or a case is missing on one side.
+    Compare(harness::compare::Args),
 }
 
 /// The named scenes: the `.json` files of `studies/scenes/`, sorted.
@@ -181,6 +185,7 @@ fn run_command(cmd: Cmd, exec: &Exec) -> Result<bool, Stop> {
         Cmd::Blast(args) => studies::blast::run(&args).map_err(Stop::from),
         Cmd::Extremes(args) => studies::extremes::run(&args).map_err(Stop::from),
         Cmd::WorkPrecision(args) => studies::work_precision::run(&args).map_err(Stop::from),
+        Cmd::Compare(args) => harness::compare::run(&args).map_err(Stop::from),
         Cmd::Bench(args) => studies::bench::run(&args)
             .map(|()| true)
             .map_err(Stop::from),

@@ -139,6 +139,24 @@ impl FieldChecks<'_> {
         Ok(())
     }
 
+    /// An upper bound on an order: finite and above its lower bound `min`
+    /// (the field `min_field`).
+    pub fn order_max(
+        &self,
+        field: &str,
+        max: f64,
+        min_field: &str,
+        min: f64,
+    ) -> Result<(), String> {
+        if !(max.is_finite() && max > min) {
+            return Err(self.error(
+                field,
+                format!("must be a finite number > `{min_field}` ({min}), got {max}"),
+            ));
+        }
+        Ok(())
+    }
+
     /// A finite number.
     pub fn finite(&self, field: &str, v: f64) -> Result<(), String> {
         if !v.is_finite() {

@@ -14,6 +14,8 @@
 //!   cost model), [`slurm`] (job arrays);
 //! - shared study pieces: [`convergence`] (convergence studies),
 //!   [`ringleb_setup`] (the Ringleb studies' command line and study file);
+//! - comparing reports: [`compare`] (the common section of every
+//!   `results.json` and `study compare`);
 //! - output: [`table`] (markdown tables of the reports), [`run_dir`] (`study run`'s directory), [`output`] (particle files),
 //!   [`provenance`].
 
@@ -21,6 +23,7 @@ pub mod analysis;
 pub mod cache;
 pub mod case;
 pub mod checksum;
+pub mod compare;
 pub mod convergence;
 pub mod cost;
 pub mod errors;

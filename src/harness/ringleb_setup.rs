@@ -44,8 +44,12 @@ pub struct Args {
 pub struct Gates {
     /// Least-squares order of the base scheme over the sweep must be ≥ this.
     pub base_order_min: f64,
+    /// … and ≤ this (an order far above nominal is a broken error measure).
+    pub base_order_max: f64,
     /// Least-squares order of the linear scheme over the finest three levels must be ≥ this.
     pub linear_order_min: f64,
+    /// … and ≤ this.
+    pub linear_order_max: f64,
     /// The quadratic and cubic errors must not exceed the linear error at any N.
     pub higher_not_above_linear: bool,
 }
@@ -86,6 +90,18 @@ impl StudyFile {
         }
         check.finite("gates.base_order_min", f.gates.base_order_min)?;
         check.finite("gates.linear_order_min", f.gates.linear_order_min)?;
+        check.order_max(
+            "gates.base_order_max",
+            f.gates.base_order_max,
+            "gates.base_order_min",
+            f.gates.base_order_min,
+        )?;
+        check.order_max(
+            "gates.linear_order_max",
+            f.gates.linear_order_max,
+            "gates.linear_order_min",
+            f.gates.linear_order_min,
+        )?;
         Ok(f)
     }
 }

@@ -182,7 +182,7 @@ fn detector(scene: &crate::scene::Scene) -> (String, Detector) {
 /// are missing from the report (`--report`, `--stored-only`). Steps: (1) the
 /// plan of cases, (2) the store computes or hands back each case, (3) the
 /// radial references, (4) each finished case measured against its reference,
-/// (5) `results.csv`, the figures and `report.md`.
+/// (5) `results.csv`, `results.json`, the figures and `report.md`.
 pub fn run(args: &Args) -> Result<bool, String> {
     let mut args = args.clone();
     args.check()?;
@@ -210,6 +210,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
     let refs = references(args.cells)?;
     let cases = measure(results, &at, &plan, &refs)?;
     report::write_csv(&out, &cases)?;
+    report::write_json(&out, args, &cases)?;
     figures::write(&out, &refs, &cases)?;
     let mut claims = Vec::new();
     let md = report::report(args, &cases, &missing, &reused, &mut claims);

@@ -4,6 +4,7 @@
 //! the measures of the study's module.
 
 use super::{Args, Case, Detector, PROBLEMS, SCHEME_NAMES, SCHEMES, SETS, find_case};
+use crate::harness::compare::{CaseResult, Comparable, write_results_json};
 use crate::harness::provenance::{Provenance, shell_quote};
 use crate::harness::sci;
 use crate::harness::sweep::Claim;
@@ -33,6 +34,39 @@ pub(super) fn write_csv(out: &Path, cases: &[Case]) -> Result<(), String> {
         );
     }
     std::fs::write(out.join("results.csv"), csv).map_err(|e| e.to_string())
+}
+
+/// Writes `results.json`: the common section of `study compare` (every case by
+/// its id `<problem>-<set>-<scheme>-g<generators>`, its L1 errors of ρ, |v|
+/// and p against the radial reference and its ρ and |v| symmetry measures,
+/// `null` for a failed run), the solver hash and the provenance.
+pub(super) fn write_json(out: &Path, args: &Args, cases: &[Case]) -> Result<(), String> {
+    let section = Comparable {
+        study: "blast".into(),
+        cases: cases
+            .iter()
+            .map(|c| {
+                let ok = c.ok();
+                let m = &c.m;
+                let errors = [
+                    ("l1_rho", m.l1_rho),
+                    ("l1_v", m.l1_v),
+                    ("l1_p", m.l1_p),
+                    ("symmetry_rho", m.sym_rho),
+                    ("symmetry_v", m.sym_v),
+                ]
+                .map(|(k, v)| (k.to_string(), Some(v).filter(|_| ok)));
+                let id = format!("{}-{}-{}-g{}", c.problem, c.set, c.scheme, args.particles);
+                CaseResult::new(id, errors, c.data.summary.wall_s)
+            })
+            .collect(),
+    };
+    let own = serde_json::json!({
+        "cells": args.cells,
+        "solver_hash": crate::harness::SOLVER_HASH,
+        "provenance": Provenance::collect(rayon::current_num_threads()),
+    });
+    write_results_json(out, &own, &section)
 }
 
 /// The report in its steps: (1) title and the command that made it, (2) notes

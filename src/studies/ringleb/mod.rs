@@ -232,22 +232,25 @@ fn claims(study: &StudyFile, r: &Results) -> Vec<Claim> {
         let m = fit(0).and_then(|f| f.all).map(|o| o.order);
         c.push(Claim {
             text: format!(
-                "base scheme: LSQ order over the sweep >= {} (gate; measured {})",
+                "base scheme: LSQ order over the sweep in [{}, {}] (gate; measured {})",
                 study.gates.base_order_min,
+                study.gates.base_order_max,
                 fmt_opt(m, 3)
             ),
-            holds: m.map(|m| m >= study.gates.base_order_min),
+            holds: m.map(|m| m >= study.gates.base_order_min && m <= study.gates.base_order_max),
         });
     }
     if study.degrees.contains(&1) {
         let m = fit(1).and_then(|f| f.finest3).map(|o| o.order);
         c.push(Claim {
             text: format!(
-                "linear: LSQ order over the finest three levels >= {} (gate; measured {})",
+                "linear: LSQ order over the finest three levels in [{}, {}] (gate; measured {})",
                 study.gates.linear_order_min,
+                study.gates.linear_order_max,
                 fmt_opt(m, 3)
             ),
-            holds: m.map(|m| m >= study.gates.linear_order_min),
+            holds: m
+                .map(|m| m >= study.gates.linear_order_min && m <= study.gates.linear_order_max),
         });
     }
     if study.gates.higher_not_above_linear {
@@ -277,11 +280,34 @@ fn claims(study: &StudyFile, r: &Results) -> Vec<Claim> {
 }
 
 fn gate_check_count(s: &StudyFile) -> usize {
-    2 + usize::from(s.gates.higher_not_above_linear)
+    4 + usize::from(s.gates.higher_not_above_linear)
 }
 
-/// The gate checks of issue 5: finite errors, base and linear orders, and the
-/// ordering of the higher-degree errors against the linear one.
+/// The failures of an observed order `m` against its bounds: below `min` or
+/// not measurable (`check`), or above `max` (`check` ≤ max: an order far above
+/// nominal is a broken error measure, not a success).
+fn order_bounds(f: &mut Vec<GateFailure>, check: &str, m: Option<f64>, min: f64, max: f64) {
+    if m.is_none_or(|m| m < min) {
+        f.push(GateFailure {
+            check: check.into(),
+            measured: m,
+            threshold: min,
+            margin: m.map(|m| m - min),
+        });
+    }
+    if let Some(m) = m.filter(|&m| m > max) {
+        f.push(GateFailure {
+            check: format!("{check} <= max (above it the error measure is suspect)"),
+            measured: Some(m),
+            threshold: max,
+            margin: Some(max - m),
+        });
+    }
+}
+
+/// The gate checks of issue 5: finite errors, base and linear orders (each
+/// between its lower and upper bound), and the ordering of the higher-degree
+/// errors against the linear one.
 pub fn gate(study: &StudyFile, rows: &[Row], fits: &[DegreeFit]) -> Vec<GateFailure> {
     let mut f = Vec::new();
     for r in rows {
@@ -309,29 +335,26 @@ pub fn gate(study: &StudyFile, rows: &[Row], fits: &[DegreeFit]) -> Vec<GateFail
             .and_then(|x| if finest { x.finest3 } else { x.all })
             .map(|o| o.order)
     };
+    let g = &study.gates;
     if study.degrees.contains(&0) {
-        let m = order(0, false);
-        let t = study.gates.base_order_min;
-        if m.is_none_or(|m| m < t) {
-            f.push(GateFailure {
-                check: "base-scheme LSQ order over the sweep".into(),
-                measured: m,
-                threshold: t,
-                margin: m.map(|m| m - t),
-            });
-        }
+        let what = "base-scheme LSQ order over the sweep";
+        order_bounds(
+            &mut f,
+            what,
+            order(0, false),
+            g.base_order_min,
+            g.base_order_max,
+        );
     }
     if study.degrees.contains(&1) {
-        let m = order(1, true);
-        let t = study.gates.linear_order_min;
-        if m.is_none_or(|m| m < t) {
-            f.push(GateFailure {
-                check: "linear LSQ order over the finest three levels".into(),
-                measured: m,
-                threshold: t,
-                margin: m.map(|m| m - t),
-            });
-        }
+        let what = "linear LSQ order over the finest three levels";
+        order_bounds(
+            &mut f,
+            what,
+            order(1, true),
+            g.linear_order_min,
+            g.linear_order_max,
+        );
     }
     if study.gates.higher_not_above_linear {
         for r in rows.iter().filter(|r| r.degree >= 2) {
@@ -352,4 +375,71 @@ pub fn gate(study: &StudyFile, rows: &[Row], fits: &[DegreeFit]) -> Vec<GateFail
         }
     }
     f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn fit(degree: usize, order: f64) -> DegreeFit {
+        let o = LsqOrder {
+            order,
+            intercept: 0.0,
+            std_error: None,
+            ci95: None,
+            points: 3,
+            r_squared: None,
+        };
+        DegreeFit {
+            degree,
+            all: Some(o),
+            finest3: Some(o),
+        }
+    }
+
+    #[test]
+    fn the_gate_bounds_the_base_and_linear_orders_from_both_sides() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/ringleb.json");
+        let s = StudyFile::load(&path).unwrap();
+        let g = &s.gates;
+        assert!(g.base_order_max > g.base_order_min && g.linear_order_max > g.linear_order_min);
+        let good = [fit(0, 0.9), fit(1, 2.05)];
+        assert!(gate(&s, &[], &good).is_empty());
+        // Above the upper bound: a failure naming it, with its threshold.
+        let high = [fit(0, 0.9), fit(1, g.linear_order_max + 0.1)];
+        let f = gate(&s, &[], &high);
+        assert_eq!(f.len(), 1, "{f:?}");
+        assert!(f[0].check.contains("linear") && f[0].check.contains("<= max"));
+        assert_eq!(f[0].threshold, g.linear_order_max);
+        assert!(f[0].margin.unwrap() < 0.0);
+        let f = gate(&s, &[], &[fit(0, g.base_order_max + 1.0), fit(1, 2.0)]);
+        assert_eq!(f.len(), 1, "{f:?}");
+        assert!(f[0].check.contains("base"));
+        // Below the lower bound: as before.
+        let f = gate(&s, &[], &[fit(0, 0.5), fit(1, 2.0)]);
+        assert_eq!((f.len(), f[0].threshold), (1, g.base_order_min));
+    }
+
+    #[test]
+    fn an_upper_bound_not_above_the_lower_one_is_a_study_file_error() {
+        let dir =
+            std::env::temp_dir().join(format!("sphmood-ringleb-gates-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/ringleb.json");
+        let text = std::fs::read_to_string(src).unwrap();
+        let bad = dir.join("ringleb.json");
+        std::fs::write(
+            &bad,
+            text.replace("\"linear_order_max\": 3.5", "\"linear_order_max\": 1.0"),
+        )
+        .unwrap();
+        let e = StudyFile::load(&bad).unwrap_err();
+        assert!(
+            e.contains("ringleb.json") && e.contains("gates.linear_order_max"),
+            "{e}"
+        );
+        assert!(e.contains("> `gates.linear_order_min` (1.8)"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -4,6 +4,7 @@
 
 use super::Results;
 use crate::harness::analysis::{LsqOrder, fmt_opt};
+use crate::harness::compare::{CaseResult, Comparable, write_results_json};
 use crate::harness::convergence::{
     self, NAMES, error_panel, error_series, footer, generated_by, order_guide, out_flag,
     overrides_line, residual_text, resolutions_flag, set_flags,
@@ -39,12 +40,26 @@ pub(super) fn write_outputs(out: &Path, r: &Results, note: &str) -> Result<(), S
         );
     }
     std::fs::write(out.join("results.csv"), csv).map_err(|e| e.to_string())?;
-    let js = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
-    std::fs::write(out.join("results.json"), js + "\n").map_err(|e| e.to_string())?;
+    write_results_json(out, r, &comparable(r))?;
     figure(out, r)?;
     std::fs::write(out.join("table1.tex"), latex(r)).map_err(|e| e.to_string())?;
     std::fs::write(out.join("report.md"), markdown(r) + note).map_err(|e| e.to_string())?;
     Ok(())
+}
+
+/// The common section of results.json (`study compare`): every case by its
+/// id `ringleb-d<degree>-n<n>`, every norm of every measured variable.
+fn comparable(r: &Results) -> Comparable {
+    Comparable {
+        study: "ringleb".into(),
+        cases: r
+            .rows
+            .iter()
+            .map(|x| {
+                CaseResult::from_stored(format!("ringleb-d{}-n{}", x.degree, x.n_axis), &x.case)
+            })
+            .collect(),
+    }
 }
 
 /// The convergence figure (paper Fig. 5): L2 entropy error against N per
@@ -190,9 +205,11 @@ pub(super) fn markdown(r: &Results) -> String {
     let _ = writeln!(m, "\n## Gate\n");
     let _ = writeln!(
         m,
-        "Thresholds (`studies/ringleb.json`): base order over the sweep ≥ {}, linear order over the finest three ≥ {}, quadratic and cubic errors ≤ linear at every N: {}.\n",
+        "Thresholds (`studies/ringleb.json`): base order over the sweep in [{}, {}], linear order over the finest three in [{}, {}] (an order far above nominal fails too: a broken error measure), quadratic and cubic errors ≤ linear at every N: {}.\n",
         r.study.gates.base_order_min,
+        r.study.gates.base_order_max,
         r.study.gates.linear_order_min,
+        r.study.gates.linear_order_max,
         r.study.gates.higher_not_above_linear
     );
     if r.gate_failures.is_empty() {

@@ -4,6 +4,7 @@
 
 use super::Results;
 use crate::harness::analysis::LsqOrder;
+use crate::harness::compare::{CaseResult, Comparable, write_results_json};
 use crate::harness::convergence::{
     self, NAMES, error_panel, error_series, footer, generated_by, order_guide, out_flag,
     residual_text, resolutions_flag, set_flags,
@@ -40,11 +41,34 @@ pub(super) fn write_outputs(
         );
     }
     std::fs::write(out.join("results.csv"), csv).map_err(|e| e.to_string())?;
-    let js = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
-    std::fs::write(out.join("results.json"), js + "\n").map_err(|e| e.to_string())?;
+    write_results_json(out, r, &comparable(r))?;
     figure(out, r)?;
     std::fs::write(out.join("report.md"), markdown(r, args) + note).map_err(|e| e.to_string())?;
     Ok(())
+}
+
+/// The common section of results.json (`study compare`): every case by its
+/// id (`ringleb-d<degree>-n<n>` on the lattice, `…-a<amplitude>-s<seed>` on
+/// disordered particles), every norm of every measured variable.
+fn comparable(r: &Results) -> Comparable {
+    let id = |x: &super::Row| {
+        if x.amplitude > 0.0 {
+            format!(
+                "ringleb-d{}-n{}-a{}-s{}",
+                x.degree, x.n_axis, x.amplitude, x.seed
+            )
+        } else {
+            format!("ringleb-d{}-n{}", x.degree, x.n_axis)
+        }
+    };
+    Comparable {
+        study: "ringleb-disorder".into(),
+        cases: r
+            .rows
+            .iter()
+            .map(|x| CaseResult::from_stored(id(x), &x.case))
+            .collect(),
+    }
 }
 
 /// The convergence figure: L2 entropy error against N per degree and

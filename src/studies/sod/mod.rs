@@ -4,7 +4,7 @@
 //! over N = 50 … 800, with L1 errors against the exact solution and observed
 //! orders; T2 (`sod-t2`): SPH-MOOD-MLS cubic, the base scheme and AV-SPH at 400
 //! particles with an over/undershoot count. Every number is also written to
-//! `reports/sod/results.csv`.
+//! `reports/sod/results.csv` (and `results.json`, read by `study compare`).
 
 use crate::harness::exact::Riemann;
 use crate::harness::sweep::{
@@ -168,6 +168,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
     let ex1 = exact_of(&t1)?;
     let ex2 = exact_of(&t2)?;
     write_csv(&out, &cases)?;
+    report::write_json(&out, &cases)?;
     figures(&out, &cases, &ex1, &ex2)?;
     let mut claims = Vec::new();
     let md = report(&cases, &ex2, &mut claims)? + &missing_note("sod", &missing);

@@ -5,6 +5,7 @@
 
 use super::{AV, BASE, CUBIC, Case, LIN, QUAD, find, overshoots};
 use crate::harness::analysis::lsq_order;
+use crate::harness::compare::{CaseResult, Comparable, write_results_json};
 use crate::harness::exact::Riemann;
 use crate::harness::provenance::Provenance;
 use crate::harness::sci;
@@ -325,4 +326,25 @@ fn provenance(m: &mut String) {
         Provenance::collect(rayon::current_num_threads()).to_markdown(),
         crate::harness::SOLVER_HASH
     );
+}
+
+/// Writes `results.json`: the common section of `study compare` (every case
+/// by its id `<T1|T2>-<scheme>-d<degree>-n<N>`, every norm of every measured
+/// variable, `null` for a failed run), the solver hash and the provenance.
+pub(super) fn write_json(out: &std::path::Path, cases: &[Case]) -> Result<(), String> {
+    let section = Comparable {
+        study: "sod".into(),
+        cases: cases
+            .iter()
+            .map(|c| {
+                let id = format!("{}-{}-d{}-n{}", c.case, c.scheme.name, c.scheme.degree, c.n);
+                CaseResult::from_stored(id, &c.data)
+            })
+            .collect(),
+    };
+    let own = serde_json::json!({
+        "solver_hash": crate::harness::SOLVER_HASH,
+        "provenance": Provenance::collect(rayon::current_num_threads()),
+    });
+    write_results_json(out, &own, &section)
 }

@@ -48,6 +48,8 @@ pub struct Gates {
     pub mood: bool,
     /// Least-squares L2(ρ) order over the quick lattices must be ≥ this.
     pub order_min: f64,
+    /// … and ≤ this (an order far above nominal is a broken error measure).
+    pub order_max: f64,
 }
 
 /// The study file `studies/vortex.json` (format in `docs/studies.md`).
@@ -91,6 +93,12 @@ impl StudyFile {
             ));
         }
         check.finite("gates.order_min", f.gates.order_min)?;
+        check.order_max(
+            "gates.order_max",
+            f.gates.order_max,
+            "gates.order_min",
+            f.gates.order_min,
+        )?;
         Ok(f)
     }
 }
@@ -328,7 +336,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
                 );
                 return Ok(false);
             }
-            Some(f) if f.is_empty() => eprintln!("gate: PASS (1 check)"),
+            Some(f) if f.is_empty() => eprintln!("gate: PASS (2 checks)"),
             Some(f) => {
                 for g in f {
                     eprintln!(
@@ -347,7 +355,8 @@ pub fn run(args: &Args) -> Result<bool, String> {
 
 /// The gate: the least-squares L2(ρ) order of the gated series (degree and
 /// MOOD setting of `gates`, Eulerian particles) over the quick lattices is at
-/// least `gates.order_min`; `None` when those cases were not run.
+/// least `gates.order_min` and at most `gates.order_max` (an order far above
+/// nominal is a broken error measure); `None` when those cases were not run.
 pub fn gate(
     study: &StudyFile,
     kinds: &[String],
@@ -369,15 +378,23 @@ pub fn gate(
             .find(|f| f.kind == "eulerian" && f.degree == d && f.mood == mood)
             .and_then(|f| f.rho_l2_quick)
             .map(|o| o.order);
+        let check = format!(
+            "eulerian degree {d} MOOD {}: L2(rho) LSQ order over the lattices {:?}",
+            if mood { "on" } else { "off" },
+            study.quick_resolutions
+        );
         if m.is_none_or(|m| m < study.gates.order_min) {
             out.push(GateFailure {
-                check: format!(
-                    "eulerian degree {d} MOOD {}: L2(rho) LSQ order over the lattices {:?}",
-                    if mood { "on" } else { "off" },
-                    study.quick_resolutions
-                ),
+                check: check.clone(),
                 measured: m,
                 threshold: study.gates.order_min,
+            });
+        }
+        if let Some(m) = m.filter(|&m| m > study.gates.order_max) {
+            out.push(GateFailure {
+                check: format!("{check} <= max (above it the error measure is suspect)"),
+                measured: Some(m),
+                threshold: study.gates.order_max,
             });
         }
     }
@@ -454,6 +471,13 @@ mod tests {
             fit("lagrangian", 1, false, 2.0),
         ];
         assert_eq!(gate(&s, &k, &res, &other).unwrap().len(), 1);
+        // Above the upper bound: a failure of its own.
+        s.gates.mood = false;
+        let high = vec![fit("eulerian", 1, false, s.gates.order_max + 0.5)];
+        let f = gate(&s, &k, &res, &high).unwrap();
+        assert_eq!(f.len(), 1);
+        assert!(f[0].check.contains("<= max"), "{}", f[0].check);
+        assert_eq!(f[0].threshold, s.gates.order_max);
         // Without the Eulerian kind, or a lattice of the gate, it cannot be checked.
         assert!(gate(&s, &["lagrangian".to_string()], &res, &good).is_none());
         assert!(gate(&s, &k, &[32, 48], &good).is_none());

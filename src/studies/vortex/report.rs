@@ -4,6 +4,7 @@
 
 use super::{Results, Row, label, mood_settings};
 use crate::harness::analysis::{LsqOrder, fmt_opt};
+use crate::harness::compare::{CaseResult, Comparable, write_results_json};
 use crate::harness::convergence::{
     self, NAMES, error_panel, error_series, footer, generated_by, order_guide, out_flag,
     overrides_line, resolutions_flag, set_flags,
@@ -38,13 +39,30 @@ pub(super) fn write_outputs(out: &Path, r: &Results, gate: bool, note: &str) -> 
         );
     }
     std::fs::write(out.join("results.csv"), csv).map_err(|e| e.to_string())?;
-    let js = serde_json::to_string_pretty(r).map_err(|e| e.to_string())?;
-    std::fs::write(out.join("results.json"), js + "\n").map_err(|e| e.to_string())?;
+    write_results_json(out, r, &comparable(r))?;
     for kind in &r.kinds {
         figure(out, r, kind)?;
     }
     std::fs::write(out.join("report.md"), markdown(r, gate) + note).map_err(|e| e.to_string())?;
     Ok(())
+}
+
+/// The common section of results.json (`study compare`): every case by its
+/// id `vortex-<kind>-d<degree>-<mood|nomood>-n<n>`, every norm of every
+/// measured variable.
+fn comparable(r: &Results) -> Comparable {
+    let id = |x: &Row| {
+        let mood = if x.mood { "mood" } else { "nomood" };
+        format!("vortex-{}-d{}-{mood}-n{}", x.kind, x.degree, x.n_axis)
+    };
+    Comparable {
+        study: "vortex".into(),
+        cases: r
+            .rows
+            .iter()
+            .map(|x| CaseResult::from_stored(id(x), &x.case))
+            .collect(),
+    }
 }
 
 /// The convergence figure of one kind (Eulerian or Lagrangian): L2 density
@@ -210,11 +228,12 @@ fn markdown(r: &Results, gate: bool) -> String {
     let _ = writeln!(m, "## Gate\n");
     let _ = writeln!(
         m,
-        "Threshold (`studies/vortex.json`): Eulerian, degree {}, MOOD {}: the least-squares L2(ρ) order over n = {:?} ≥ {}.\n",
+        "Thresholds (`studies/vortex.json`): Eulerian, degree {}, MOOD {}: the least-squares L2(ρ) order over n = {:?} in [{}, {}] (an order far above nominal fails too: a broken error measure).\n",
         r.study.gates.degree,
         if r.study.gates.mood { "on" } else { "off" },
         r.study.quick_resolutions,
-        r.study.gates.order_min
+        r.study.gates.order_min,
+        r.study.gates.order_max
     );
     match &r.gate_failures {
         None => {
