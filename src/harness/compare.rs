@@ -493,7 +493,7 @@ fn markdown(o: &Outcome, a: &Path, b: &Path, fig: Option<String>) -> String {
             c.measures.len(),
             c.measures.iter().filter(|x| !x.agrees).count(),
             match largest {
-                Some((d, _)) if d == 0.0 => "0 (identical)".to_string(),
+                Some((0.0, _)) => "0 (identical)".to_string(),
                 Some((d, n)) => format!("{d:.3e} ({n})"),
                 None => "n/a".into(),
             },
