@@ -25,7 +25,7 @@ pub const ROOTS: [&str; 2] = ["src", "reference/src"];
 /// Presentation-only files and folders (relative paths; a folder excludes all
 /// below it). After moving a file, update its path here: the build fails until
 /// every listed path exists.
-pub const PRESENTATION: [&str; 17] = [
+pub const PRESENTATION: [&str; 18] = [
     // Figures.
     "src/plot.rs",
     // Command lines and their help (the scene they build is fingerprinted
@@ -46,6 +46,8 @@ pub const PRESENTATION: [&str; 17] = [
     "src/studies/sod/report.rs",
     "src/studies/vortex/report.rs",
     "src/studies/work_precision/report.rs",
+    // The common section of results.json and `study compare`.
+    "src/harness/compare.rs",
     // Job scripts and the cost model that orders and shards cases.
     "src/harness/slurm.rs",
     "src/harness/cost.rs",
