@@ -641,7 +641,7 @@ pub fn case_passes(rows: &[Row], case: usize, scheme: SchemeKind) -> Result<(), 
     Ok(())
 }
 
-/// Runs the suite and writes `report.md`, `results.csv` and the convergence
+/// Runs the suite and writes `report.md`, `results.csv`, `results.json` and the convergence
 /// figures to `reports/extremes/` (or `--out`).
 pub fn run(args: &Args) -> Result<bool, String> {
     let start = std::time::Instant::now();
@@ -694,6 +694,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
         );
     }
     std::fs::write(out.join("results.csv"), csv).map_err(|e| e.to_string())?;
+    report::write_results(&out, &cases, &rows, &cfl)?;
     figures(&out, &cases, &rows)?;
     let mut m = report::report(args, &cases, &rows, &cfl, start.elapsed().as_secs_f64());
     m.push_str(&missing_note("extremes", &missing));

@@ -268,3 +268,40 @@ fn provenance(m: &mut String) {
         crate::harness::SOLVER_HASH
     );
 }
+
+/// Writes `results.json`: the solver hash and the common section that
+/// `study compare` reads — one case per suite row (`<case>-<scheme>-n<N>`,
+/// the L1 errors of ρ, u and p; null for a run without them) and one per run
+/// of the CFL sweep (`cfl<C>-<scheme>`, every norm of its stored errors).
+pub(super) fn write_results(
+    out: &std::path::Path,
+    cases: &[ExtremeCase],
+    rows: &[Row],
+    cfl: &[(f64, SchemeKind, StoredCase)],
+) -> Result<(), String> {
+    use crate::harness::compare::{CaseResult, Comparable, write_results_json};
+    let suite = rows.iter().map(|r| {
+        let e = r.l1.map_or([None; 3], |e| e.map(Some));
+        let errors = ["l1_rho", "l1_u", "l1_p"]
+            .map(String::from)
+            .into_iter()
+            .zip(e);
+        CaseResult::new(
+            format!("{}-{}-n{}", cases[r.case].key, r.scheme.name(), r.n),
+            errors,
+            r.data.summary.wall_s,
+        )
+    });
+    let cfl_cases = cfl
+        .iter()
+        .map(|(c, s, d)| CaseResult::from_stored(format!("cfl{c}-{}", s.name()), d));
+    let section = Comparable {
+        study: "extremes".into(),
+        cases: suite.chain(cfl_cases).collect(),
+    };
+    write_results_json(
+        out,
+        &serde_json::json!({ "solver_hash": crate::harness::SOLVER_HASH }),
+        &section,
+    )
+}

@@ -711,6 +711,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
         );
     }
     std::fs::write(out.join("results.csv"), csv).map_err(|e| e.to_string())?;
+    report::write_results(&out, &points)?;
     for (case, label) in SECTIONS {
         let pts: Vec<&Point> = points.iter().filter(|p| p.case == case).collect();
         let fig = figure(case, label, &pts);

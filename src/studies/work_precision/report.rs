@@ -281,3 +281,32 @@ fn provenance(m: &mut String) {
         crate::harness::AV_HASH
     );
 }
+
+/// Writes `results.json`: the solver hash and the common section that
+/// `study compare` reads — one case per configuration and size
+/// (`<case>-<scheme>-<variant>-d<degree>-c<cascade>-n<N>`, its error; the
+/// wall time is the median of the timed repeats).
+pub(super) fn write_results(out: &std::path::Path, points: &[Point]) -> Result<(), String> {
+    use crate::harness::compare::{CaseResult, Comparable, write_results_json};
+    let section = Comparable {
+        study: "work-precision".into(),
+        cases: points
+            .iter()
+            .map(|p| {
+                CaseResult::new(
+                    format!(
+                        "{}-{}-{}-d{}-c{}-n{}",
+                        p.case, p.scheme, p.variant, p.degree, p.cascade, p.n
+                    ),
+                    [("error".to_string(), p.error)],
+                    p.wall_s,
+                )
+            })
+            .collect(),
+    };
+    write_results_json(
+        out,
+        &serde_json::json!({ "solver_hash": crate::harness::SOLVER_HASH }),
+        &section,
+    )
+}
