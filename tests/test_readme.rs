@@ -222,7 +222,22 @@ fn readme_run_commands_run() {
             continue;
         }
         let out = tmp(&format!("full-run-{i}"));
-        let mut args = c.args.clone();
+        // An external program of the README is the example `cargo test` built
+        // beside this test's profile.
+        let examples = std::env::current_exe()
+            .ok()
+            .and_then(|e| Some(e.parent()?.parent()?.join("examples")))
+            .expect("target/<profile>/deps");
+        let mut args: Vec<String> = c
+            .args
+            .iter()
+            .map(|a| {
+                a.replace(
+                    "target/release/examples/",
+                    &format!("{}/", examples.display()),
+                )
+            })
+            .collect();
         set_flag(&mut args, "--out", out.to_str().unwrap());
         assert_success(&c.line, &spawn("study", &args));
         assert!(out.join("summary.json").is_file());

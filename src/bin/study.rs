@@ -67,6 +67,9 @@ enum Cmd {
         /// written, exit 2).
         #[arg(long, hide = true, value_name = "N")]
         stop_after_steps: Option<u64>,
+        /// An external solver instead of the built-in scheme (docs/external.md).
+        #[command(flatten)]
+        external: harness::external::ExternalArgs,
     },
     /// Sod shock tubes T1 and T2 (paper Figs. 6-8): reports/sod/.
     Sod(studies::sod::Args),
@@ -167,15 +170,19 @@ fn run_command(cmd: Cmd, exec: &Exec) -> Result<bool, Stop> {
             residual_log,
             resume,
             stop_after_steps,
-        } => run_one(
-            &scene,
-            &out,
-            &sets,
-            residual_log,
-            resume,
-            stop_after_steps,
-            exec,
-        ),
+            external,
+        } => {
+            let opts = RunOptions {
+                progress: true,
+                residual_log,
+                exec: exec.clone(),
+                ..Default::default()
+            };
+            match external.solver()? {
+                Some(x) => run_external(&scene, &out, &sets, x, opts),
+                None => run_one(&scene, &out, &sets, resume, stop_after_steps, opts),
+            }
+        }
         Cmd::Sod(args) => studies::sod::run(&args).map_err(Stop::from),
         Cmd::Ringleb(args) if args.disorder => {
             studies::ringleb_disorder::run(&args).map_err(Stop::from)
@@ -225,10 +232,9 @@ fn run_one(
     scene: &str,
     out: &std::path::Path,
     sets: &[String],
-    residual_log: Option<PathBuf>,
     resume: bool,
     stop_after_steps: Option<u64>,
-    exec: &Exec,
+    opts: RunOptions,
 ) -> Result<bool, Stop> {
     let scene = harness::named_scene(scene, sets)?;
     let checkpoint = CheckpointFile {
@@ -237,15 +243,49 @@ fn run_one(
         ..CheckpointFile::new(out.join(CHECKPOINT), harness::run_fingerprint(&scene)?)
     };
     let opts = RunOptions {
-        progress: true,
-        residual_log,
         checkpoint: Some(checkpoint.clone()),
-        exec: exec.clone(),
-        ..Default::default()
+        ..opts
     };
     let case = harness::run_case(&scene, &opts)?;
     let files = harness::write_run_dir(out, &scene, &case)?;
     checkpoint.remove()?;
+    verdict(&scene, &case, &files)
+}
+
+/// `study run --external`: the scene's files in `<out>/external/`, the
+/// program run on them, its particles measured and written as a run of the
+/// built-in scheme would be (docs/external.md); a scene an external solver
+/// cannot be given is refused (exit 2).
+fn run_external(
+    scene: &str,
+    out: &std::path::Path,
+    sets: &[String],
+    x: Arc<harness::external::External>,
+    opts: RunOptions,
+) -> Result<bool, Stop> {
+    let scene = harness::named_scene(scene, sets)?;
+    if let Some(why) = harness::external::refusal(&scene)? {
+        return Err(Stop::Error(why));
+    }
+    let opts = RunOptions {
+        external: Some(harness::run::ExternalRun {
+            solver: x,
+            dir: out.join("external"),
+        }),
+        ..opts
+    };
+    let case = harness::run_case(&scene, &opts)?;
+    let files = harness::write_run_dir(out, &scene, &case)?;
+    verdict(&scene, &case, &files)
+}
+
+/// What `study run` prints of a finished run, and its verdict (`Ok(true)`
+/// finished, `Ok(false)` failed, `Err(Stop::Capped)` at a cap).
+fn verdict(
+    scene: &sphmood::scene::Scene,
+    case: &harness::CaseOutput,
+    files: &[PathBuf],
+) -> Result<bool, Stop> {
     let s = &case.summary;
     eprintln!(
         "{}: {} particles, {} steps to t = {:.6}, {:.2} s wall, {} neighbour evaluations",

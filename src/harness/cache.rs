@@ -4,13 +4,15 @@
 
 use crate::harness::case::{DynParticles, run_case};
 use crate::harness::errors::Errors;
-use crate::harness::run::{CheckpointFile, RunOptions};
+use crate::harness::external::External;
+use crate::harness::run::{CheckpointFile, ExternalRun, RunOptions};
 use crate::harness::store::{self, CaseStore};
 use crate::scene::Scene;
 use crate::solver::particles::Particles;
 use crate::solver::physics::IdealGas;
 use crate::solver::time::RunSummary;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 /// The final particle table of a case (non-fixed particles), kept for figures.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
@@ -95,6 +97,12 @@ pub fn cached_case(
     cached_case_from(store, id, scene, keep_profile, fresh, None).map(|c| c.0)
 }
 
+/// The code that keys a case: the built-in solver's source hash
+/// ([`code_hash`]), or an external program's fingerprint ([`External::code`]).
+fn code_of(scene: &Scene, ext: Option<&External>) -> String {
+    ext.map_or_else(|| code_hash(scene).to_string(), |x| x.code.clone())
+}
+
 /// Fingerprint of a stored case: the scene as run, the solver source hash, and
 /// whether the final particles are kept.
 fn case_fingerprint(scene: &Scene, code: &str, keep_profile: bool) -> Result<String, String> {
@@ -128,16 +136,18 @@ pub fn stored_case(
     scene: &Scene,
     keep_profile: bool,
     alt_code: Option<&str>,
+    ext: Option<&External>,
 ) -> Result<Option<(StoredCase, bool)>, String> {
     use store::Lookup;
-    let fp = case_fingerprint(scene, code_hash(scene), keep_profile)?;
+    let code = code_of(scene, ext);
+    let fp = case_fingerprint(scene, &code, keep_profile)?;
     let why = match store.lookup::<StoredCase>(id, &fp) {
         Lookup::Hit(c) => {
             eprintln!("  {id}: reused (finished earlier with the same scene and code)");
             return Ok(Some((c, false)));
         }
         Lookup::Missing => {
-            let now = case_about(scene, code_hash(scene), keep_profile)?;
+            let now = case_about(scene, &code, keep_profile, ext)?;
             match id
                 .rsplit_once('-')
                 .map(|(slug, _)| store.others_like(slug, id))
@@ -153,7 +163,7 @@ pub fn stored_case(
         }
         Lookup::Corrupt(e) => format!("the stored entry is unusable ({e})"),
         Lookup::Stale { stored_about, .. } => {
-            let now = case_about(scene, code_hash(scene), keep_profile)?;
+            let now = case_about(scene, &code, keep_profile, ext)?;
             explain_stale(stored_about.as_ref(), &now)
         }
     };
@@ -170,12 +180,21 @@ pub fn stored_case(
 
 /// What a case's fingerprint is made of, recorded with the stored case so a
 /// later run can say why it does not reuse it.
-fn case_about(scene: &Scene, code: &str, keep_profile: bool) -> Result<serde_json::Value, String> {
-    Ok(serde_json::json!({
+fn case_about(
+    scene: &Scene,
+    code: &str,
+    keep_profile: bool,
+    ext: Option<&External>,
+) -> Result<serde_json::Value, String> {
+    let mut about = serde_json::json!({
         "scene": serde_json::to_value(scene).map_err(|e| e.to_string())?,
         "code": code,
         "profile": keep_profile,
-    }))
+    });
+    if let Some(x) = ext {
+        about["external"] = x.about();
+    }
+    Ok(about)
 }
 
 /// Why a stored case with another fingerprint is not reused: a different solver
@@ -267,14 +286,14 @@ pub fn cached_case_from(
     alt_code: Option<&str>,
 ) -> Result<(StoredCase, bool), String> {
     if !fresh {
-        if let Some(found) = stored_case(store, id, scene, keep_profile, alt_code)? {
+        if let Some(found) = stored_case(store, id, scene, keep_profile, alt_code, None)? {
             // A process killed after storing the case but before removing its
             // checkpoint left the checkpoint behind: it is of no further use.
             let _ = std::fs::remove_file(store.checkpoint_path(id));
             return Ok(found);
         }
     }
-    compute_case(store, id, scene, keep_profile, Some("")).map(|c| (c, false))
+    compute_case(store, id, scene, keep_profile, Some(""), None).map(|c| (c, false))
 }
 
 /// Runs a case and stores it under `id` (replacing any entry), with a progress
@@ -286,8 +305,10 @@ pub fn compute_case(
     scene: &Scene,
     keep_profile: bool,
     progress: Option<&str>,
+    ext: Option<&Arc<External>>,
 ) -> Result<StoredCase, String> {
-    let fp = case_fingerprint(scene, code_hash(scene), keep_profile)?;
+    let code = code_of(scene, ext.map(|x| &**x));
+    let fp = case_fingerprint(scene, &code, keep_profile)?;
     eprintln!("  {id}: running");
     // A checkpoint beside the case, keyed by its fingerprint, continued by a
     // rerun and removed once the case is stored.
@@ -299,6 +320,10 @@ pub fn compute_case(
             checkpoint: Some(checkpoint.clone()),
             prefix: progress.unwrap_or_default().to_string(),
             exec: crate::harness::run::study_exec(),
+            external: ext.map(|x| ExternalRun {
+                solver: x.clone(),
+                dir: store.dir().join("external").join(id),
+            }),
             ..Default::default()
         },
     )?;
@@ -323,7 +348,7 @@ pub fn compute_case(
     store.put_described(
         id,
         &fp,
-        &case_about(scene, code_hash(scene), keep_profile)?,
+        &case_about(scene, &code, keep_profile, ext.map(|x| &**x))?,
         &c,
     )?;
     checkpoint.remove()?;

@@ -3,7 +3,7 @@
 
 use crate::harness::errors::{Errors, errors_1d, errors_2d};
 use crate::harness::exact;
-use crate::harness::run::{RunOptions, run, run_with_ghosts};
+use crate::harness::run::{ExternalRun, RunOptions, RunResult, run, run_with_ghosts};
 use crate::scene::setup::build;
 use crate::scene::{Boundary, Scene};
 use crate::solver::particles::Particles;
@@ -32,7 +32,18 @@ pub struct CaseOutput {
     pub particles: DynParticles,
 }
 
-/// Builds, runs and measures a scene. A ghost layer holds the exact solution;
+/// Runs an external program on the built particles (docs/external.md).
+fn external_run<const D: usize>(
+    x: &ExternalRun,
+    scene: &Scene,
+    p: &Particles<D>,
+) -> Result<RunResult<D>, String> {
+    let (particles, summary) = x.solver.run(scene, p, &x.dir)?;
+    Ok(RunResult { particles, summary })
+}
+
+/// Builds, runs and measures a scene (with the built-in scheme, or the
+/// external program of `opts.external`). A ghost layer holds the exact solution;
 /// when that depends on time, at each stage's time.
 pub fn run_case(scene: &Scene, opts: &RunOptions) -> Result<CaseOutput, String> {
     let ex = exact::for_scene(scene)?;
@@ -45,7 +56,10 @@ pub fn run_case(scene: &Scene, opts: &RunOptions) -> Result<CaseOutput, String> 
     match scene.dimension {
         1 => {
             let p = build::<1>(scene, exd)?;
-            let r = run(scene, p, opts)?;
+            let r = match &opts.external {
+                Some(x) => external_run(x, scene, &p)?,
+                None => run(scene, p, opts)?,
+            };
             let errors = if r.summary.failure.is_none() {
                 errors_1d(scene, &r.particles, r.summary.t_final)?
             } else {
@@ -73,7 +87,10 @@ pub fn run_case(scene: &Scene, opts: &RunOptions) -> Result<CaseOutput, String> 
                 }
                 _ => None,
             };
-            let r = run_with_ghosts(scene, p, opts, ghost)?;
+            let r = match &opts.external {
+                Some(x) => external_run(x, scene, &p)?,
+                None => run_with_ghosts(scene, p, opts, ghost)?,
+            };
             let errors = if r.summary.failure.is_none() {
                 errors_2d(scene, &r.particles, r.summary.t_final)?
             } else {

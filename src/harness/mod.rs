@@ -9,6 +9,8 @@
 //!   and the solution a scene names), [`errors`] (error norms of a case),
 //!   [`analysis`] (norms, observed orders, fits), [`radial`] (blast-wave
 //!   measures against a radial reference);
+//! - external solvers: [`external`] (the file contract of docs/external.md:
+//!   a program run on a case's files, its particles read back);
 //! - cases as units of work: [`store`] (the case store), [`cache`] (stored
 //!   cases and their fingerprints), [`sweep`] (the sweep driver), [`cost`] (the
 //!   cost model), [`slurm`] (job arrays);
@@ -29,6 +31,7 @@ pub mod convergence;
 pub mod cost;
 pub mod errors;
 pub mod exact;
+pub mod external;
 pub mod fault;
 pub mod output;
 pub mod provenance;

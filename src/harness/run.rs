@@ -43,6 +43,18 @@ pub struct RunOptions {
     /// Where the scheme's loops run (the pool and parallel threshold; default
     /// sequential). Results do not depend on it.
     pub exec: Exec,
+    /// Run the case with an external program instead of the built-in scheme
+    /// (docs/external.md; the checkpoint and progress options do not apply).
+    pub external: Option<ExternalRun>,
+}
+
+/// An external solver and the directory of the case's files.
+#[derive(Clone, Debug)]
+pub struct ExternalRun {
+    /// The program.
+    pub solver: std::sync::Arc<crate::harness::external::External>,
+    /// Where `scene.json`, `initial.csv` and `out/` are written.
+    pub dir: PathBuf,
 }
 
 /// The execution context of the studies' cases ([`study_exec`]): the pool the

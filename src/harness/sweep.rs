@@ -19,11 +19,12 @@
 
 use crate::harness::StoredCase;
 use crate::harness::cost;
+use crate::harness::external::External;
 use crate::harness::store::CaseStore;
 use crate::scene::Scene;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 /// The environment variable that moves the root of the case stores.
 pub const STORE_ENV: &str = "SPHMOOD_STORE";
@@ -184,6 +185,13 @@ pub struct Planned {
     pub keep_profile: bool,
     /// The cost estimate.
     pub cost: cost::Estimate,
+    /// The external program that computes the case (`None`: the built-in
+    /// scheme; docs/external.md).
+    pub external: Option<Arc<External>>,
+    /// A built-in case shown beside an external series: looked up in the
+    /// store, never computed ([`drive_store`]; absent ones are left out, not
+    /// missing).
+    pub beside: bool,
 }
 
 impl Planned {
@@ -208,12 +216,36 @@ impl Planned {
             cost: cost::estimate(&scene),
             scene,
             keep_profile,
+            external: None,
+            beside: false,
         })
     }
 
-    /// `base`, `deg 1` … or `av-sph`, for listings.
+    /// Plans a case computed by the external program `ext`: its id is
+    /// `<name>-<slug>-<8 hex>` (the hash also covers the command line as given).
+    pub fn external(
+        slug: &str,
+        scene: Scene,
+        keep_profile: bool,
+        ext: &Arc<External>,
+    ) -> Result<Planned, String> {
+        let extra = format!("external:{}", ext.command);
+        let mut p = Planned::new(&format!("{}-{slug}", ext.name), scene, keep_profile, &extra)?;
+        p.external = Some(ext.clone());
+        Ok(p)
+    }
+
+    /// This built-in case, shown beside an external series (never computed).
+    pub fn beside(mut self) -> Planned {
+        self.beside = true;
+        self
+    }
+
+    /// `base`, `deg 1` … or `av-sph`, for listings (an external case: its name).
     pub fn degree_label(&self) -> String {
-        if self.scene.scheme.name == crate::scene::SchemeName::AvSph {
+        if let Some(x) = &self.external {
+            x.name.clone()
+        } else if self.scene.scheme.name == crate::scene::SchemeName::AvSph {
             "av-sph".into()
         } else {
             self.scene.scheme.degree.to_string()
@@ -481,18 +513,36 @@ pub fn drive_store(
     reuse: Option<&str>,
 ) -> Result<Option<Stored>, String> {
     let store = args.open_store(study)?;
-    let load = |k: usize| {
-        let p = &cases[k];
-        crate::harness::stored_case(&store, &p.id, &p.scene, p.keep_profile, reuse)
+    let lookup = |p: &Planned| {
+        crate::harness::stored_case(
+            &store,
+            &p.id,
+            &p.scene,
+            p.keep_profile,
+            reuse,
+            p.external.as_deref(),
+        )
     };
+    // Cases shown beside an external series are looked up only; the others
+    // are the sweep.
+    let run: Vec<usize> = (0..cases.len()).filter(|&k| !cases[k].beside).collect();
+    let planned: Vec<Planned> = run.iter().map(|&k| cases[k].clone()).collect();
+    let load = |k: usize| lookup(&planned[k]);
     let compute = |k: usize, progress: Option<&str>| {
-        let p = &cases[k];
-        crate::harness::compute_case(&store, &p.id, &p.scene, p.keep_profile, progress)
-            .map(|c| (c, false))
+        let p = &planned[k];
+        crate::harness::compute_case(
+            &store,
+            &p.id,
+            &p.scene,
+            p.keep_profile,
+            progress,
+            p.external.as_ref(),
+        )
+        .map(|c| (c, false))
     };
     let Some(r) = drive(&Work {
         study,
-        cases,
+        cases: &planned,
         args,
         fresh,
         load: &load,
@@ -501,9 +551,17 @@ pub fn drive_store(
     else {
         return Ok(None);
     };
+    let mut found: Vec<Option<(StoredCase, bool)>> = (0..cases.len()).map(|_| None).collect();
+    for (k, res) in run.iter().zip(r.results) {
+        found[*k] = res;
+    }
+    for (k, p) in cases.iter().enumerate() {
+        if p.beside {
+            found[k] = lookup(p)?;
+        }
+    }
     let mut reused = Vec::new();
-    let cases = r
-        .results
+    let cases = found
         .into_iter()
         .zip(cases)
         .map(|(found, p)| {

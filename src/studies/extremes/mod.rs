@@ -68,6 +68,12 @@ pub struct Args {
     /// Cases as units of work: list, one case, a share, report only, Slurm, jobs, store.
     #[command(flatten)]
     pub sweep: crate::harness::sweep::SweepArgs,
+    /// An external solver as a scheme of its own (docs/external.md): it runs
+    /// every case of the suite (not the CFL sweep, which varies sphmood's own
+    /// CFL number); its report goes to target/external/extremes-NAME/ unless
+    /// --out is given.
+    #[command(flatten)]
+    pub external: crate::harness::external::ExternalArgs,
 }
 
 /// The three schemes of the sweep.
@@ -79,6 +85,8 @@ pub enum SchemeKind {
     Paper,
     /// SPH-MOOD-MLS cubic with the robust preset.
     Robust,
+    /// An external program (`--external`, docs/external.md), by its name.
+    External(&'static str),
 }
 
 /// The schemes in report order.
@@ -91,6 +99,7 @@ impl SchemeKind {
             SchemeKind::Base => "base",
             SchemeKind::Paper => "paper",
             SchemeKind::Robust => "robust",
+            SchemeKind::External(name) => name,
         }
     }
 
@@ -104,6 +113,8 @@ impl SchemeKind {
             SchemeKind::Base => vec!["scheme.degree=0".into(), "scheme.preset=\"paper\"".into()],
             SchemeKind::Paper => vec!["scheme.degree=3".into(), "scheme.preset=\"paper\"".into()],
             SchemeKind::Robust => vec!["scheme.degree=3".into(), "scheme.preset=\"robust\"".into()],
+            // The scene as shipped: its scheme table is not the program's.
+            SchemeKind::External(_) => Vec::new(),
         }
     }
 }
@@ -492,8 +503,26 @@ enum Slot {
 }
 
 /// The rows of the suite (suite, scheme, size order), the CFL sweep's rows,
-/// and the ids of the cases the store does not hold (`--report` only).
-pub type Swept = (Vec<Row>, Vec<(f64, SchemeKind, StoredCase)>, Vec<String>);
+/// the ids of the cases the store does not hold (`--report` only), and the
+/// cases not given to an external solver (id and why).
+pub type Swept = (
+    Vec<Row>,
+    Vec<(f64, SchemeKind, StoredCase)>,
+    Vec<String>,
+    Vec<(String, String)>,
+);
+
+/// The schemes of the rows in report order: the built-in three, then an
+/// external one if present.
+pub fn schemes_of(rows: &[Row]) -> Vec<SchemeKind> {
+    let mut v = SCHEMES.to_vec();
+    for r in rows {
+        if !v.contains(&r.scheme) {
+            v.push(r.scheme);
+        }
+    }
+    v
+}
 
 /// Plans every case of the suite and the CFL sweep, has [`drive_store`] do what the
 /// options ask (`None`: that was all, e.g. `--list-cases` or `--case`), and
@@ -529,6 +558,28 @@ pub fn sweep(args: &Args) -> Result<Option<Swept>, String> {
             )?);
             slots.push(Slot::Cfl(c, scheme));
         }
+    }
+    let mut skipped = Vec::new();
+    if let Some(x) = args.external.solver()? {
+        plan = plan.into_iter().map(Planned::beside).collect();
+        let scheme = SchemeKind::External(Box::leak(x.name.clone().into_boxed_str()));
+        for (k, case) in cases.iter().enumerate() {
+            for &n in &case.sizes {
+                let scene = scene_with(case, scheme, n, args.max_steps, &args.sets)?;
+                let slug = format!("{}-n{n}", case.key);
+                if let Some(why) = crate::harness::external::refusal(&scene)? {
+                    skipped.push((format!("{}-{slug}", x.name), why));
+                    continue;
+                }
+                let keep = matches!(case.reference, Reference::Radial(_));
+                plan.push(Planned::external(&slug, scene, keep, &x)?);
+                slots.push(Slot::Suite(k, scheme, n));
+            }
+        }
+        skipped.push((
+            "the CFL sweep".into(),
+            "it varies sphmood's own CFL number (`scheme.cfl`), which an external program does not read".into(),
+        ));
     }
     let Some(Stored {
         cases: results,
@@ -592,7 +643,7 @@ pub fn sweep(args: &Args) -> Result<Option<Swept>, String> {
             }
         }
     }
-    Ok(Some((rows, cfl, missing)))
+    Ok(Some((rows, cfl, missing, skipped)))
 }
 
 /// `--levels L`: a whole number of sizes, at least 1 (clap names the option
@@ -616,14 +667,17 @@ pub fn suite_for(args: &Args) -> Vec<ExtremeCase> {
     v
 }
 
-fn out_dir(args: &Args) -> PathBuf {
-    args.out.clone().unwrap_or_else(|| {
+fn out_dir(args: &Args) -> Result<PathBuf, String> {
+    if let (None, Some(x)) = (&args.out, args.external.solver()?) {
+        return Ok(crate::harness::external::default_out("extremes", &x));
+    }
+    Ok(args.out.clone().unwrap_or_else(|| {
         reports_dir().join(if args.quick {
             "extremes-quick"
         } else {
             "extremes"
         })
-    })
+    }))
 }
 
 /// The previous-size row of the same case and scheme.
@@ -645,8 +699,8 @@ pub fn case_passes(rows: &[Row], case: usize, scheme: SchemeKind) -> Result<(), 
 /// figures to `reports/extremes/` (or `--out`).
 pub fn run(args: &Args) -> Result<bool, String> {
     let start = std::time::Instant::now();
-    let out = out_dir(args);
-    let Some((rows, cfl, missing)) = sweep(args)? else {
+    let out = out_dir(args)?;
+    let Some((rows, cfl, missing, skipped)) = sweep(args)? else {
         return Ok(true);
     };
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
@@ -697,11 +751,15 @@ pub fn run(args: &Args) -> Result<bool, String> {
     report::write_results(&out, &cases, &rows, &cfl)?;
     figures(&out, &cases, &rows)?;
     let mut m = report::report(args, &cases, &rows, &cfl, start.elapsed().as_secs_f64());
+    if let Some(x) = args.external.solver()? {
+        m.push_str(&crate::harness::external::report_section(&x, &skipped));
+    }
     m.push_str(&missing_note("extremes", &missing));
     std::fs::write(out.join("report.md"), &m).map_err(|e| e.to_string())?;
     eprintln!("wrote {}", out.join("report.md").display());
-    let claims: Vec<Claim> = SCHEMES
+    let claims: Vec<Claim> = schemes_of(&rows)
         .iter()
+        .filter(|&&s| rows.iter().any(|r| r.scheme == s))
         .map(|&scheme| {
             let verdicts: Vec<(usize, Result<(), String>)> = (0..cases.len())
                 .filter(|&k| rows.iter().any(|r| r.case == k && r.scheme == scheme))
@@ -759,7 +817,7 @@ fn figures(out: &std::path::Path, cases: &[ExtremeCase], rows: &[Row]) -> Result
                 continue;
             }
             let mut series = Vec::new();
-            for (si, s) in SCHEMES.into_iter().enumerate() {
+            for (si, s) in schemes_of(rows).into_iter().enumerate() {
                 let pts: Vec<(f64, f64)> = rows
                     .iter()
                     .filter(|r| r.case == ci && r.scheme == s)
@@ -769,7 +827,12 @@ fn figures(out: &std::path::Path, cases: &[ExtremeCase], rows: &[Row]) -> Result
                 if pts.is_empty() {
                     continue;
                 }
-                let marker = [Marker::Square, Marker::Triangle, Marker::Circle][si];
+                let marker = [
+                    Marker::Square,
+                    Marker::Triangle,
+                    Marker::Circle,
+                    Marker::Dot,
+                ][si.min(3)];
                 series.push(
                     Series::new(
                         s.name(),

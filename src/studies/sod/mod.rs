@@ -25,6 +25,31 @@ struct Scheme {
     name: &'static str,
     degree: usize,
     mood: bool,
+    /// An external program's series (`--external`; docs/external.md).
+    external: bool,
+}
+
+/// The series of the external program `name`. Its label lives as long as the
+/// process (one per run of the study).
+fn external_scheme(name: &str) -> Scheme {
+    Scheme {
+        label: Box::leak(format!("{name} (external)").into_boxed_str()),
+        name: Box::leak(name.to_string().into_boxed_str()),
+        degree: 0,
+        mood: false,
+        external: true,
+    }
+}
+
+/// The schemes of the T1 tables: the built-in ones, then any external series.
+fn t1_schemes(cases: &[Case]) -> Vec<Scheme> {
+    let mut v = vec![BASE, LIN, QUAD, CUBIC, AV];
+    for c in cases {
+        if c.scheme.external && !v.contains(&c.scheme) {
+            v.push(c.scheme);
+        }
+    }
+    v
 }
 
 const BASE: Scheme = Scheme {
@@ -32,30 +57,35 @@ const BASE: Scheme = Scheme {
     name: "sph-ale",
     degree: 0,
     mood: false,
+    external: false,
 };
 const LIN: Scheme = Scheme {
     label: "SPH-MOOD-MLS linear",
     name: "sph-ale",
     degree: 1,
     mood: true,
+    external: false,
 };
 const QUAD: Scheme = Scheme {
     label: "SPH-MOOD-MLS quadratic",
     name: "sph-ale",
     degree: 2,
     mood: true,
+    external: false,
 };
 const CUBIC: Scheme = Scheme {
     label: "SPH-MOOD-MLS cubic",
     name: "sph-ale",
     degree: 3,
     mood: true,
+    external: false,
 };
 const AV: Scheme = Scheme {
     label: "AV-SPH",
     name: "av-sph",
     degree: 0,
     mood: false,
+    external: false,
 };
 
 const T1_NS: [usize; 5] = [50, 100, 200, 400, 800];
@@ -95,6 +125,10 @@ pub struct Args {
     /// Cases as units of work: list, one case, a share, report only, Slurm, jobs, store.
     #[command(flatten)]
     pub sweep: crate::harness::sweep::SweepArgs,
+    /// An external solver as a series of its own (docs/external.md); its
+    /// report goes to target/external/sod-NAME/ unless --out is given.
+    #[command(flatten)]
+    pub external: crate::harness::external::ExternalArgs,
 }
 
 /// The study's cases in report order: (case, scene, scheme, N).
@@ -119,7 +153,7 @@ fn plan_list() -> Vec<(&'static str, &'static str, Scheme, usize)> {
 /// Runs the Sod study and writes `reports/sod/`; `Ok(false)` when `--report`
 /// found cases missing.
 pub fn run(args: &Args) -> Result<bool, String> {
-    let list = plan_list();
+    let mut list = plan_list();
     let mut plan = Vec::new();
     for &(case, scene, s, n) in &list {
         let mut sets = vec![
@@ -137,6 +171,24 @@ pub fn run(args: &Args) -> Result<bool, String> {
             true,
             "",
         )?);
+    }
+    let ext = args.external.solver()?;
+    if let Some(x) = &ext {
+        plan = plan.into_iter().map(Planned::beside).collect();
+        let es = external_scheme(&x.name);
+        let mut own: Vec<(&'static str, &'static str, usize)> =
+            T1_NS.iter().map(|&n| ("T1", "sod-t1", n)).collect();
+        own.push(("T2", "sod-t2", 400));
+        for (case, scene, n) in own {
+            let sets = if case == "T1" {
+                vec![format!("particles.n={n}")]
+            } else {
+                Vec::new()
+            };
+            let sc = named_scene(scene, &sets)?;
+            plan.push(Planned::external(&format!("{case}-n{n}"), sc, true, x)?);
+            list.push((case, scene, es, n));
+        }
     }
     let Some(Stored {
         cases: results,
@@ -158,10 +210,11 @@ pub fn run(args: &Args) -> Result<bool, String> {
             })
         })
         .collect();
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| reports_dir().join("sod"));
+    let out = match (&args.out, &ext) {
+        (Some(o), _) => o.clone(),
+        (None, Some(x)) => crate::harness::external::default_out("sod", x),
+        (None, None) => reports_dir().join("sod"),
+    };
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let t1 = named_scene("sod-t1", &[])?;
     let t2 = named_scene("sod-t2", &[])?;
@@ -171,7 +224,11 @@ pub fn run(args: &Args) -> Result<bool, String> {
     report::write_json(&out, &cases)?;
     figures(&out, &cases, &ex1, &ex2)?;
     let mut claims = Vec::new();
-    let md = report(&cases, &ex2, &mut claims)? + &missing_note("sod", &missing);
+    let mut md = report(&cases, &ex2, &args.external.flags(), &mut claims)?;
+    if let Some(x) = &ext {
+        md += &crate::harness::external::report_section(x, &[]);
+    }
+    md += &missing_note("sod", &missing);
     std::fs::write(out.join("report.md"), &md).map_err(|e| e.to_string())?;
     eprintln!("wrote {}", out.join("report.md").display());
     print_summary(&first_table(&md), &claims);
@@ -396,11 +453,15 @@ fn figures(
     )?;
     // Fig. 8: T2.
     let mut list = Vec::new();
-    for (s, style, filled, color) in [
+    let mut t2 = vec![
         (CUBIC, Style::Markers(Marker::Circle), true, 0),
         (BASE, Style::Markers(Marker::Square), false, 1),
         (AV, Style::Markers(Marker::Triangle), false, 3),
-    ] {
+    ];
+    for s in t1_schemes(cases).into_iter().filter(|s| s.external) {
+        t2.push((s, Style::Markers(Marker::Dot), true, 5));
+    }
+    for (s, style, filled, color) in t2 {
         if let Some(c) = find(cases, "T2", s, 400) {
             list.push((c, style, filled, color, s.label.to_string()));
         }
@@ -415,16 +476,17 @@ fn figures(
     // L1(ρ) against N, with first-order triangles (a shock limits L1 to order 1).
     let mut series = Vec::new();
     let mut guides = Vec::new();
-    for (k, (s, marker, filled)) in [
+    let mut styles = vec![
         (BASE, Marker::Square, false),
         (LIN, Marker::Triangle, false),
         (QUAD, Marker::Circle, false),
         (CUBIC, Marker::Circle, true),
         (AV, Marker::Cross, false),
-    ]
-    .into_iter()
-    .enumerate()
-    {
+    ];
+    for s in t1_schemes(cases).into_iter().filter(|s| s.external) {
+        styles.push((s, Marker::Square, true));
+    }
+    for (k, (s, marker, filled)) in styles.into_iter().enumerate() {
         let pts: Vec<(f64, f64)> = cases
             .iter()
             .filter(|c| c.case == "T1" && c.scheme == s)
