@@ -194,7 +194,7 @@ fn run_script(name: &str, body: &str, extra: &[&str]) -> (i32, String) {
 
 #[test]
 fn a_program_that_breaks_the_contract_fails_its_case_and_says_where() {
-    let cases: [(&str, &str, &[&str], &str); 7] = [
+    let cases: [(&str, &str, &[&str], &str); 8] = [
         (
             "status",
             "echo boom >&2\nexit 5\n",
@@ -225,6 +225,12 @@ fn a_program_that_breaks_the_contract_fails_its_case_and_says_where() {
             "printf '{\"failure\": \"negative pressure in cell 7\"}' > \"$3/summary.json\"\n",
             &[],
             "the program reports a failure: negative pressure in cell 7",
+        ),
+        (
+            "early",
+            "printf '{\"t_final\": 0.1}' > \"$3/summary.json\"\n",
+            &[],
+            "the program stopped at t = 0.1 before the scene's t_end = 0.2",
         ),
         (
             "timeout",
@@ -313,6 +319,14 @@ fn bad_external_options_are_errors_naming_the_option() {
             vec!["--external", "true {out}", "--external-name", "a b"],
             "--external-name: letters, digits",
         ),
+        (
+            vec!["--external", "true {out}", "--external-name", "robust"],
+            "names a built-in series",
+        ),
+        (
+            vec!["--external", "true {out}", "--resume"],
+            "not with --external",
+        ),
     ] {
         let mut a = vec!["run", "sod-t1", "--out", out];
         a.extend(args);
@@ -352,4 +366,41 @@ fn the_fingerprint_covers_the_files_the_command_names() {
     assert_eq!(code, 0, "{err}");
     assert_eq!(err.matches(": running").count(), 6, "{err}");
     assert!(err.contains("different solver hash (ext-"), "{err}");
+    assert!(
+        err.contains(&format!("changed external file(s) `{}`", script.display())),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_directory_the_harness_did_not_write_is_not_cleared() {
+    let d = tmp("marker");
+    let out = d.join("run");
+    let mine = out.join("external");
+    std::fs::create_dir_all(&mine).unwrap();
+    std::fs::write(mine.join("notes.txt"), "mine").unwrap();
+    let (code, err) = study(&[
+        "run",
+        "sod-t1",
+        "--out",
+        out.to_str().unwrap(),
+        "--external",
+        &fv1d(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("was not written by the harness"), "{err}");
+    assert!(mine.join("notes.txt").is_file(), "the user's file is kept");
+    // Once the harness wrote a case directory, a rerun replaces it.
+    let out2 = d.join("run2");
+    for _ in 0..2 {
+        let (code, err) = study(&[
+            "run",
+            "sod-t1",
+            "--out",
+            out2.to_str().unwrap(),
+            "--external",
+            &fv1d(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+    }
 }

@@ -172,6 +172,13 @@ fn run_command(cmd: Cmd, exec: &Exec) -> Result<bool, Stop> {
             stop_after_steps,
             external,
         } => {
+            if external.external.is_some()
+                && (resume || stop_after_steps.is_some() || residual_log.is_some())
+            {
+                return Err(Stop::Error(
+                    "--external: --resume, --stop-after-steps and --residual-log are options of the built-in scheme's run; not with --external".into(),
+                ));
+            }
             let opts = RunOptions {
                 progress: true,
                 residual_log,

@@ -98,9 +98,16 @@ pub fn cached_case(
 }
 
 /// The code that keys a case: the built-in solver's source hash
-/// ([`code_hash`]), or an external program's fingerprint ([`External::code`]).
+/// ([`code_hash`]), or an external program's fingerprint ([`External::code`])
+/// with it.
 fn code_of(scene: &Scene, ext: Option<&External>) -> String {
-    ext.map_or_else(|| code_hash(scene).to_string(), |x| x.code.clone())
+    match ext {
+        None => code_hash(scene).to_string(),
+        // The harness's own part of an external case (the initial particles
+        // it writes, the exact solution and the error measures) is keyed by
+        // the solver hash, which covers them.
+        Some(x) => format!("{}+{}", x.code, code_hash(scene)),
+    }
 }
 
 /// Fingerprint of a stored case: the scene as run, the solver source hash, and
@@ -212,6 +219,19 @@ pub fn explain_stale(stored: Option<&serde_json::Value>, now: &serde_json::Value
             old.get("code").and_then(|v| v.as_str()).unwrap_or("?"),
             now.get("code").and_then(|v| v.as_str()).unwrap_or("?")
         ));
+    }
+    if let (Some(a), Some(b)) = (old.get("external"), now.get("external")) {
+        if a.get("command") != b.get("command") {
+            why.push("a different external command line".into());
+        }
+        let files = |v: &serde_json::Value| v.get("files").and_then(|f| f.as_object()).cloned();
+        if let (Some(fa), Some(fb)) = (files(a), files(b)) {
+            let changed: Vec<&String> = fb.keys().filter(|k| fa.get(*k) != fb.get(*k)).collect();
+            if !changed.is_empty() {
+                let names: Vec<String> = changed.iter().map(|k| format!("`{k}`")).collect();
+                why.push(format!("changed external file(s) {}", names.join(", ")));
+            }
+        }
     }
     let mut fields = Vec::new();
     json_differences(

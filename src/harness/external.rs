@@ -26,6 +26,13 @@ use std::time::{Duration, Instant};
 /// Default wall time allowed to one external case, in seconds.
 pub const DEFAULT_TIMEOUT_S: f64 = 3600.0;
 
+/// Names of built-in series, which an external series may not take.
+const RESERVED: [&str; 6] = ["base", "paper", "robust", "sph-ale", "av-sph", "external"];
+
+/// The marker file of a case directory the harness wrote (it clears only such
+/// a directory).
+const MARKER: &str = ".sphmood-external";
+
 /// The placeholders of an external command line.
 const PLACEHOLDERS: [&str; 3] = ["{scene}", "{initial}", "{out}"];
 
@@ -59,11 +66,14 @@ impl External {
                 "--external: the command line must contain {{out}} (the directory the program writes particles.csv to); got `{command}`"
             ));
         }
-        if !(timeout_s.is_finite() && timeout_s > 0.0) {
-            return Err(format!(
-                "--external-timeout: must be a number of seconds > 0, got {timeout_s}"
-            ));
-        }
+        let timeout = Duration::try_from_secs_f64(timeout_s)
+            .ok()
+            .filter(|_| timeout_s > 0.0)
+            .ok_or_else(|| {
+                format!(
+                    "--external-timeout: must be a number of seconds > 0 (at most about 1.8e19), got {timeout_s}"
+                )
+            })?;
         let files = named_files(command)?;
         let name = match name {
             Some(n) => n.to_string(),
@@ -78,6 +88,12 @@ impl External {
                 "--external-name: letters, digits, '-' and '_' only (it names the series and its case ids), got `{name}`"
             ));
         }
+        if RESERVED.contains(&name.as_str()) {
+            return Err(format!(
+                "--external-name: `{name}` names a built-in series (reserved: {}); give the program another name",
+                RESERVED.join(", ")
+            ));
+        }
         let mut parts: Vec<String> = vec![command.to_string()];
         for (p, h) in &files {
             parts.push(format!("{}={h}", p.display()));
@@ -87,7 +103,7 @@ impl External {
         Ok(External {
             command: command.to_string(),
             name,
-            timeout: Duration::from_secs_f64(timeout_s),
+            timeout,
             files,
             code,
         })
@@ -121,11 +137,23 @@ impl External {
         let gas = IdealGas::new(scene.gamma)?;
         let io = |p: &Path, e: std::io::Error| format!("{}: {e}", p.display());
         if dir.exists() {
+            if !dir.join(MARKER).is_file() {
+                return Err(format!(
+                    "{}: exists and was not written by the harness (no {MARKER} in it); it is not cleared: move it, or choose another --out",
+                    dir.display()
+                ));
+            }
             std::fs::remove_dir_all(dir).map_err(|e| io(dir, e))?;
         }
         let out = dir.join("out");
         std::fs::create_dir_all(&out).map_err(|e| io(&out, e))?;
         let dir = std::fs::canonicalize(dir).map_err(|e| io(dir, e))?;
+        let marker = dir.join(MARKER);
+        std::fs::write(
+            &marker,
+            "a case directory of sphmood's external-solver runs (docs/external.md)\n",
+        )
+        .map_err(|e| io(&marker, e))?;
         let out = dir.join("out");
         let scene_path = dir.join("scene.json");
         let text = serde_json::to_string_pretty(scene).map_err(|e| e.to_string())?;
@@ -142,8 +170,9 @@ impl External {
         let t0 = Instant::now();
         let status = self.execute(&dir, &[&scene_path, &initial_path, &out])?;
         summary.wall_s = t0.elapsed().as_secs_f64();
+        let transient = scene.time.steady.is_none();
         let result = status
-            .and_then(|()| read_summary(&out.join("summary.json"), &mut summary))
+            .and_then(|()| read_summary(&out.join("summary.json"), &mut summary, transient))
             .and_then(|()| read_particles(&out.join("particles.csv"), initial, &gas));
         match result {
             Ok(p) => {
@@ -171,7 +200,9 @@ impl External {
             let p = dir.join(name);
             std::fs::File::create(&p).map_err(|e| format!("{}: {e}", p.display()))
         };
+        use std::os::unix::process::CommandExt as _;
         let mut child = std::process::Command::new("sh")
+            .process_group(0)
             .arg("-c")
             .arg(&line)
             .stdin(std::process::Stdio::null())
@@ -184,6 +215,10 @@ impl External {
             match child.try_wait() {
                 Ok(Some(s)) => break s,
                 Ok(None) if t0.elapsed() > self.timeout => {
+                    // The whole process group: the shell and what it started.
+                    let _ = std::process::Command::new("kill")
+                        .args(["-KILL", "--", &format!("-{}", child.id())])
+                        .status();
                     let _ = child.kill();
                     let _ = child.wait();
                     return Ok(Err(format!(
@@ -315,8 +350,23 @@ fn initial_csv<const D: usize>(p: &Particles<D>, gas: &IdealGas) -> String {
     s
 }
 
-/// Reads the optional `summary.json` into `summary`.
-fn read_summary(path: &Path, summary: &mut RunSummary) -> Result<(), String> {
+/// Reads the optional `summary.json` into `summary`; a transient scene's run
+/// must reach its `t_end` (a program that stops early fails its case).
+fn read_summary(path: &Path, summary: &mut RunSummary, transient: bool) -> Result<(), String> {
+    // Before reading, `t_final` holds the scene's t_end (the default).
+    let t_end = summary.t_final;
+    read_summary_fields(path, summary)?;
+    if transient && summary.t_final < t_end {
+        return Err(format!(
+            "out/summary.json: field `t_final`: the program stopped at t = {} before the scene's t_end = {t_end}",
+            summary.t_final
+        ));
+    }
+    Ok(())
+}
+
+/// The fields of `summary.json`, read into `summary`.
+fn read_summary_fields(path: &Path, summary: &mut RunSummary) -> Result<(), String> {
     if !path.exists() {
         return Ok(());
     }
@@ -348,6 +398,9 @@ fn read_summary(path: &Path, summary: &mut RunSummary) -> Result<(), String> {
             .ok_or_else(|| format!("{name}: field `steps`: must be an integer >= 0, got {x}"))?;
     }
     if let Some(t) = num("t_final")? {
+        if t <= 0.0 {
+            return Err(format!("{name}: field `t_final`: must be > 0, got {t}"));
+        }
         summary.t_final = t;
     }
     if let Some(w) = num("wall_s")? {
@@ -436,7 +489,13 @@ fn read_particles<const D: usize>(
         let (vol, rho, pr) = (v[D], v[D + 1], v[2 * D + 2]);
         p.pos[i] = pos;
         p.vol[i] = vol;
-        p.q[i] = gas.to_cons(&Prim { rho, vel, p: pr }) * vol;
+        let q = gas.to_cons(&Prim { rho, vel, p: pr }) * vol;
+        if !(q.rho.is_finite() && q.energy.is_finite() && q.mom.iter().all(|m| m.is_finite())) {
+            return Err(format!(
+                "{name}: row {row}: the state overflows (mass, momentum or energy is not finite)"
+            ));
+        }
+        p.q[i] = q;
     }
     if rows != fluid.len() {
         return Err(format!(
@@ -493,7 +552,7 @@ impl ExternalArgs {
         let Some(cmd) = &self.external else {
             return String::new();
         };
-        let mut s = format!(" --external '{cmd}'");
+        let mut s = format!(" --external {}", shell_quote(cmd));
         if let Some(n) = &self.external_name {
             s.push_str(&format!(" --external-name {n}"));
         }

@@ -527,7 +527,10 @@ pub fn schemes_of(rows: &[Row]) -> Vec<SchemeKind> {
 /// Plans every case of the suite and the CFL sweep, has [`drive_store`] do what the
 /// options ask (`None`: that was all, e.g. `--list-cases` or `--case`), and
 /// returns the rows of the cases at hand.
-pub fn sweep(args: &Args) -> Result<Option<Swept>, String> {
+pub fn sweep(
+    args: &Args,
+    ext: Option<&std::sync::Arc<crate::harness::external::External>>,
+) -> Result<Option<Swept>, String> {
     check_sets(&args.sets)?;
     let cases = suite_for(args);
     let mut plan = Vec::new();
@@ -560,7 +563,7 @@ pub fn sweep(args: &Args) -> Result<Option<Swept>, String> {
         }
     }
     let mut skipped = Vec::new();
-    if let Some(x) = args.external.solver()? {
+    if let Some(x) = ext {
         plan = plan.into_iter().map(Planned::beside).collect();
         let scheme = SchemeKind::External(Box::leak(x.name.clone().into_boxed_str()));
         for (k, case) in cases.iter().enumerate() {
@@ -572,7 +575,7 @@ pub fn sweep(args: &Args) -> Result<Option<Swept>, String> {
                     continue;
                 }
                 let keep = matches!(case.reference, Reference::Radial(_));
-                plan.push(Planned::external(&slug, scene, keep, &x)?);
+                plan.push(Planned::external(&slug, scene, keep, x)?);
                 slots.push(Slot::Suite(k, scheme, n));
             }
         }
@@ -667,9 +670,12 @@ pub fn suite_for(args: &Args) -> Vec<ExtremeCase> {
     v
 }
 
-fn out_dir(args: &Args) -> Result<PathBuf, String> {
-    if let (None, Some(x)) = (&args.out, args.external.solver()?) {
-        return Ok(crate::harness::external::default_out("extremes", &x));
+fn out_dir(
+    args: &Args,
+    ext: Option<&std::sync::Arc<crate::harness::external::External>>,
+) -> Result<PathBuf, String> {
+    if let (None, Some(x)) = (&args.out, ext) {
+        return Ok(crate::harness::external::default_out("extremes", x));
     }
     Ok(args.out.clone().unwrap_or_else(|| {
         reports_dir().join(if args.quick {
@@ -699,8 +705,9 @@ pub fn case_passes(rows: &[Row], case: usize, scheme: SchemeKind) -> Result<(), 
 /// figures to `reports/extremes/` (or `--out`).
 pub fn run(args: &Args) -> Result<bool, String> {
     let start = std::time::Instant::now();
-    let out = out_dir(args)?;
-    let Some((rows, cfl, missing, skipped)) = sweep(args)? else {
+    let ext = args.external.solver()?;
+    let out = out_dir(args, ext.as_ref())?;
+    let Some((rows, cfl, missing, skipped)) = sweep(args, ext.as_ref())? else {
         return Ok(true);
     };
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
@@ -751,8 +758,8 @@ pub fn run(args: &Args) -> Result<bool, String> {
     report::write_results(&out, &cases, &rows, &cfl)?;
     figures(&out, &cases, &rows)?;
     let mut m = report::report(args, &cases, &rows, &cfl, start.elapsed().as_secs_f64());
-    if let Some(x) = args.external.solver()? {
-        m.push_str(&crate::harness::external::report_section(&x, &skipped));
+    if let Some(x) = &ext {
+        m.push_str(&crate::harness::external::report_section(x, &skipped));
     }
     m.push_str(&missing_note("extremes", &missing));
     std::fs::write(out.join("report.md"), &m).map_err(|e| e.to_string())?;
