@@ -404,3 +404,132 @@ fn a_directory_the_harness_did_not_write_is_not_cleared() {
         assert_eq!(code, 0, "{err}");
     }
 }
+
+/// A 2D program that returns the initial fluid particles with ρ scaled by
+/// (1 + V): the error it makes is proportional to V ∝ h², order 2 exactly.
+fn perturb_script(d: &Path) -> String {
+    let script = d.join("perturb.sh");
+    std::fs::write(
+        &script,
+        "awk -F, 'NR == 1 { print \"x,y,V,rho,u,v,p\"; next } $1 == \"fluid\" { printf \"%s,%s,%s,%.17g,%s,%s,%s\\n\", $2, $3, $4, $6 * (1 + $4), $7, $8, $9 }' \"$2\" > \"$3/particles.csv\"\n",
+    )
+    .unwrap();
+    format!("sh {} {{scene}} {{initial}} {{out}}", script.display())
+}
+
+#[test]
+fn ringleb_and_the_lagrangian_vortex_measure_an_external_series() {
+    let d = tmp("convergence");
+    let cmd = perturb_script(&d);
+    let store = d.join("store");
+    let out = d.join("ringleb");
+    let (code, err) = study(&[
+        "ringleb",
+        "--quick",
+        "--external",
+        &cmd,
+        "--store",
+        store.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("## External series `perturb`"), "{md}");
+    assert!(
+        md.contains("over the sweep: 2.000 ["),
+        "an error ∝ h² has order 2:\n{md}"
+    );
+    let v = results(&out);
+    let cases = cases_of(&v, "ringleb-perturb-n");
+    assert_eq!(cases.len(), 3, "{cases:?}");
+    assert!(out.join("fig5.png").is_file());
+    // The gate checks the built-in series: not with --external.
+    let (code, err) = study(&["ringleb", "--quick", "--gate", "--external", &cmd]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("not run with --external"), "{err}");
+    let (code, err) = study(&["ringleb", "--disorder", "--external", &cmd]);
+    assert_eq!(code, 2, "{err}");
+    // The vortex: the Eulerian cases are refused and listed, the Lagrangian ones run.
+    let out = d.join("vortex");
+    let (code, err) = study(&[
+        "vortex",
+        "--quick",
+        "--external",
+        &cmd,
+        "--store",
+        store.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains("- lagrangian: least-squares order of L2(ρ) over the sweep 2.00 ["),
+        "{md}"
+    );
+    assert!(
+        md.contains("`perturb-vortex-eulerian-n32`: scene `vortex`: its boundary layer follows the exact solution in time"),
+        "{md}"
+    );
+    assert_eq!(
+        cases_of(&results(&out), "vortex-lagrangian-perturb-n").len(),
+        3
+    );
+    let (code, err) = study(&[
+        "vortex",
+        "--quick",
+        "--kinds",
+        "eulerian",
+        "--external",
+        &cmd,
+        "--store",
+        store.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("every case of the vortex study was refused"),
+        "{err}"
+    );
+}
+
+#[test]
+fn blast_measures_an_external_series_against_the_radial_reference() {
+    let d = tmp("blast");
+    let cmd = perturb_script(&d);
+    let out = d.join("out");
+    let (code, err) = study(&[
+        "blast",
+        "--particles",
+        "200",
+        "--cells",
+        "500",
+        "--external",
+        &cmd,
+        "--store",
+        d.join("store").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v = results(&out);
+    let cases = cases_of(&v, "bwp");
+    let ids: Vec<&str> = cases.iter().map(|c| c.0.as_str()).collect();
+    assert_eq!(
+        ids,
+        [
+            "bwp1-polar-perturb-g200",
+            "bwp1-random-perturb-g200",
+            "bwp2-polar-perturb-g200",
+            "bwp2-random-perturb-g200"
+        ],
+        "only the external cases ran"
+    );
+    // The initial state against the reference at t = 0.2: a finite, sizeable L1.
+    for (id, e) in &cases {
+        let l1 = e["l1_rho"].as_f64().unwrap_or(f64::NAN);
+        assert!(l1 > 1e-3 && l1 < 1.0, "{id}: {l1}");
+    }
+}

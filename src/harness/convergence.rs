@@ -51,6 +51,11 @@ pub struct CommonArgs {
     /// Cases as units of work: list, one case, a share, report only, Slurm, jobs, store.
     #[command(flatten)]
     pub sweep: SweepArgs,
+    /// An external solver as a series of its own (docs/external.md): `ringleb`
+    /// and `vortex` take it (not with --gate); the report goes to
+    /// target/external/NAME-SOLVER/ unless --out is given.
+    #[command(flatten)]
+    pub external: crate::harness::external::ExternalArgs,
 }
 
 impl CommonArgs {
@@ -66,6 +71,9 @@ impl CommonArgs {
     /// The output directory: `--out`, else `reports/<name>` (`<name>-quick`
     /// with `--quick`).
     pub fn out_dir(&self, name: &str) -> PathBuf {
+        if let (None, Ok(Some(x))) = (&self.out, self.external.solver()) {
+            return crate::harness::external::default_out(name, &x);
+        }
         self.out.clone().unwrap_or_else(|| {
             super::reports_dir().join(if self.quick {
                 format!("{name}-quick")
@@ -225,6 +233,43 @@ impl<K> Plan<K> {
         self.cases.push(Planned::new(slug, scene, false, "")?);
         self.at.push((key, n));
         Ok(())
+    }
+
+    /// Adds the case of an external program's series `key` on the `n × n`
+    /// lattice, as [`Plan::push`] does for a built-in one (the scene with
+    /// `particles.n=n` and `user`, no scheme settings: the scheme table is not
+    /// the program's); `Ok(false)` when the program cannot be given the scene
+    /// ([`crate::harness::external::refusal`]; the reason is pushed to `skipped`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn push_external(
+        &mut self,
+        key: K,
+        n: usize,
+        slug: &str,
+        scene: &str,
+        user: &[String],
+        ext: &std::sync::Arc<crate::harness::external::External>,
+        skipped: &mut Vec<(String, String)>,
+    ) -> Result<bool, String> {
+        let mut all = vec![format!("particles.n={n}")];
+        all.extend(user.iter().cloned());
+        let scene = named_scene(scene, &all)?;
+        if let Some(why) = crate::harness::external::refusal(&scene)? {
+            skipped.push((format!("{}-{slug}", ext.name), why));
+            return Ok(false);
+        }
+        self.cases.push(Planned::external(slug, scene, false, ext)?);
+        self.at.push((key, n));
+        Ok(true)
+    }
+
+    /// Marks every case planned so far as shown beside an external series
+    /// (looked up in the store, never computed).
+    pub fn beside(&mut self) {
+        self.cases = std::mem::take(&mut self.cases)
+            .into_iter()
+            .map(Planned::beside)
+            .collect();
     }
 
     /// Has the sweep driver do what `args` ask ([`drive_store`] with the store

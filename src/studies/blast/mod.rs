@@ -61,6 +61,11 @@ pub struct Args {
     /// Cases as units of work: list, one case, a share, report only, Slurm, jobs, store.
     #[command(flatten)]
     pub sweep: crate::harness::sweep::SweepArgs,
+    /// An external solver as a scheme of its own (docs/external.md): it runs
+    /// each selected problem on each selected set; the report goes to
+    /// target/external/blast-NAME/ unless --out is given.
+    #[command(flatten)]
+    pub external: crate::harness::external::ExternalArgs,
 }
 
 const PROBLEMS: [&str; 2] = ["bwp1", "bwp2"];
@@ -187,14 +192,17 @@ pub fn run(args: &Args) -> Result<bool, String> {
     let mut args = args.clone();
     args.check()?;
     let args = &args;
+    let ext = args.external.solver()?;
     let out = args.out.clone().unwrap_or_else(|| {
-        if args.paper_resolution() {
+        if let Some(x) = &ext {
+            crate::harness::external::default_out("blast", x)
+        } else if args.paper_resolution() {
             reports_dir().join("blast")
         } else {
             reports_dir().join(format!("blast-g{}", args.particles))
         }
     });
-    let (plan, at) = plan(args)?;
+    let (plan, at, skipped) = plan(args, ext.as_ref())?;
     let mut sweep = args.sweep.clone();
     sweep.report |= args.stored_only;
     let reuse = args.reuse_code.as_deref();
@@ -213,7 +221,10 @@ pub fn run(args: &Args) -> Result<bool, String> {
     report::write_json(&out, args, &cases)?;
     figures::write(&out, &refs, &cases)?;
     let mut claims = Vec::new();
-    let md = report::report(args, &cases, &missing, &reused, &mut claims);
+    let mut md = report::report(args, &cases, &missing, &reused, &mut claims);
+    if let Some(x) = &ext {
+        md += &crate::harness::external::report_section(x, &skipped);
+    }
     std::fs::write(out.join("report.md"), &md).map_err(|e| e.to_string())?;
     eprintln!("wrote {}", out.join("report.md").display());
     print_summary(&first_table(&md), &claims);
@@ -229,9 +240,13 @@ type At = (&'static str, &'static str, &'static str);
 /// Step 1: the plan — every selected (problem, set, scheme) and its scene
 /// (the generators, the set, the degree, [`CUBIC_DMP`] for cubic, then the
 /// user's overrides).
-fn plan(args: &Args) -> Result<(Vec<Planned>, Vec<At>), String> {
+fn plan(
+    args: &Args,
+    ext: Option<&std::sync::Arc<crate::harness::external::External>>,
+) -> Result<(Vec<Planned>, Vec<At>, Vec<(String, String)>), String> {
     let mut at = Vec::new();
     let mut plan = Vec::new();
+    let mut skipped = Vec::new();
     for problem in PROBLEMS {
         if !args.problems.iter().any(|p| p == problem) {
             continue;
@@ -262,9 +277,34 @@ fn plan(args: &Args) -> Result<(Vec<Planned>, Vec<At>), String> {
                 )?);
                 at.push((problem, set, scheme));
             }
+            if let Some(x) = ext {
+                // The external program's case of this problem and set: the
+                // scene with the generators, the set and the user's overrides.
+                let name: &'static str = Box::leak(x.name.clone().into_boxed_str());
+                let mut sets = vec![
+                    format!("particles.generators={}", args.particles),
+                    format!("particles.set=\"{set}\""),
+                ];
+                sets.extend(args.overrides.iter().cloned());
+                let scene = named_scene(problem, &sets)?;
+                let slug = format!("{problem}-{set}-g{}", args.particles);
+                if let Some(why) = crate::harness::external::refusal(&scene)? {
+                    skipped.push((format!("{}-{slug}", x.name), why));
+                    continue;
+                }
+                plan.push(Planned::external(&slug, scene, true, x)?);
+                at.push((problem, set, name));
+            }
         }
     }
-    Ok((plan, at))
+    if ext.is_some() {
+        for p in &mut plan {
+            if p.external.is_none() {
+                p.beside = true;
+            }
+        }
+    }
+    Ok((plan, at, skipped))
 }
 
 /// Step 3: the radial finite-volume references of BWP1 and BWP2 on `cells`

@@ -58,6 +58,11 @@ fn comparable(r: &Results) -> Comparable {
             .map(|x| {
                 CaseResult::from_stored(format!("ringleb-d{}-n{}", x.degree, x.n_axis), &x.case)
             })
+            .chain(r.external.iter().flat_map(|e| {
+                e.rows.iter().map(|x| {
+                    CaseResult::from_stored(format!("ringleb-{}-n{}", e.name, x.n_axis), &x.case)
+                })
+            }))
             .collect(),
     }
 }
@@ -103,6 +108,21 @@ fn figure(out: &Path, r: &Results) -> Result<(), String> {
             ));
         }
     }
+    if let Some(e) = &r.external {
+        let pts: Vec<(f64, f64)> = e
+            .rows
+            .iter()
+            .filter_map(|x| x.entropy_l2.map(|v| (x.n as f64, v)))
+            .collect();
+        if !pts.is_empty() {
+            series.push(error_series(
+                format!("{} (external)", e.name),
+                pts.into_iter().unzip(),
+                5,
+                true,
+            ));
+        }
+    }
     let fig = Figure {
         panels: vec![error_panel(
             "Ringleb flow: L2 entropy error (paper Fig. 5); triangles: order p in h, slope −p/2 in N",
@@ -132,12 +152,15 @@ pub(super) fn markdown(r: &Results) -> String {
         m,
         "# Ringleb convergence study (paper §4.1, Table 1, Fig. 5)\n"
     );
-    let ran: Vec<usize> = r
+    let mut ran: Vec<usize> = r
         .rows
         .iter()
         .filter(|x| x.degree == r.study.degrees[0])
         .map(|x| x.n_axis)
         .collect();
+    if let Some(e) = &r.external {
+        ran = e.rows.iter().map(|x| x.n_axis).collect();
+    }
     let mut flags = resolutions_flag(
         &ran,
         &r.study.resolutions,
@@ -146,6 +169,9 @@ pub(super) fn markdown(r: &Results) -> String {
     flags.push_str(&set_flags(&r.sets));
     if let Some((h, _)) = &r.reused_from_code {
         let _ = write!(flags, " --reuse-code {h}");
+    }
+    if let Some(e) = &r.external {
+        flags.push_str(&e.flags);
     }
     flags.push_str(&out_flag(r.out_arg.as_deref()));
     m.push_str(&generated_by("ringleb", &flags));
@@ -187,6 +213,9 @@ pub(super) fn markdown(r: &Results) -> String {
         m,
         "\n![L2 entropy error against N](fig5.png)\n\n(`fig5.svg` and `fig5.pdf` are the vector versions. Colour: degree; filled circles on lines: ours; larger empty squares: the paper's Table 1; triangles: the nominal order d + 1 in h, slope −(d + 1)/2 in N.)\n"
     );
+    if let Some(e) = &r.external {
+        external_table(&mut m, e);
+    }
     let _ = writeln!(
         m,
         "## Observed orders (least squares of log E against log N^(−1/2), 95 % interval)\n"
@@ -274,6 +303,38 @@ pub(super) fn markdown(r: &Results) -> String {
         );
     }
     m
+}
+
+/// The external program's series: its errors and orders beside nothing of
+/// the paper's (Table 1 holds the paper's schemes only).
+fn external_table(m: &mut String, e: &super::ExternalSeries) {
+    let _ = writeln!(m, "## External series `{}`\n", e.name);
+    let _ = writeln!(
+        m,
+        "| N | L2 entropy error | order | steps | t | wall s | failure |"
+    );
+    let _ = writeln!(m, "|---|---|---|---|---|---|---|");
+    for x in &e.rows {
+        let s = &x.case.summary;
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {} | {:.3} | {:.2} | {} |",
+            x.n,
+            sci(x.entropy_l2),
+            fmt_opt(x.order, 3),
+            s.steps,
+            s.t_final,
+            s.wall_s,
+            s.failure.as_deref().unwrap_or("")
+        );
+    }
+    let _ = writeln!(
+        m,
+        "\nLeast-squares order over the sweep: {}; over the finest three levels: {}. Drawn in the figure as `{} (external)`.\n",
+        lsq_text(&e.all),
+        lsq_text(&e.finest3),
+        e.name
+    );
 }
 
 /// Table 1 as a LaTeX table (`table1.tex`).

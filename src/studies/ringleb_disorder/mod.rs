@@ -127,6 +127,9 @@ pub fn spread(v: &[f64]) -> (Option<f64>, Option<f64>, Option<f64>, Option<f64>)
 
 /// Runs the disorder study (`study ringleb --disorder`).
 pub fn run(args: &Args) -> Result<bool, String> {
+    if args.common.external.external.is_some() {
+        return Err("--external: `ringleb --disorder` does not take an external solver (its cases are perturbed layouts of the built-in degrees); run its scenes one at a time with `study run SCENE --set … --external …` (docs/external.md)".into());
+    }
     let mut study = ringleb_setup::prepare(args)?;
     if let Some(d) = &args.degrees {
         if d.is_empty() || d.iter().any(|x| !study.degrees.contains(x)) {

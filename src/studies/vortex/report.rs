@@ -61,6 +61,12 @@ fn comparable(r: &Results) -> Comparable {
             .rows
             .iter()
             .map(|x| CaseResult::from_stored(id(x), &x.case))
+            .chain(r.external.iter().flat_map(|e| {
+                e.rows.iter().map(|x| {
+                    let id = format!("vortex-{}-{}-n{}", x.kind, e.name, x.n_axis);
+                    CaseResult::from_stored(id, &x.case)
+                })
+            }))
             .collect(),
     }
 }
@@ -100,6 +106,18 @@ fn figure(out: &Path, r: &Results, kind: &str) -> Result<(), String> {
                 series.push(error_series(name, pts.into_iter().unzip(), d, on));
             }
         }
+        if let Some(e) = &r.external {
+            let pts: Vec<(f64, f64)> = e
+                .rows
+                .iter()
+                .filter(|x| x.kind == kind)
+                .filter_map(|x| f(x).map(|v| (x.n as f64, v)))
+                .collect();
+            if !pts.is_empty() {
+                let name = format!("{} (external)", e.name);
+                series.push(error_series(name, pts.into_iter().unzip(), 5, true));
+            }
+        }
         error_panel(title, ylabel, series, guides)
     };
     let fig = Figure {
@@ -133,6 +151,41 @@ fn scheme_name(d: usize, mood: bool) -> String {
     }
 }
 
+/// The external program's series: its errors and orders, kind by kind.
+fn external_table(m: &mut String, e: &super::ExternalSeries) {
+    let _ = writeln!(m, "## External series `{}`\n", e.name);
+    let _ = writeln!(
+        m,
+        "| kind | N | L1(ρ) | L2(ρ) | order L2(ρ) | L2 entropy | steps | wall s | failure |"
+    );
+    let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|");
+    for x in &e.rows {
+        let s = &x.case.summary;
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {} | {} | {} | {} | {:.2} | {} |",
+            x.kind,
+            x.n,
+            sci(x.rho_l1),
+            sci(x.rho_l2),
+            fmt_opt(x.order_rho_l2, 2),
+            sci(x.entropy_l2),
+            s.steps,
+            s.wall_s,
+            s.failure.as_deref().unwrap_or("")
+        );
+    }
+    m.push('\n');
+    for (kind, o) in &e.rho_l2 {
+        let _ = writeln!(
+            m,
+            "- {kind}: least-squares order of L2(ρ) over the sweep {}",
+            lsq_text(o)
+        );
+    }
+    let _ = writeln!(m, "\nDrawn in the figures as `{} (external)`.\n", e.name);
+}
+
 /// The markdown of `report.md`: errors and orders per scheme, the gate and
 /// the provenance.
 fn markdown(r: &Results, gate: bool) -> String {
@@ -149,6 +202,9 @@ fn markdown(r: &Results, gate: bool) -> String {
     flags.push_str(&set_flags(&r.sets));
     if gate {
         flags.push_str(" --gate");
+    }
+    if let Some(e) = &r.external {
+        flags.push_str(&e.flags);
     }
     flags.push_str(&out_flag(r.out_arg.as_deref()));
     m.push_str(&generated_by("vortex", &flags));
@@ -255,6 +311,9 @@ fn markdown(r: &Results, gate: bool) -> String {
             }
             let _ = writeln!(m);
         }
+    }
+    if let Some(e) = &r.external {
+        external_table(&mut m, e);
     }
     m.push_str(&footer(r.total_wall_s, &r.provenance, &r.solver_hash));
     m
