@@ -555,6 +555,9 @@ pub fn drive_store(
     for (k, res) in run.iter().zip(r.results) {
         found[*k] = res;
     }
+    if cases.iter().any(|p| p.beside) {
+        eprintln!("built-in cases shown beside the external series (looked up, never run):");
+    }
     for (k, p) in cases.iter().enumerate() {
         if p.beside {
             found[k] = lookup(p)?;
