@@ -131,6 +131,21 @@ fn bad_scenes() -> Vec<(&'static str, Value, Vec<&'static str>)> {
             vec!["scheme.degree", "0, 1, 2 or 3"],
         ),
         (
+            "negative DMP relaxation",
+            edit(good(), "scheme.dmp_relax", Some(json!(-0.5))),
+            vec!["scheme.dmp_relax", ">= 0"],
+        ),
+        (
+            "negative DMP floor",
+            edit(good(), "scheme.dmp_floor", Some(json!(-1e-3))),
+            vec!["scheme.dmp_floor", ">= 0"],
+        ),
+        (
+            "shock_smooth not a boolean",
+            edit(good(), "scheme.shock_smooth", Some(json!(1))),
+            vec!["scheme.shock_smooth"],
+        ),
+        (
             "amplitude = 0.5",
             edit(good_perturbed(), "particles.amplitude", Some(json!(0.5))),
             vec!["particles.amplitude", "0.5"],
@@ -232,6 +247,7 @@ fn set_overrides_are_validated_like_the_file() {
     for (set, field) in [
         ("scheme.cfl=-1", "scheme.cfl"),
         ("scheme.degree=7", "scheme.degree"),
+        ("scheme.dmp_floor=-1", "scheme.dmp_floor"),
         ("particles.n=-3", "particles"),
         ("gamma=1", "gamma"),
         ("scheme.colour=1", "colour"),

@@ -77,6 +77,9 @@ fn outcome(
         dmp_vars: &[DmpVar::Rho],
         plateau_eps: 1e-15,
         shock_jump: 0.1,
+        dmp_relax: 0.0,
+        dmp_floor: 0.0,
+        shock_smooth: false,
     };
     chain.examine(&c, i)
 }

@@ -68,6 +68,17 @@ fn is_default_shock_jump(x: &f64) -> bool {
     *x == SHOCK_JUMP
 }
 
+/// True for a relaxation of 0 (`scheme.dmp_relax`, `scheme.dmp_floor`: kept
+/// out of serialised scenes when off).
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
+/// True for `false` (`scheme.shock_smooth`: kept out of serialised scenes when off).
+fn is_false(x: &bool) -> bool {
+    !*x
+}
+
 /// Which variables the MLS reconstruction acts on (SCHEME.md §3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -226,6 +237,29 @@ pub struct SchemeParams {
     /// [`SHOCK_JUMP`], range (0, 1e6]. Omitted from the stored scene when default.
     #[serde(skip_serializing_if = "is_default_shock_jump")]
     pub shock_jump: f64,
+    /// Relative relaxation ε_r of the DMP (not in the paper; Diot, Clain &
+    /// Loubère 2012, §3.1; issue 26): the range `[m, M]` of eq. 16 is widened on
+    /// each side by `max(ε_r (M − m), ε_a max(|m|, |M|))`, with ε_a =
+    /// `dmp_floor`. Default 0 (the paper's eq. 16 exactly) for every preset,
+    /// finite and ≥ 0. Omitted from the stored scene when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub dmp_relax: f64,
+    /// Absolute-scale floor ε_a of the DMP relaxation (not in the paper; Diot,
+    /// Clain & Loubère 2012, §3.1; issue 26): the widening of `[m, M]` is at
+    /// least `ε_a max(|m|, |M|)`, so a near-constant region does not fail on a
+    /// stage's truncation error (see `dmp_relax` for the whole rule). Default 0
+    /// for every preset, finite and ≥ 0. Omitted from the stored scene when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub dmp_floor: f64,
+    /// Spare smooth pressure in the shock sensor (not in the paper; issue 26):
+    /// when true, the `shock` detector flags a particle only if, besides the
+    /// compressive jump above `shock_jump`, its stage-start pressure fails the
+    /// u2 curvature test of Diot, Clain & Loubère 2012 over the particle and
+    /// its DMP neighbours ([`crate::solver::mood::smooth::smooth_curvatures`]:
+    /// per axis, curvatures of one sign within a factor 2, or negligible).
+    /// Default false for every preset. Omitted from the stored scene when false.
+    #[serde(skip_serializing_if = "is_false")]
+    pub shock_smooth: bool,
     /// The MOOD detector chain, in order (default: the paper's
     /// `["pad", "region", "dmp", "plateau"]`).
     #[serde(skip_serializing_if = "DetectorChain::is_default")]
@@ -273,6 +307,9 @@ impl Default for SchemeParams {
             preset: Preset::Paper,
             plateau_eps: 1e-15,
             shock_jump: SHOCK_JUMP,
+            dmp_relax: 0.0,
+            dmp_floor: 0.0,
+            shock_smooth: false,
             detectors: DetectorChain::default(),
             reconstruct: ReconVars::Conservative,
             mls_radius: 1.0,
@@ -313,6 +350,13 @@ impl SchemeParams {
                 "scheme.plateau_eps: must be finite and >= 0, got {}",
                 self.plateau_eps
             ));
+        }
+        for (name, v) in [("dmp_relax", self.dmp_relax), ("dmp_floor", self.dmp_floor)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!(
+                    "scheme.{name}: must be finite and >= 0 (in [0, inf)), got {v}"
+                ));
+            }
         }
         if !(self.mls_rcond.is_finite() && self.mls_rcond > 0.0 && self.mls_rcond < 1.0) {
             return Err(format!(
@@ -401,6 +445,34 @@ mod tests {
         // Defaults added later stay out of the serialised table.
         let text = serde_json::to_string(&SchemeParams::default()).unwrap();
         assert!(!text.contains("mood_loop") && !text.contains("detectors"));
+        for preset in ["paper", "robust"] {
+            let p: SchemeParams = serde_json::from_value(json!({ "preset": preset })).unwrap();
+            assert_eq!(
+                (p.dmp_relax, p.dmp_floor, p.shock_smooth),
+                (0.0, 0.0, false)
+            );
+            let text = serde_json::to_string(&p).unwrap();
+            assert!(
+                !text.contains("dmp_relax")
+                    && !text.contains("dmp_floor")
+                    && !text.contains("shock_smooth"),
+                "{text}"
+            );
+        }
+        let p: SchemeParams = serde_json::from_value(
+            json!({"dmp_relax": 1.0, "dmp_floor": 1e-3, "shock_smooth": true}),
+        )
+        .unwrap();
+        assert_eq!(
+            (p.dmp_relax, p.dmp_floor, p.shock_smooth),
+            (1.0, 1e-3, true)
+        );
+        p.validate().unwrap();
+        let text = serde_json::to_string(&p).unwrap();
+        assert!(
+            text.contains("\"dmp_relax\":1.0") && text.contains("\"shock_smooth\":true"),
+            "{text}"
+        );
     }
 
     #[test]
@@ -510,6 +582,21 @@ mod tests {
             },
             "scheme.av.beta",
         );
+        for (relax, floor, field) in [
+            (-1e-3, 0.0, "scheme.dmp_relax"),
+            (f64::NAN, 0.0, "scheme.dmp_relax"),
+            (0.0, -1.0, "scheme.dmp_floor"),
+            (0.0, f64::INFINITY, "scheme.dmp_floor"),
+        ] {
+            bad(
+                SchemeParams {
+                    dmp_relax: relax,
+                    dmp_floor: floor,
+                    ..Default::default()
+                },
+                field,
+            );
+        }
         bad(
             SchemeParams {
                 mls_rcond: 1.0,

@@ -100,9 +100,14 @@ pub enum Detector {
     /// parachute ([`Outcome::Region`]). No settings; inactive for fixed particles.
     Region,
     /// Discrete maximum principle (paper §3.2.2, eq. 16): each variable of
-    /// `scheme.dmp_vars` of the candidate lies in `[min, max]` of the stage-start
-    /// values over the particle and 𝒱_i; otherwise the degree is lowered
-    /// ([`Outcome::Dmp`]), unless a [`Detector::Plateau`] in the chain releases it.
+    /// `scheme.dmp_vars` of the candidate lies in `[m, M]`, `m = min` and
+    /// `M = max` of the stage-start values over the particle and 𝒱_i;
+    /// otherwise the degree is lowered ([`Outcome::Dmp`]), unless a
+    /// [`Detector::Plateau`] or [`Detector::Smooth`] in the chain releases it.
+    /// Relaxed (Diot, Clain & Loubère 2012, §3.1; not in the paper), the range
+    /// is `[m − δ, M + δ]` with `δ = max(ε_r (M − m), ε_a max(|m|, |M|))`,
+    /// `ε_r = scheme.dmp_relax`, `ε_a = scheme.dmp_floor` (both 0 by default:
+    /// eq. 16 exactly; [`dmp_range`]).
     Dmp,
     /// Plateau (paper §3.2.3): releases a DMP failure when the candidate is flat
     /// around the particle, `|φ_i − φ_j| ≤ ε_P` for every `j ∈ 𝒱_i` with the
@@ -122,7 +127,12 @@ pub enum Detector {
     /// member `j` of 𝒱_i: `(u_j − u_i)·(r_j − r_i) < 0` and
     /// `|p_j − p_i| > κ min(p_i, p_j)` with `κ = scheme.shock_jump`. It reads
     /// only stage-start data, so it acts as an a priori limiter at shocks:
-    /// Vila's first-order flux there, the high-order one elsewhere.
+    /// Vila's first-order flux there, the high-order one elsewhere. With
+    /// `scheme.shock_smooth` the particle is flagged only if, besides the
+    /// jump, its stage-start pressure is not smooth by the u2 curvature test
+    /// of Diot, Clain & Loubère 2012 over `{i} ∪ 𝒱_i`
+    /// ([`crate::solver::mood::smooth::smooth_curvatures`] on the curvatures of
+    /// the stage-start pressure at the stage-start positions).
     Shock,
 }
 
@@ -188,6 +198,13 @@ pub struct Candidate<'a, const D: usize> {
     pub plateau_eps: f64,
     /// Relative pressure jump κ of the shock sensor.
     pub shock_jump: f64,
+    /// Relative relaxation ε_r of the DMP range ([`dmp_range`]; 0: eq. 16).
+    pub dmp_relax: f64,
+    /// Absolute-scale floor ε_a of the DMP relaxation ([`dmp_range`]; 0: eq. 16).
+    pub dmp_floor: f64,
+    /// The shock sensor spares particles whose stage-start pressure passes the
+    /// u2 curvature test ([`Detector::Shock`]).
+    pub shock_smooth: bool,
 }
 
 impl<const D: usize> Candidate<'_, D> {
@@ -291,6 +308,7 @@ impl DetectorChain {
                             lo = lo.min(vj);
                             hi = hi.max(vj);
                         }
+                        let (lo, hi) = dmp_range(lo, hi, c.dmp_relax, c.dmp_floor);
                         if vi < lo || vi > hi {
                             let flat = release
                                 && set.iter().all(|&j| {
@@ -337,19 +355,65 @@ impl DetectorChain {
     }
 }
 
+/// The range of the (relaxed) DMP from the stage-start extremes `m = lo`,
+/// `M = hi` (Diot, Clain & Loubère 2012, §3.1):
+///
+/// ```text
+///     [m − δ, M + δ],   δ = max(ε_r (M − m), ε_a max(|m|, |M|)),
+/// ```
+///
+/// `ε_r = relax` (`scheme.dmp_relax`), `ε_a = floor` (`scheme.dmp_floor`).
+/// With both 0 the range is `[m, M]` as given, bit for bit (paper eq. 16).
+#[inline]
+pub fn dmp_range(lo: f64, hi: f64, relax: f64, floor: f64) -> (f64, f64) {
+    if relax == 0.0 && floor == 0.0 {
+        return (lo, hi);
+    }
+    let delta = (relax * (hi - lo)).max(floor * lo.abs().max(hi.abs()));
+    (lo - delta, hi + delta)
+}
+
 /// The shock sensor's criterion ([`Detector::Shock`]) on the stage-start data
-/// of particle `i` and its DMP neighbours.
+/// of particle `i` and its DMP neighbours: a compressive pressure jump above κ
+/// and, with `shock_smooth`, a stage-start pressure that fails the u2
+/// curvature test.
 fn shocked<const D: usize>(c: &Candidate<'_, D>, i: usize) -> bool {
     let ui = &c.start_u[i];
     let pi = c.gas.pressure(ui);
     let vi = ui.mom * (1.0 / ui.rho);
-    c.dmp_set(i).iter().any(|&j| {
+    let jump = c.dmp_set(i).iter().any(|&j| {
         let uj = &c.start_u[j];
         let pj = c.gas.pressure(uj);
         let dv = uj.mom * (1.0 / uj.rho) - vi;
         let dx = c.start_pos[j] - c.start_pos[i];
         dv.dot(&dx) < 0.0 && (pj - pi).abs() > c.shock_jump * pi.min(pj)
-    })
+    });
+    jump && !(c.shock_smooth && smooth_pressure(c, i))
+}
+
+/// The u2 curvature test of Diot, Clain & Loubère 2012 on the stage-start
+/// pressure: the curvatures at the stage-start positions of `i` and of each
+/// member of 𝒱_i ([`smooth::curvatures`]) pass [`smooth::smooth_curvatures`]
+/// (per axis of one sign within a factor 2, or negligible). A failed fit
+/// counts as not smooth.
+fn smooth_pressure<const D: usize>(c: &Candidate<'_, D>, i: usize) -> bool {
+    use crate::solver::mood::smooth;
+    if c.dmp_start.is_empty() {
+        return false;
+    }
+    let sets = smooth::Csr {
+        start: c.dmp_start,
+        flat: c.dmp,
+    };
+    let p = |l: usize| c.gas.pressure(&c.start_u[l]);
+    let mut chi: Vec<[f64; D]> = Vec::with_capacity(c.dmp_set(i).len() + 1);
+    for j in std::iter::once(i).chain(c.dmp_set(i).iter().copied()) {
+        match smooth::curvatures(c.start_pos, &sets, &p, j) {
+            Some(x) => chi.push(x),
+            None => return false,
+        }
+    }
+    smooth::smooth_curvatures(&chi)
 }
 
 impl MoodStats {
@@ -474,6 +538,9 @@ mod tests {
                 dmp_vars: &[DmpVar::Rho],
                 plateau_eps: 1e-15,
                 shock_jump: 0.1,
+                dmp_relax: 0.0,
+                dmp_floor: 0.0,
+                shock_smooth: false,
             };
             let chain = DetectorChain(vec![Detector::Shock]);
             (0..3).map(|i| chain.examine(&c, i)).collect::<Vec<_>>()
@@ -493,6 +560,157 @@ mod tests {
             run([0.0, 1.0, -1.0], [1.0, 1.0, 1.05]),
             vec![Outcome::Accepted; 3]
         );
+    }
+
+    /// A 1D row of `n` particles at x = 0, 1, …, with the left/right DMP sets.
+    fn row(n: usize) -> (Vec<Vect<1>>, Vec<usize>, Vec<usize>) {
+        let pos = (0..n).map(|k| Vect::<1>::new(k as f64)).collect();
+        let (mut start, mut flat) = (vec![0], Vec::new());
+        for k in 0..n {
+            if k > 0 {
+                flat.push(k - 1);
+            }
+            if k + 1 < n {
+                flat.push(k + 1);
+            }
+            start.push(flat.len());
+        }
+        (pos, start, flat)
+    }
+
+    /// The DMP on ρ of particle 1 (set {0, 2}) with stage-start densities
+    /// `start` and candidate density `cand` at particle 1, relaxed by (ε_r, ε_a).
+    fn dmp_outcome(start: [f64; 3], cand: f64, relax: f64, floor: f64) -> Outcome {
+        use crate::solver::physics::Prim;
+        let gas = IdealGas::new(1.4).unwrap();
+        let (pos, dmp_start, dmp) = row(3);
+        let cons = |rho: f64| {
+            gas.to_cons(&Prim {
+                rho,
+                vel: Vect::<1>::new(0.0),
+                p: 1.0,
+            })
+        };
+        let start_u: Vec<Cons<1>> = start.iter().map(|&r| cons(r)).collect();
+        let mut q = start_u.clone();
+        q[1] = cons(cand);
+        let cand = Particles::<1> {
+            pos: pos.clone(),
+            vol: vec![1.0; 3],
+            q,
+            fixed: vec![false; 3],
+        };
+        let c = Candidate {
+            gas: &gas,
+            start_u: &start_u,
+            start_pos: &pos,
+            cand: &cand,
+            dmp_start: &dmp_start,
+            dmp: &dmp,
+            lagrangian: false,
+            dmp_vars: &[DmpVar::Rho],
+            plateau_eps: 1e-15,
+            shock_jump: 0.1,
+            dmp_relax: relax,
+            dmp_floor: floor,
+            shock_smooth: false,
+        };
+        DetectorChain(vec![Detector::Dmp]).examine(&c, 1)
+    }
+
+    #[test]
+    fn the_relaxed_dmp_widens_the_range_by_its_share_and_its_floor() {
+        use Outcome::{Accepted, Dmp};
+        // m = 1, M = 3: M − m = 2, max(|m|, |M|) = 3.
+        let s = [1.0, 2.0, 3.0];
+        // ε = 0: eq. 16 exactly, [1, 3].
+        assert_eq!(dmp_outcome(s, 3.0, 0.0, 0.0), Accepted);
+        assert_eq!(dmp_outcome(s, 1.0, 0.0, 0.0), Accepted);
+        assert_eq!(dmp_outcome(s, 3.0f64.next_up(), 0.0, 0.0), Dmp);
+        assert_eq!(dmp_outcome(s, 1.0f64.next_down(), 0.0, 0.0), Dmp);
+        // ε_r: δ = ε_r (M − m); ε_r = 0.5 gives [0, 4], ε_r = 0.2 gives [0.6, 3.4].
+        assert_eq!(dmp_outcome(s, 3.9, 0.5, 0.0), Accepted);
+        assert_eq!(dmp_outcome(s, 0.1, 0.5, 0.0), Accepted);
+        assert_eq!(dmp_outcome(s, 4.1, 0.5, 0.0), Dmp);
+        assert_eq!(dmp_outcome(s, 3.5, 0.2, 0.0), Dmp);
+        assert_eq!(dmp_outcome(s, 0.5, 0.2, 0.0), Dmp);
+        // ε_a: δ = ε_a max(|m|, |M|); ε_a = 0.2 gives [0.4, 3.6], 0.1 gives [0.7, 3.3].
+        assert_eq!(dmp_outcome(s, 3.5, 0.0, 0.2), Accepted);
+        assert_eq!(dmp_outcome(s, 0.5, 0.0, 0.2), Accepted);
+        assert_eq!(dmp_outcome(s, 3.5, 0.0, 0.1), Dmp);
+        assert_eq!(dmp_outcome(s, 0.6, 0.0, 0.1), Dmp);
+        // The larger of the two widenings applies: ε_r = 0.2 (0.4) with ε_a = 0.2 (0.6).
+        assert_eq!(dmp_outcome(s, 3.5, 0.2, 0.2), Accepted);
+        assert_eq!(dmp_outcome(s, 3.7, 0.2, 0.2), Dmp);
+        // A flat region: M − m = 0, so only the floor widens it.
+        let flat = [1.0; 3];
+        assert_eq!(dmp_outcome(flat, 1.0 + 1e-4, 0.0, 0.0), Dmp);
+        assert_eq!(dmp_outcome(flat, 1.0 + 1e-4, 1e6, 0.0), Dmp);
+        assert_eq!(dmp_outcome(flat, 1.0 + 1e-4, 0.0, 1e-3), Accepted);
+        assert_eq!(dmp_outcome(flat, 1.0 - 2e-3, 0.0, 1e-3), Dmp);
+        // ε = 0 returns the range as given, bit for bit, whatever it holds.
+        for (lo, hi) in [
+            (1.0, 3.0),
+            (-0.0, 0.0),
+            (-2.5, f64::INFINITY),
+            (1e-300, 1e300),
+        ] {
+            let (a, b) = dmp_range(lo, hi, 0.0, 0.0);
+            assert_eq!((a.to_bits(), b.to_bits()), (lo.to_bits(), hi.to_bits()));
+        }
+        assert_eq!(dmp_range(-1.0, 3.0, 0.25, 0.0), (-2.0, 4.0));
+        assert_eq!(dmp_range(-4.0, 2.0, 0.0, 0.5), (-6.0, 4.0));
+    }
+
+    #[test]
+    fn shock_smooth_spares_a_smooth_compression_and_not_a_jump() {
+        use crate::solver::physics::Prim;
+        let gas = IdealGas::new(1.4).unwrap();
+        let n = 11;
+        let (pos, dmp_start, dmp) = row(n);
+        let run = |p: &dyn Fn(f64) -> f64, shock_smooth: bool| {
+            // Converging flow u = −(x − 5): every pair is compressive.
+            let start: Vec<Cons<1>> = (0..n)
+                .map(|k| {
+                    let x = k as f64;
+                    gas.to_cons(&Prim {
+                        rho: 1.0,
+                        vel: Vect::<1>::new(5.0 - x),
+                        p: p(x),
+                    })
+                })
+                .collect();
+            let cand = Particles::<1> {
+                pos: pos.clone(),
+                vol: vec![1.0; n],
+                q: start.clone(),
+                fixed: vec![false; n],
+            };
+            let c = Candidate {
+                gas: &gas,
+                start_u: &start,
+                start_pos: &pos,
+                cand: &cand,
+                dmp_start: &dmp_start,
+                dmp: &dmp,
+                lagrangian: false,
+                dmp_vars: &[DmpVar::Rho],
+                plateau_eps: 1e-15,
+                shock_jump: 0.1,
+                dmp_relax: 0.0,
+                dmp_floor: 0.0,
+                shock_smooth,
+            };
+            DetectorChain(vec![Detector::Shock]).examine(&c, 6)
+        };
+        // A smooth pressure, p = 1 + x²: jumps of 20–40 % between neighbours.
+        let smooth = |x: f64| 1.0 + x * x;
+        assert_eq!(run(&smooth, false), Outcome::Shock);
+        assert_eq!(run(&smooth, true), Outcome::Accepted);
+        // A pressure jump between x = 5 and 6: flagged either way.
+        let step = |x: f64| if x < 5.5 { 1.0 } else { 2.0 };
+        assert_eq!(run(&step, false), Outcome::Shock);
+        assert_eq!(run(&step, true), Outcome::Shock);
     }
 
     #[test]

@@ -77,7 +77,8 @@ impl std::fmt::Display for StageFailure {
 
 /// What the MOOD pass reads of the scheme's settings (`scheme.mood`,
 /// `scheme.degree`, `scheme.cascade`, `scheme.detectors`, `scheme.dmp_vars`,
-/// `scheme.plateau_eps`, `scheme.shock_jump`, `scheme.mood_loop`), resolved by
+/// `scheme.plateau_eps`, `scheme.shock_jump`, `scheme.dmp_relax`,
+/// `scheme.dmp_floor`, `scheme.shock_smooth`, `scheme.mood_loop`), resolved by
 /// the operator (presets applied).
 #[derive(Clone, Debug, PartialEq)]
 pub struct MoodParams {
@@ -95,6 +96,12 @@ pub struct MoodParams {
     pub plateau_eps: f64,
     /// Relative pressure jump κ of the shock sensor.
     pub shock_jump: f64,
+    /// Relative relaxation ε_r of the DMP range (`scheme.dmp_relax`).
+    pub dmp_relax: f64,
+    /// Absolute-scale floor ε_a of the DMP relaxation (`scheme.dmp_floor`).
+    pub dmp_floor: f64,
+    /// The shock sensor spares smooth stage-start pressure (`scheme.shock_smooth`).
+    pub shock_smooth: bool,
     /// Which candidates are examined again after a pass.
     pub mood_loop: MoodLoop,
     /// Particles move (the region detector applies).
@@ -296,6 +303,9 @@ fn detect<const D: usize>(
         dmp_vars: &prm.dmp_vars,
         plateau_eps: prm.plateau_eps,
         shock_jump: prm.shock_jump,
+        dmp_relax: prm.dmp_relax,
+        dmp_floor: prm.dmp_floor,
+        shock_smooth: prm.shock_smooth,
     };
     let chain = &prm.chain;
     let ppd = &pass.ppd;

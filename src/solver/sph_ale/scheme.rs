@@ -222,6 +222,9 @@ impl<const D: usize> Operator<D> for SphAle<D> {
             dmp_vars: prm.effective_dmp_vars(),
             plateau_eps: prm.plateau_eps,
             shock_jump: prm.shock_jump,
+            dmp_relax: prm.dmp_relax,
+            dmp_floor: prm.dmp_floor,
+            shock_smooth: prm.shock_smooth,
             mood_loop: prm.mood_loop,
             lagrangian: self.motion == Motion::Lagrangian,
         }
