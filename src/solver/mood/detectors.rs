@@ -308,6 +308,8 @@ impl DetectorChain {
                             lo = lo.min(vj);
                             hi = hi.max(vj);
                         }
+                        // Relaxed range (eq. 16 itself when ε_r = ε_a = 0); the
+                        // smooth release measures the excess beyond it.
                         let (lo, hi) = dmp_range(lo, hi, c.dmp_relax, c.dmp_floor);
                         if vi < lo || vi > hi {
                             let flat = release
