@@ -278,22 +278,28 @@ pub fn run(args: &Args) -> Result<bool, String> {
         return Ok(false);
     }
     if c.gate {
-        if results.gate_failures.is_empty() {
-            eprintln!("gate: PASS ({} checks)", gate_check_count(&study));
-        } else {
-            for f in &results.gate_failures {
-                eprintln!(
-                    "gate: FAIL {}: measured {}, threshold {}, margin {}",
-                    f.check,
-                    fmt_opt(f.measured, 4),
-                    f.threshold,
-                    fmt_opt(f.margin, 4)
-                );
-            }
-            return Ok(false);
-        }
+        return Ok(gate_verdict(&study, &results));
     }
     Ok(true)
+}
+
+/// Prints the gate's verdict (`gate: PASS (k checks)` or each failure);
+/// true when it passed.
+fn gate_verdict(study: &StudyFile, results: &Results) -> bool {
+    if results.gate_failures.is_empty() {
+        eprintln!("gate: PASS ({} checks)", gate_check_count(study));
+        return true;
+    }
+    for f in &results.gate_failures {
+        eprintln!(
+            "gate: FAIL {}: measured {}, threshold {}, margin {}",
+            f.check,
+            fmt_opt(f.measured, 4),
+            f.threshold,
+            fmt_opt(f.margin, 4)
+        );
+    }
+    false
 }
 
 /// The external program's series from its cases: errors, pairwise and

@@ -257,41 +257,7 @@ pub(super) fn markdown(r: &Results) -> String {
         }
         let _ = writeln!(m);
     }
-    let _ = writeln!(m, "## Cost and MOOD statistics of each run\n");
-    let _ = writeln!(
-        m,
-        "Neighbour evaluations = pair flux evaluations + MLS stencil-point evaluations + pair-geometry evaluations (machine-independent).\n"
-    );
-    let _ = writeln!(
-        m,
-        "| scheme | N | steps | t | final residual | wall s | neighbour evals | MOOD passes mean / max | share at degree 0/1/2/3 | capped | DMP / PAD / plateau |"
-    );
-    let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|---|---|");
-    for row in &r.rows {
-        let s = &row.case.summary;
-        let sh = s.mood.degree_share();
-        let _ = writeln!(
-            m,
-            "| {} | {} | {} | {:.3} | {} | {:.2} | {:.3e} | {:.3} / {} | {:.3} / {:.3} / {:.3} / {:.3} | {} | {} / {} / {} |",
-            NAMES[row.degree],
-            row.n,
-            s.steps,
-            s.t_final,
-            residual_text(s.steady),
-            s.wall_s,
-            s.neighbour_evaluations as f64,
-            s.mood.passes_mean(),
-            s.mood.passes_max,
-            sh[0],
-            sh[1],
-            sh[2],
-            sh[3],
-            s.mood.capped_max,
-            s.mood.dmp,
-            s.mood.pad,
-            s.mood.plateau
-        );
-    }
+    cost_table(&mut m, r);
     m.push('\n');
     m.push_str(&footer(r.total_wall_s, &r.provenance, &r.solver_hash));
     if let Some((h, ids)) = &r.reused_from_code {
@@ -335,6 +301,45 @@ fn external_table(m: &mut String, e: &super::ExternalSeries) {
         lsq_text(&e.finest3),
         e.name
     );
+}
+
+/// The cost and MOOD statistics of each run (a table of `report.md`).
+fn cost_table(m: &mut String, r: &Results) {
+    let _ = writeln!(m, "## Cost and MOOD statistics of each run\n");
+    let _ = writeln!(
+        m,
+        "Neighbour evaluations = pair flux evaluations + MLS stencil-point evaluations + pair-geometry evaluations (machine-independent).\n"
+    );
+    let _ = writeln!(
+        m,
+        "| scheme | N | steps | t | final residual | wall s | neighbour evals | MOOD passes mean / max | share at degree 0/1/2/3 | capped | DMP / PAD / plateau |"
+    );
+    let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|---|---|");
+    for row in &r.rows {
+        let s = &row.case.summary;
+        let sh = s.mood.degree_share();
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {:.3} | {} | {:.2} | {:.3e} | {:.3} / {} | {:.3} / {:.3} / {:.3} / {:.3} | {} | {} / {} / {} |",
+            NAMES[row.degree],
+            row.n,
+            s.steps,
+            s.t_final,
+            residual_text(s.steady),
+            s.wall_s,
+            s.neighbour_evaluations as f64,
+            s.mood.passes_mean(),
+            s.mood.passes_max,
+            sh[0],
+            sh[1],
+            sh[2],
+            sh[3],
+            s.mood.capped_max,
+            s.mood.dmp,
+            s.mood.pad,
+            s.mood.plateau
+        );
+    }
 }
 
 /// Table 1 as a LaTeX table (`table1.tex`).

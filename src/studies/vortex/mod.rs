@@ -242,57 +242,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
                 .into(),
         );
     }
-    // Series by series: kind, degree, MOOD on then off; lattices in order.
-    let mut plan = Plan::default();
-    for kind in &kinds {
-        let scene = if kind == "eulerian" {
-            &study.eulerian_scene
-        } else {
-            &study.lagrangian_scene
-        };
-        for &d in &study.degrees {
-            for mood in mood_settings(d) {
-                for &n in &res {
-                    plan.push(
-                        (kind.clone(), d, mood),
-                        n,
-                        &format!(
-                            "vortex-{kind}-d{d}-{}-n{n}",
-                            if mood { "mood" } else { "nomood" }
-                        ),
-                        scene,
-                        vec![format!("scheme.degree={d}"), format!("scheme.mood={mood}")],
-                        &c.sets,
-                    )?;
-                }
-            }
-        }
-    }
-    let mut skipped = Vec::new();
-    if let Some(x) = &ext {
-        plan.beside();
-        for kind in &kinds {
-            let scene = if kind == "eulerian" {
-                &study.eulerian_scene
-            } else {
-                &study.lagrangian_scene
-            };
-            for &n in &res {
-                let key = (kind.clone(), EXTERNAL, false);
-                let slug = format!("vortex-{kind}-n{n}");
-                plan.push_external(key, n, &slug, scene, &c.sets, x, &mut skipped)?;
-            }
-        }
-        if plan.cases.iter().all(|p| p.beside) {
-            return Err(format!(
-                "--external: every case of the vortex study was refused ({}); the Eulerian vortex's boundary follows the exact solution in time — run `--kinds lagrangian`",
-                skipped
-                    .first()
-                    .map(|(_, why)| why.as_str())
-                    .unwrap_or("no case")
-            ));
-        }
-    }
+    let (plan, skipped) = plan_cases(&study, &kinds, &res, c, ext.as_ref())?;
     let Some(Ran {
         points, missing, ..
     }) = plan.drive("vortex", &c.sweep, c.fresh, None)?
@@ -414,6 +364,77 @@ pub fn run(args: &Args) -> Result<bool, String> {
         }
     }
     Ok(true)
+}
+
+/// The scene of a kind.
+fn scene_of<'a>(study: &'a StudyFile, kind: &str) -> &'a String {
+    if kind == "eulerian" {
+        &study.eulerian_scene
+    } else {
+        &study.lagrangian_scene
+    }
+}
+
+/// The cases: series by series (kind, degree, MOOD on then off), lattices in
+/// order; with an external program, its cases after them (the built-in ones
+/// then shown beside it), and the cases it cannot be given (id and why).
+fn plan_cases(
+    study: &StudyFile,
+    kinds: &[String],
+    res: &[usize],
+    c: &CommonArgs,
+    ext: Option<&std::sync::Arc<crate::harness::external::External>>,
+) -> Result<(Plan<(String, usize, bool)>, Vec<(String, String)>), String> {
+    let mut plan = Plan::default();
+    for kind in kinds {
+        let scene = scene_of(study, kind);
+        for &d in &study.degrees {
+            for mood in mood_settings(d) {
+                for &n in res {
+                    plan.push(
+                        (kind.clone(), d, mood),
+                        n,
+                        &format!(
+                            "vortex-{kind}-d{d}-{}-n{n}",
+                            if mood { "mood" } else { "nomood" }
+                        ),
+                        scene,
+                        vec![format!("scheme.degree={d}"), format!("scheme.mood={mood}")],
+                        &c.sets,
+                    )?;
+                }
+            }
+        }
+    }
+    let mut skipped = Vec::new();
+    if let Some(x) = ext {
+        plan.beside();
+        for kind in kinds {
+            for &n in res {
+                let key = (kind.clone(), EXTERNAL, false);
+                let slug = format!("vortex-{kind}-n{n}");
+                plan.push_external(
+                    key,
+                    n,
+                    &slug,
+                    scene_of(study, kind),
+                    &c.sets,
+                    x,
+                    &mut skipped,
+                )?;
+            }
+        }
+        if plan.cases.iter().all(|p| p.beside) {
+            return Err(format!(
+                "--external: every case of the vortex study was refused ({}); the Eulerian vortex's boundary follows the exact solution in time — run `--kinds lagrangian`",
+                skipped
+                    .first()
+                    .map(|(_, why)| why.as_str())
+                    .unwrap_or("no case")
+            ));
+        }
+    }
+    Ok((plan, skipped))
 }
 
 /// The rows of the cases at hand: errors and pairwise orders of L2(ρ).
