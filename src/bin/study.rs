@@ -32,7 +32,8 @@ use std::sync::Arc;
     about = "sphmood studies: SPH-MOOD-MLS verification and convergence"
 )]
 struct Cli {
-    /// Worker threads (default: all cores). Results do not depend on it.
+    /// Worker threads (default: all cores; a study that computes its cases
+    /// without --jobs: 1, with one case per core). Results do not depend on it.
     #[arg(long, global = true)]
     threads: Option<usize>,
     /// Seconds of wall time between checkpoints of a run (default 120; 0: only
@@ -118,7 +119,17 @@ fn main() -> ExitCode {
     );
     let command = Cli::command().mut_subcommand("run", |c| c.mut_arg("scene", |a| a.help(help)));
     let cli = Cli::from_arg_matches(&command.get_matches()).unwrap_or_else(|e| e.exit());
-    let exec = match pool(cli.threads) {
+    // A study sweeping its cases with neither --jobs nor --threads: one case per
+    // core, each on one thread (the fastest split measured; docs/studies.md).
+    let threads = match sweep_of(&cli.cmd) {
+        Some(s) if cli.threads.is_none() && s.jobs.is_none() && s.case.is_none() => {
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            harness::sweep::set_default_jobs(cores);
+            Some(1)
+        }
+        _ => cli.threads,
+    };
+    let exec = match pool(threads) {
         Ok(exec) => exec,
         Err(e) => {
             eprintln!("error: --threads: {e}");
@@ -143,6 +154,20 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             ExitCode::from(EXIT_ERROR)
         }
+    }
+}
+
+/// The sweep options of a study that computes its cases one per core by
+/// default (not `run`, `compare`, `bench`, nor `work-precision`, which times
+/// its runs one at a time).
+fn sweep_of(cmd: &Cmd) -> Option<&harness::sweep::SweepArgs> {
+    match cmd {
+        Cmd::Sod(a) => Some(&a.sweep),
+        Cmd::Ringleb(a) => Some(&a.common.sweep),
+        Cmd::Vortex(a) => Some(&a.common.sweep),
+        Cmd::Blast(a) => Some(&a.sweep),
+        Cmd::Extremes(a) => Some(&a.sweep),
+        _ => None,
     }
 }
 

@@ -26,6 +26,16 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
+/// Cases computed at the same time when `--jobs` is not given ([`SweepArgs::jobs`]).
+static DEFAULT_JOBS: AtomicUsize = AtomicUsize::new(1);
+
+/// Sets the number of cases a sweep computes at the same time when `--jobs`
+/// is not given (the binary: one per core when it also runs each case on one
+/// thread). Results do not depend on it.
+pub fn set_default_jobs(n: usize) {
+    DEFAULT_JOBS.store(n.max(1), Ordering::Relaxed);
+}
+
 /// The environment variable that moves the root of the case stores.
 pub const STORE_ENV: &str = "SPHMOOD_STORE";
 
@@ -79,9 +89,11 @@ pub struct SweepArgs {
     #[arg(long)]
     pub report: bool,
     /// Cases computed at the same time in this process (results are identical to
-    /// one at a time).
-    #[arg(long, default_value_t = 1, value_name = "N")]
-    pub jobs: usize,
+    /// one at a time). Default: one per core, each case on one thread, when
+    /// `--threads` is not given either (the fastest split measured,
+    /// docs/studies.md § Cases as units of work); else 1.
+    #[arg(long, value_name = "N")]
+    pub jobs: Option<usize>,
     /// Case store directory (default: $SPHMOOD_STORE/<study> if that is set, else
     /// target/sphmood-store/<study> in the workspace).
     #[arg(long, value_name = "DIR")]
@@ -123,7 +135,7 @@ impl SweepArgs {
                 modes.join(" and ")
             ));
         }
-        if self.jobs == 0 {
+        if self.jobs == Some(0) {
             return Err("--jobs: must be >= 1, got 0".into());
         }
         if self.cpus == Some(0) {
@@ -140,6 +152,13 @@ impl SweepArgs {
             check_name("--account", a, false)?;
         }
         Ok(())
+    }
+
+    /// Cases computed at the same time: `--jobs`, else the process's default
+    /// ([`set_default_jobs`]; 1 unless the binary set it).
+    pub fn jobs(&self) -> usize {
+        self.jobs
+            .unwrap_or_else(|| DEFAULT_JOBS.load(Ordering::Relaxed).max(1))
     }
 
     /// The case store of `study` (see [`store_dir`]), opened.
@@ -425,7 +444,8 @@ pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Option<Reported<T>>, String> {
         )?;
         return Ok(None);
     }
-    let progress = a.jobs <= 1;
+    let jobs = a.jobs();
+    let progress = jobs <= 1;
     let clock = StudyClock::new(w.cases);
     let get = |k: usize| -> Result<T, String> {
         if !w.fresh {
@@ -462,8 +482,9 @@ pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Option<Reported<T>>, String> {
             sh.count,
             mine.len()
         );
+        let mine = by_cost(w.cases, &mine);
         clock.plan(&mine);
-        run_all(&mine, a.jobs, &get)?;
+        run_all(&mine, jobs, &get)?;
         return Ok(None);
     }
     let all: Vec<usize> = (0..n).collect();
@@ -479,12 +500,32 @@ pub fn drive<T: Send>(w: &Work<'_, T>) -> Result<Option<Reported<T>>, String> {
         }
         return Ok(Some(Reported { results, missing }));
     }
-    clock.plan(&all);
-    let results = run_all(&all, a.jobs, &get)?;
+    // Costliest first (longest processing time first), so the last case to
+    // finish is a small one; results go back to plan order.
+    let order = by_cost(w.cases, &all);
+    clock.plan(&order);
+    let ran = run_all(&order, jobs, &get)?;
+    let mut results: Vec<Option<T>> = (0..n).map(|_| None).collect();
+    for (k, r) in order.into_iter().zip(ran) {
+        results[k] = Some(r);
+    }
     Ok(Some(Reported {
-        results: results.into_iter().map(Some).collect(),
+        results,
         missing: Vec::new(),
     }))
+}
+
+/// `todo` by decreasing estimated cost, ties in plan order.
+fn by_cost(cases: &[Planned], todo: &[usize]) -> Vec<usize> {
+    let mut v = todo.to_vec();
+    v.sort_by(|&a, &b| {
+        cases[b]
+            .cost
+            .cost
+            .total_cmp(&cases[a].cost.cost)
+            .then(a.cmp(&b))
+    });
+    v
 }
 
 /// The stored cases a study reports on, from [`drive_store`].
@@ -858,15 +899,20 @@ mod tests {
     #[test]
     fn modes_exclude_each_other() {
         let mut a = SweepArgs {
-            jobs: 1,
+            jobs: Some(1),
             ..Default::default()
         };
         assert!(a.check().is_ok());
         a.report = true;
         a.list_cases = true;
         assert!(a.check().unwrap_err().contains("--list-cases and --report"));
-        let b = SweepArgs::default();
+        let b = SweepArgs {
+            jobs: Some(0),
+            ..Default::default()
+        };
         assert!(b.check().unwrap_err().starts_with("--jobs"));
+        // Without --jobs: the process default (1 unless the binary set it).
+        assert!(SweepArgs::default().check().is_ok());
     }
 
     #[test]

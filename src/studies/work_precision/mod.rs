@@ -616,7 +616,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
         .out
         .clone()
         .unwrap_or_else(|| reports_dir().join("work-precision"));
-    if args.sweep.jobs > 1 {
+    if args.sweep.jobs.is_some_and(|j| j > 1) {
         return Err(
             "--jobs: work-precision times its runs, and cases computed at the same time would distort each other's wall times; run it with --jobs 1 (or --shard on separate machines)"
                 .into(),
