@@ -32,8 +32,9 @@ use std::sync::Arc;
     about = "sphmood studies: SPH-MOOD-MLS verification and convergence"
 )]
 struct Cli {
-    /// Worker threads (default: all cores; a study that computes its cases
-    /// without --jobs: 1, with one case per core). Results do not depend on it.
+    /// Worker threads (default: all cores; `sod`, `ringleb`, `vortex` and
+    /// `extremes` without --jobs: 1, with one case per core). Results do not
+    /// depend on it.
     #[arg(long, global = true)]
     threads: Option<usize>,
     /// Seconds of wall time between checkpoints of a run (default 120; 0: only
@@ -158,14 +159,15 @@ fn main() -> ExitCode {
 }
 
 /// The sweep options of a study that computes its cases one per core by
-/// default (not `run`, `compare`, `bench`, nor `work-precision`, which times
-/// its runs one at a time).
+/// default: the sweeps of many small and middle-sized cases (`sod`,
+/// `ringleb`, `vortex`, `extremes`). Not `blast` (a few large cases, the
+/// longest more than half the total: threads within a case), `work-precision`
+/// (it times its runs one at a time), `run`, `compare`, `bench`.
 fn sweep_of(cmd: &Cmd) -> Option<&harness::sweep::SweepArgs> {
     match cmd {
         Cmd::Sod(a) => Some(&a.sweep),
         Cmd::Ringleb(a) => Some(&a.common.sweep),
         Cmd::Vortex(a) => Some(&a.common.sweep),
-        Cmd::Blast(a) => Some(&a.sweep),
         Cmd::Extremes(a) => Some(&a.sweep),
         _ => None,
     }

@@ -89,9 +89,10 @@ pub struct SweepArgs {
     #[arg(long)]
     pub report: bool,
     /// Cases computed at the same time in this process (results are identical to
-    /// one at a time). Default: one per core, each case on one thread, when
-    /// `--threads` is not given either (the fastest split measured,
-    /// docs/studies.md § Cases as units of work); else 1.
+    /// one at a time). Default for `sod`, `ringleb`, `vortex` and `extremes`
+    /// when `--threads` is not given either: one per core, each case on one
+    /// thread (the fastest split measured, docs/studies.md § Cases as units
+    /// of work); else 1.
     #[arg(long, value_name = "N")]
     pub jobs: Option<usize>,
     /// Case store directory (default: $SPHMOOD_STORE/<study> if that is set, else
