@@ -68,11 +68,27 @@ impl CommonArgs {
         })
     }
 
-    /// The output directory: `--out`, else `reports/<name>` (`<name>-quick`
+    /// The external solver of `--external`, checked; refused with `--gate`,
+    /// which checks the built-in series of the study file.
+    pub fn external_solver(
+        &self,
+    ) -> Result<Option<std::sync::Arc<crate::harness::external::External>>, String> {
+        let ext = self.external.solver()?;
+        if ext.is_some() && self.gate {
+            return Err(
+                "--gate: the gate checks the built-in series of the study file; it is not run with --external"
+                    .into(),
+            );
+        }
+        Ok(ext)
+    }
+
+    /// The output directory: `--out`, else `target/external/<name>-<solver>/`
+    /// with an external solver `ext`, else `reports/<name>` (`<name>-quick`
     /// with `--quick`).
-    pub fn out_dir(&self, name: &str) -> PathBuf {
-        if let (None, Ok(Some(x))) = (&self.out, self.external.solver()) {
-            return crate::harness::external::default_out(name, &x);
+    pub fn out_dir(&self, name: &str, ext: Option<&crate::harness::external::External>) -> PathBuf {
+        if let (None, Some(x)) = (&self.out, ext) {
+            return crate::harness::external::default_out(name, x);
         }
         self.out.clone().unwrap_or_else(|| {
             super::reports_dir().join(if self.quick {
@@ -239,7 +255,8 @@ impl<K> Plan<K> {
     /// lattice, as [`Plan::push`] does for a built-in one (the scene with
     /// `particles.n=n` and `user`, no scheme settings: the scheme table is not
     /// the program's); `Ok(false)` when the program cannot be given the scene
-    /// ([`crate::harness::external::refusal`]; the reason is pushed to `skipped`).
+    /// ([`Planned::external`]; the reason is pushed to `skipped`). The
+    /// built-in cases of the plan are then shown beside it ([`drive_store`]).
     #[allow(clippy::too_many_arguments)]
     pub fn push_external(
         &mut self,
@@ -254,22 +271,12 @@ impl<K> Plan<K> {
         let mut all = vec![format!("particles.n={n}")];
         all.extend(user.iter().cloned());
         let scene = named_scene(scene, &all)?;
-        if let Some(why) = crate::harness::external::refusal(&scene)? {
-            skipped.push((format!("{}-{slug}", ext.name), why));
+        let Some(p) = Planned::external(slug, scene, false, ext, skipped)? else {
             return Ok(false);
-        }
-        self.cases.push(Planned::external(slug, scene, false, ext)?);
+        };
+        self.cases.push(p);
         self.at.push((key, n));
         Ok(true)
-    }
-
-    /// Marks every case planned so far as shown beside an external series
-    /// (looked up in the store, never computed).
-    pub fn beside(&mut self) {
-        self.cases = std::mem::take(&mut self.cases)
-            .into_iter()
-            .map(Planned::beside)
-            .collect();
     }
 
     /// Has the sweep driver do what `args` ask ([`drive_store`] with the store

@@ -43,8 +43,10 @@ const PLACEHOLDERS: [&str; 3] = ["{scene}", "{initial}", "{out}"];
 pub struct External {
     /// The command line as given (with placeholders).
     pub command: String,
-    /// The series' name (`--external-name`, or from the command).
-    pub name: String,
+    /// The series' name (`--external-name`, or from the command). One program
+    /// per process: the name is kept for the process's life, so the studies'
+    /// scheme tables, which label series by `&'static str`, take it as it is.
+    pub name: &'static str,
     /// Wall time allowed to one case.
     pub timeout: Duration,
     /// Every file the command names, with its FNV-1a hash (hex), in order.
@@ -102,7 +104,7 @@ impl External {
         let code = format!("ext-{}", fingerprint(&refs));
         Ok(External {
             command: command.to_string(),
-            name,
+            name: Box::leak(name.into_boxed_str()),
             timeout,
             files,
             code,

@@ -206,12 +206,10 @@ pub struct Planned {
     /// The cost estimate.
     pub cost: cost::Estimate,
     /// The external program that computes the case (`None`: the built-in
-    /// scheme; docs/external.md).
+    /// scheme; docs/external.md). In a plan with external cases the built-in
+    /// ones are shown beside them: looked up in the store, never computed
+    /// ([`drive_store`]; absent ones are left out, not missing).
     pub external: Option<Arc<External>>,
-    /// A built-in case shown beside an external series: looked up in the
-    /// store, never computed ([`drive_store`]; absent ones are left out, not
-    /// missing).
-    pub beside: bool,
 }
 
 impl Planned {
@@ -237,34 +235,36 @@ impl Planned {
             scene,
             keep_profile,
             external: None,
-            beside: false,
         })
     }
 
     /// Plans a case computed by the external program `ext`: its id is
     /// `<name>-<slug>-<8 hex>` (the hash also covers the command line as given).
+    /// `None` when the program cannot be given the scene
+    /// ([`crate::harness::external::refusal`]): the id and the reason are
+    /// pushed to `skipped`, for the report.
     pub fn external(
         slug: &str,
         scene: Scene,
         keep_profile: bool,
         ext: &Arc<External>,
-    ) -> Result<Planned, String> {
+        skipped: &mut Vec<(String, String)>,
+    ) -> Result<Option<Planned>, String> {
+        let slug = format!("{}-{slug}", ext.name);
+        if let Some(why) = crate::harness::external::refusal(&scene)? {
+            skipped.push((slug, why));
+            return Ok(None);
+        }
         let extra = format!("external:{}", ext.command);
-        let mut p = Planned::new(&format!("{}-{slug}", ext.name), scene, keep_profile, &extra)?;
+        let mut p = Planned::new(&slug, scene, keep_profile, &extra)?;
         p.external = Some(ext.clone());
-        Ok(p)
-    }
-
-    /// This built-in case, shown beside an external series (never computed).
-    pub fn beside(mut self) -> Planned {
-        self.beside = true;
-        self
+        Ok(Some(p))
     }
 
     /// `base`, `deg 1` … or `av-sph`, for listings (an external case: its name).
     pub fn degree_label(&self) -> String {
         if let Some(x) = &self.external {
-            x.name.clone()
+            x.name.to_string()
         } else if self.scene.scheme.name == crate::scene::SchemeName::AvSph {
             "av-sph".into()
         } else {
@@ -565,9 +565,11 @@ pub fn drive_store(
             p.external.as_deref(),
         )
     };
-    // Cases shown beside an external series are looked up only; the others
-    // are the sweep.
-    let run: Vec<usize> = (0..cases.len()).filter(|&k| !cases[k].beside).collect();
+    // With an external series, the built-in cases are shown beside it: looked
+    // up only; the others are the sweep.
+    let with_external = cases.iter().any(|p| p.external.is_some());
+    let beside = |p: &Planned| with_external && p.external.is_none();
+    let run: Vec<usize> = (0..cases.len()).filter(|&k| !beside(&cases[k])).collect();
     let planned: Vec<Planned> = run.iter().map(|&k| cases[k].clone()).collect();
     let load = |k: usize| lookup(&planned[k]);
     let compute = |k: usize, progress: Option<&str>| {
@@ -597,11 +599,11 @@ pub fn drive_store(
     for (k, res) in run.iter().zip(r.results) {
         found[*k] = res;
     }
-    if cases.iter().any(|p| p.beside) {
+    if run.len() < cases.len() {
         eprintln!("built-in cases shown beside the external series (looked up, never run):");
     }
     for (k, p) in cases.iter().enumerate() {
-        if p.beside {
+        if beside(p) {
             found[k] = lookup(p)?;
         }
     }

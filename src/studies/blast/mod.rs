@@ -280,7 +280,6 @@ fn plan(
             if let Some(x) = ext {
                 // The external program's case of this problem and set: the
                 // scene with the generators, the set and the user's overrides.
-                let name: &'static str = Box::leak(x.name.clone().into_boxed_str());
                 let mut sets = vec![
                     format!("particles.generators={}", args.particles),
                     format!("particles.set=\"{set}\""),
@@ -288,19 +287,10 @@ fn plan(
                 sets.extend(args.overrides.iter().cloned());
                 let scene = named_scene(problem, &sets)?;
                 let slug = format!("{problem}-{set}-g{}", args.particles);
-                if let Some(why) = crate::harness::external::refusal(&scene)? {
-                    skipped.push((format!("{}-{slug}", x.name), why));
-                    continue;
+                if let Some(p) = Planned::external(&slug, scene, true, x, &mut skipped)? {
+                    plan.push(p);
+                    at.push((problem, set, x.name));
                 }
-                plan.push(Planned::external(&slug, scene, true, x)?);
-                at.push((problem, set, name));
-            }
-        }
-    }
-    if ext.is_some() {
-        for p in &mut plan {
-            if p.external.is_none() {
-                p.beside = true;
             }
         }
     }

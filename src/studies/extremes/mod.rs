@@ -564,19 +564,16 @@ pub fn sweep(
     }
     let mut skipped = Vec::new();
     if let Some(x) = ext {
-        plan = plan.into_iter().map(Planned::beside).collect();
-        let scheme = SchemeKind::External(Box::leak(x.name.clone().into_boxed_str()));
+        let scheme = SchemeKind::External(x.name);
         for (k, case) in cases.iter().enumerate() {
             for &n in &case.sizes {
                 let scene = scene_with(case, scheme, n, args.max_steps, &args.sets)?;
                 let slug = format!("{}-n{n}", case.key);
-                if let Some(why) = crate::harness::external::refusal(&scene)? {
-                    skipped.push((format!("{}-{slug}", x.name), why));
-                    continue;
-                }
                 let keep = matches!(case.reference, Reference::Radial(_));
-                plan.push(Planned::external(&slug, scene, keep, x)?);
-                slots.push(Slot::Suite(k, scheme, n));
+                if let Some(p) = Planned::external(&slug, scene, keep, x, &mut skipped)? {
+                    plan.push(p);
+                    slots.push(Slot::Suite(k, scheme, n));
+                }
             }
         }
         skipped.push((

@@ -148,15 +148,9 @@ pub fn run(args: &Args) -> Result<bool, String> {
     }
     let c = &args.common;
     let study = ringleb_setup::prepare(args)?;
-    let out = c.out_dir("ringleb");
+    let ext = c.external_solver()?;
+    let out = c.out_dir("ringleb", ext.as_deref());
     let res = c.lattices(&study.quick_resolutions, &study.resolutions)?;
-    let ext = c.external.solver()?;
-    if ext.is_some() && c.gate {
-        return Err(
-            "--gate: the gate checks the built-in series of the study file; it is not run with --external"
-                .into(),
-        );
-    }
     let mut plan = Plan::default();
     for &d in &study.degrees {
         for &n in &res {
@@ -175,7 +169,6 @@ pub fn run(args: &Args) -> Result<bool, String> {
     }
     let mut skipped = Vec::new();
     if let Some(x) = &ext {
-        plan.beside();
         for &n in &res {
             let slug = format!("ringleb-n{n}");
             plan.push_external(EXTERNAL, n, &slug, &study.scene, &c.sets, x, &mut skipped)?;
@@ -333,7 +326,7 @@ fn external_series(
         .collect();
     let pts: Vec<(usize, Option<f64>)> = rows.iter().map(|r| (r.n, r.entropy_l2)).collect();
     ExternalSeries {
-        name: x.name.clone(),
+        name: x.name.to_string(),
         flags: args.flags(),
         all: series_order(&pts),
         finest3: series_order(&pts[pts.len().saturating_sub(3)..]),

@@ -156,7 +156,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
     }
     let c = &args.common;
     let res = c.lattices(&study.quick_resolutions, &args.disorder_resolutions)?;
-    let out = c.out_dir("ringleb-disorder");
+    let out = c.out_dir("ringleb-disorder", None);
     let mut configs: Vec<(f64, u64)> = vec![(0.0, 0)];
     for &a in amps {
         for &s in &args.seeds {

@@ -31,10 +31,10 @@ struct Scheme {
 
 /// The series of the external program `name`. Its label lives as long as the
 /// process (one per run of the study).
-fn external_scheme(name: &str) -> Scheme {
+fn external_scheme(name: &'static str) -> Scheme {
     Scheme {
         label: Box::leak(format!("{name} (external)").into_boxed_str()),
-        name: Box::leak(name.to_string().into_boxed_str()),
+        name,
         degree: 0,
         mood: false,
         external: true,
@@ -173,9 +173,9 @@ pub fn run(args: &Args) -> Result<bool, String> {
         )?);
     }
     let ext = args.external.solver()?;
+    let mut skipped = Vec::new();
     if let Some(x) = &ext {
-        plan = plan.into_iter().map(Planned::beside).collect();
-        let es = external_scheme(&x.name);
+        let es = external_scheme(x.name);
         let mut own: Vec<(&'static str, &'static str, usize)> =
             T1_NS.iter().map(|&n| ("T1", "sod-t1", n)).collect();
         own.push(("T2", "sod-t2", 400));
@@ -186,8 +186,11 @@ pub fn run(args: &Args) -> Result<bool, String> {
                 Vec::new()
             };
             let sc = named_scene(scene, &sets)?;
-            plan.push(Planned::external(&format!("{case}-n{n}"), sc, true, x)?);
-            list.push((case, scene, es, n));
+            let slug = format!("{case}-n{n}");
+            if let Some(p) = Planned::external(&slug, sc, true, x, &mut skipped)? {
+                plan.push(p);
+                list.push((case, scene, es, n));
+            }
         }
     }
     let Some(Stored {
@@ -226,7 +229,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
     let mut claims = Vec::new();
     let mut md = report(&cases, &ex2, &args.external.flags(), &mut claims)?;
     if let Some(x) = &ext {
-        md += &crate::harness::external::report_section(x, &[]);
+        md += &crate::harness::external::report_section(x, &skipped);
     }
     md += &missing_note("sod", &missing);
     std::fs::write(out.join("report.md"), &md).map_err(|e| e.to_string())?;

@@ -234,14 +234,8 @@ pub fn run(args: &Args) -> Result<bool, String> {
     ])?;
     let res = c.lattices(&study.quick_resolutions, &study.resolutions)?;
     let kinds = args.kinds.clone().unwrap_or_else(|| study.kinds.clone());
-    let out = c.out_dir("vortex");
-    let ext = c.external.solver()?;
-    if ext.is_some() && c.gate {
-        return Err(
-            "--gate: the gate checks the built-in series of the study file; it is not run with --external"
-                .into(),
-        );
-    }
+    let ext = c.external_solver()?;
+    let out = c.out_dir("vortex", ext.as_deref());
     let (plan, skipped) = plan_cases(&study, &kinds, &res, c, ext.as_ref())?;
     let Some(Ran {
         points, missing, ..
@@ -252,7 +246,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
     let (ext_points, points): (Vec<_>, Vec<_>) =
         points.into_iter().partition(|p| p.key.1 == EXTERNAL);
     let external = ext.as_ref().map(|x| ExternalSeries {
-        name: x.name.clone(),
+        name: x.name.to_string(),
         flags: c.external.flags(),
         rows: rows_of(ext_points),
         rho_l2: Vec::new(),
@@ -408,7 +402,6 @@ fn plan_cases(
     }
     let mut skipped = Vec::new();
     if let Some(x) = ext {
-        plan.beside();
         for kind in kinds {
             for &n in res {
                 let key = (kind.clone(), EXTERNAL, false);
@@ -424,7 +417,7 @@ fn plan_cases(
                 )?;
             }
         }
-        if plan.cases.iter().all(|p| p.beside) {
+        if plan.cases.iter().all(|p| p.external.is_none()) {
             return Err(format!(
                 "--external: every case of the vortex study was refused ({}); the Eulerian vortex's boundary follows the exact solution in time — run `--kinds lagrangian`",
                 skipped
