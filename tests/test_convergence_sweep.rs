@@ -59,8 +59,17 @@ fn vortex_lists_runs_one_case_and_reports_what_is_missing() {
         0,
     );
     let cases = listed(&o);
-    // Two kinds × (degree 0 + degrees 1–3 with MOOD on and off) × 3 lattices.
-    assert_eq!(cases.len(), 2 * 7 * 3, "{cases:?}");
+    // Two kinds × (degree 0 + degrees 1–3 with MOOD on and off, and the
+    // robust preset's degrees 1–3 with MOOD on and off) × 3 lattices.
+    assert_eq!(cases.len(), 2 * (7 + 6) * 3, "{cases:?}");
+    assert_eq!(
+        cases
+            .iter()
+            .filter(|c| c.0.starts_with("vortex-eulerian-robust-d1-mood-n"))
+            .count(),
+        3,
+        "{cases:?}"
+    );
     let cost = |prefix: &str| {
         cases
             .iter()
@@ -88,7 +97,7 @@ fn vortex_lists_runs_one_case_and_reports_what_is_missing() {
         0,
     );
     let ids: Vec<String> = listed(&o).into_iter().map(|c| c.0).collect();
-    assert_eq!(ids.len(), 7 * 2, "{ids:?}");
+    assert_eq!(ids.len(), (7 + 6) * 2, "{ids:?}");
     let first = ids
         .iter()
         .find(|i| i.starts_with("vortex-eulerian-d0-nomood-n8-"))

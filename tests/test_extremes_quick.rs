@@ -128,6 +128,7 @@ fn robust_preset_converges_on_the_colliding_shocks_in_quick_form() {
                 .all(|x| x.is_some())
                 .then(|| l1.map(|x| x.unwrap())),
             data_min: data_minimum(&scene),
+            spurious: None,
             data,
         });
     }
@@ -323,4 +324,89 @@ fn extremes_set_overrides_every_run_and_refuses_suite_keys() {
             "{err}"
         );
     }
+}
+
+/// Issue 26: the spurious-extrema count reaches the report. Sod at the quick
+/// suite's finest size (N = 100), paper and robust chains, run as the sweep
+/// runs them (`--case`, then `--report`): the stored cases keep their final
+/// particles, `report.md` has the table with a count per scheme and the
+/// verdict, and `results.json` the counts per run id. About 2 s in release.
+#[test]
+#[ignore = "release: two Sod runs (~2 s)"]
+fn spurious_extrema_of_the_1d_cases_are_counted_and_reported() {
+    use std::path::PathBuf;
+    use std::process::Command;
+    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("extremes-spurious-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let (store, out) = (tmp.join("store"), tmp.join("out"));
+    let study = |args: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_study"))
+            .arg("extremes")
+            .arg("--quick")
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .expect("spawn study");
+        (
+            o.status.code().expect("exit code"),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (code, list, err) = study(&["--list-cases"]);
+    assert_eq!(code, 0, "{err}");
+    let store_arg = store.display().to_string();
+    for scheme in ["paper", "robust"] {
+        let prefix = format!("sod-{scheme}-n100-");
+        let id = list
+            .split_whitespace()
+            .find(|w| w.starts_with(&prefix))
+            .unwrap_or_else(|| panic!("no {prefix} case in:\n{list}"))
+            .to_string();
+        let (code, _, err) = study(&["--case", &id, "--store", &store_arg]);
+        assert_eq!(code, 0, "{err}");
+    }
+    let out_arg = out.display().to_string();
+    let (code, _, err) = study(&["--report", "--store", &store_arg, "--out", &out_arg]);
+    assert_eq!(code, 1, "the other cases are missing: {err}");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let section = md
+        .split("## Spurious extrema at the finest size (1D)")
+        .nth(1)
+        .expect("the spurious-extrema section");
+    let row = section
+        .lines()
+        .find(|l| l.starts_with("| Sod "))
+        .unwrap_or_else(|| panic!("no Sod row in:\n{section}"));
+    // base n/a (not run), then "a / b" for paper and robust.
+    let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+    let counts: Vec<Vec<usize>> = cells
+        .iter()
+        .filter(|c| c.contains(" / "))
+        .map(|c| c.split(" / ").map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(counts.len(), 2, "{row}");
+    for c in &counts {
+        assert!(
+            c[1] <= c[0],
+            "fewer extrema above 1e-3 than above 1e-6: {row}"
+        );
+    }
+    assert!(
+        section.contains("(1D cases where both finished: 1)"),
+        "{section}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let sp = json["spurious_extrema"]["sod-robust-n100"]
+        .as_array()
+        .expect("the robust Sod counts in results.json");
+    assert_eq!(sp.len(), 2);
+    assert_eq!(
+        sp[0].as_u64().unwrap() as usize,
+        counts[counts.len() - 1][0],
+        "results.json and report.md agree"
+    );
+    let _ = std::fs::remove_dir_all(&tmp);
 }

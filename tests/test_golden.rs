@@ -1,5 +1,6 @@
-//! Golden outputs: the bits of six runs that stand for the `paper` preset and
-//! for explicitly set chains, on 1 thread and on 2 threads with every loop on
+//! Golden outputs: the bits of eight runs that stand for the `paper` preset,
+//! for explicitly set chains and for the `robust` preset (issue 26's chain: a
+//! rotating flow and a shock tube), on 1 thread and on 2 threads with every loop on
 //! the pool (parallel threshold 1).
 //!
 //! Each case is run in process, its final particles written as the
@@ -21,7 +22,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// The golden cases: name, scene, overrides.
-const CASES: [(&str, &str, &[&str]); 6] = [
+const CASES: [(&str, &str, &[&str]); 8] = [
     (
         "sod-t1-cubic-n200",
         "sod-t1",
@@ -54,6 +55,20 @@ const CASES: [(&str, &str, &[&str]); 6] = [
             "scheme.degree=3",
             "scheme.dmp_vars=[\"rho\",\"p\"]",
             "scheme.detectors=[\"shock\",\"pad\",\"region\",\"dmp\",\"plateau\"]",
+        ],
+    ),
+    (
+        "vortex-32-cubic-robust",
+        "vortex",
+        &["scheme.degree=3", "scheme.preset=\"robust\""],
+    ),
+    (
+        "sod-t1-cubic-n200-robust",
+        "sod-t1",
+        &[
+            "particles.n=200",
+            "scheme.degree=3",
+            "scheme.preset=\"robust\"",
         ],
     ),
 ];

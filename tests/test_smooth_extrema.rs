@@ -76,10 +76,13 @@ fn outcome(
         lagrangian: false,
         dmp_vars: &[DmpVar::Rho],
         plateau_eps: 1e-15,
+        plateau_rel: 0.0,
         shock_jump: 0.1,
         dmp_relax: 0.0,
         dmp_floor: 0.0,
         shock_smooth: false,
+        shock_ducros: 0.0,
+        relax_rotation: 0.0,
     };
     chain.examine(&c, i)
 }

@@ -46,8 +46,12 @@ pub enum Preset {
     /// [`Divergence::RichardsonNormalised`] (the renormalised kernel gradient,
     /// [`crate::solver::divergence::normalise`]), without which a Lagrangian
     /// run on disordered particles can tear apart at a rarefaction
-    /// (docs/studies.md, § Sod on disordered particles). Needs `dmp` in the
-    /// detector chain.
+    /// (docs/studies.md, § Sod on disordered particles); and the thresholds of
+    /// issue 26 left absent take the robust values
+    /// ([`SchemeParams::effective_tuning`]): the DMP relaxed where rotation
+    /// dominates, the shock sensor gated to compression-dominated particles,
+    /// a relative plateau (docs/studies.md, § MOOD on smooth flow). Needs
+    /// `dmp` in the detector chain.
     Robust,
 }
 
@@ -64,14 +68,35 @@ pub const ROBUST_DMP_VARS: [DmpVar; 2] = [DmpVar::Rho, DmpVar::P];
 /// Default relative pressure jump of the shock sensor (`scheme.shock_jump`).
 pub const SHOCK_JUMP: f64 = 0.1;
 
-fn is_default_shock_jump(x: &f64) -> bool {
-    *x == SHOCK_JUMP
+/// The `robust` preset's relative DMP relaxation ε_r (`scheme.dmp_relax`; issue 26).
+pub const ROBUST_DMP_RELAX: f64 = 1.0;
+/// The `robust` preset's DMP relaxation floor ε_a (`scheme.dmp_floor`; issue 26).
+pub const ROBUST_DMP_FLOOR: f64 = 1e-2;
+/// The `robust` preset's compression gate θ_c of the shock sensor (`scheme.shock_ducros`; issue 26).
+pub const ROBUST_SHOCK_DUCROS: f64 = 0.95;
+/// The `robust` preset's rotation gate φ_c of the relaxation (`scheme.relax_rotation`; issue 26).
+pub const ROBUST_RELAX_ROTATION: f64 = 0.05;
+/// The `robust` preset's relative plateau threshold ε_R (`scheme.plateau_rel`; issue 26).
+pub const ROBUST_PLATEAU_REL: f64 = 1e-5;
+
+/// The MOOD thresholds of issue 26 as a run uses them: each setting, or its
+/// preset's value when absent ([`SchemeParams::effective_tuning`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MoodTuning {
+    /// Relative DMP relaxation ε_r (`scheme.dmp_relax`).
+    pub dmp_relax: f64,
+    /// DMP relaxation floor ε_a (`scheme.dmp_floor`).
+    pub dmp_floor: f64,
+    /// Relative plateau threshold ε_R (`scheme.plateau_rel`).
+    pub plateau_rel: f64,
+    /// Compression gate θ_c of the shock sensor (`scheme.shock_ducros`).
+    pub shock_ducros: f64,
+    /// Rotation gate φ_c of the relaxation (`scheme.relax_rotation`).
+    pub relax_rotation: f64,
 }
 
-/// True for a relaxation of 0 (`scheme.dmp_relax`, `scheme.dmp_floor`: kept
-/// out of serialised scenes when off).
-fn is_zero(x: &f64) -> bool {
-    *x == 0.0
+fn is_default_shock_jump(x: &f64) -> bool {
+    *x == SHOCK_JUMP
 }
 
 /// True for `false` (`scheme.shock_smooth`: kept out of serialised scenes when off).
@@ -231,6 +256,15 @@ pub struct SchemeParams {
     /// Plateau threshold ε_P of the plateau detector, an **absolute** difference
     /// (paper: 1e−15); ≥ 0.
     pub plateau_eps: f64,
+    /// Relative plateau threshold ε_R (not in the paper; issue 26): the
+    /// plateau detector releases a DMP failure when every
+    /// `|φ_i − φ_j| ≤ max(ε_P, ε_R max(|φ_i|, |φ_j|))`, so "flat" is measured
+    /// against the variable's magnitude as well as absolutely. Absent: the
+    /// preset's value (`paper` 0, the paper's absolute test; `robust`
+    /// [`ROBUST_PLATEAU_REL`]); finite and ≥ 0. Omitted from the stored scene
+    /// when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plateau_rel: Option<f64>,
     /// Relative pressure jump κ of the shock sensor (`shock` detector; the
     /// `robust` preset adds it): a compressive jump `|p_j − p_i| > κ min(p_i, p_j)`
     /// between a particle and a DMP neighbour sends it to degree 0. Default
@@ -240,17 +274,19 @@ pub struct SchemeParams {
     /// Relative relaxation ε_r of the DMP (not in the paper; Diot, Clain &
     /// Loubère 2012, §3.1; issue 26): the range `[m, M]` of eq. 16 is widened on
     /// each side by `max(ε_r (M − m), ε_a max(|m|, |M|))`, with ε_a =
-    /// `dmp_floor`. Default 0 (the paper's eq. 16 exactly) for every preset,
-    /// finite and ≥ 0. Omitted from the stored scene when 0.
-    #[serde(skip_serializing_if = "is_zero")]
-    pub dmp_relax: f64,
+    /// `dmp_floor`. Absent: the preset's value (`paper` 0, eq. 16 exactly;
+    /// `robust` [`ROBUST_DMP_RELAX`]); finite and ≥ 0. Omitted from the stored
+    /// scene when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dmp_relax: Option<f64>,
     /// Absolute-scale floor ε_a of the DMP relaxation (not in the paper; Diot,
     /// Clain & Loubère 2012, §3.1; issue 26): the widening of `[m, M]` is at
     /// least `ε_a max(|m|, |M|)`, so a near-constant region does not fail on a
-    /// stage's truncation error (see `dmp_relax` for the whole rule). Default 0
-    /// for every preset, finite and ≥ 0. Omitted from the stored scene when 0.
-    #[serde(skip_serializing_if = "is_zero")]
-    pub dmp_floor: f64,
+    /// stage's truncation error (see `dmp_relax` for the whole rule). Absent:
+    /// the preset's value (`paper` 0, `robust` [`ROBUST_DMP_FLOOR`]); finite and
+    /// ≥ 0. Omitted from the stored scene when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dmp_floor: Option<f64>,
     /// Spare smooth pressure in the shock sensor (not in the paper; issue 26):
     /// when true, the `shock` detector flags a particle only if, besides the
     /// compressive jump above `shock_jump`, its stage-start pressure fails the
@@ -260,6 +296,29 @@ pub struct SchemeParams {
     /// Default false for every preset. Omitted from the stored scene when false.
     #[serde(skip_serializing_if = "is_false")]
     pub shock_smooth: bool,
+    /// Compression gate θ_c of the shock sensor (not in the paper; issue 26),
+    /// after the sensor of Ducros et al. (J. Comput. Phys. 152, 1999): with
+    /// θ_c > 0 the `shock` detector flags a particle only if, besides the
+    /// compressive jump, its stage-start velocity gradient (least squares over
+    /// the particle and its DMP set) has `∇·u < 0` and
+    /// `(∇·u)² > θ_c ((∇·u)² + |∇×u|² + f²)`, `f` a floor of 10⁻⁷ c/Δ
+    /// ([`crate::solver::mood::detectors::ducros`]): a rotating flow does not
+    /// trip it. 0: off. Absent: the preset's value (`paper` 0, `robust`
+    /// [`ROBUST_SHOCK_DUCROS`]); in [0, 1). Omitted from the stored scene when
+    /// absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shock_ducros: Option<f64>,
+    /// Rotation gate φ_c of the DMP relaxation (not in the paper; issue 26):
+    /// with φ_c > 0 the relaxed range (`dmp_relax`, `dmp_floor`) applies only
+    /// where the stage-start velocity gradient is rotation-dominated,
+    /// `|∇×u|² > φ_c ((∇·u)² + |∇×u|² + f²)` (the same split as
+    /// `shock_ducros`); elsewhere — shocks, contacts, rarefactions, uniform
+    /// states, every 1D flow — eq. 16 holds exactly. 0: the relaxation, if
+    /// any, everywhere. Absent: the preset's value (`paper` 0, `robust`
+    /// [`ROBUST_RELAX_ROTATION`]); in [0, 1). Omitted from the stored scene when
+    /// absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub relax_rotation: Option<f64>,
     /// The MOOD detector chain, in order (default: the paper's
     /// `["pad", "region", "dmp", "plateau"]`).
     #[serde(skip_serializing_if = "DetectorChain::is_default")]
@@ -306,10 +365,13 @@ impl Default for SchemeParams {
             dmp_vars: vec![DmpVar::Rho],
             preset: Preset::Paper,
             plateau_eps: 1e-15,
+            plateau_rel: None,
             shock_jump: SHOCK_JUMP,
-            dmp_relax: 0.0,
-            dmp_floor: 0.0,
+            dmp_relax: None,
+            dmp_floor: None,
             shock_smooth: false,
+            shock_ducros: None,
+            relax_rotation: None,
             detectors: DetectorChain::default(),
             reconstruct: ReconVars::Conservative,
             mls_radius: 1.0,
@@ -351,11 +413,25 @@ impl SchemeParams {
                 self.plateau_eps
             ));
         }
-        for (name, v) in [("dmp_relax", self.dmp_relax), ("dmp_floor", self.dmp_floor)] {
+        for (name, v) in [
+            ("dmp_relax", self.dmp_relax),
+            ("dmp_floor", self.dmp_floor),
+            ("plateau_rel", self.plateau_rel),
+        ] {
+            let Some(v) = v else { continue };
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!(
                     "scheme.{name}: must be finite and >= 0 (in [0, inf)), got {v}"
                 ));
+            }
+        }
+        for (name, v) in [
+            ("shock_ducros", self.shock_ducros),
+            ("relax_rotation", self.relax_rotation),
+        ] {
+            let Some(v) = v else { continue };
+            if !(v.is_finite() && (0.0..1.0).contains(&v)) {
+                return Err(format!("scheme.{name}: must be in [0, 1), got {v}"));
             }
         }
         if !(self.mls_rcond.is_finite() && self.mls_rcond > 0.0 && self.mls_rcond < 1.0) {
@@ -419,6 +495,23 @@ impl SchemeParams {
         c
     }
 
+    /// The thresholds of issue 26 as the run uses them: each setting, or, when
+    /// absent, the preset's value (`paper`: all 0, the paper's chain;
+    /// `robust`: [`ROBUST_DMP_RELAX`], [`ROBUST_DMP_FLOOR`],
+    /// [`ROBUST_PLATEAU_REL`], [`ROBUST_SHOCK_DUCROS`],
+    /// [`ROBUST_RELAX_ROTATION`]).
+    pub fn effective_tuning(&self) -> MoodTuning {
+        let robust = self.preset == Preset::Robust;
+        let pick = |v: Option<f64>, r: f64| v.unwrap_or(if robust { r } else { 0.0 });
+        MoodTuning {
+            dmp_relax: pick(self.dmp_relax, ROBUST_DMP_RELAX),
+            dmp_floor: pick(self.dmp_floor, ROBUST_DMP_FLOOR),
+            plateau_rel: pick(self.plateau_rel, ROBUST_PLATEAU_REL),
+            shock_ducros: pick(self.shock_ducros, ROBUST_SHOCK_DUCROS),
+            relax_rotation: pick(self.relax_rotation, ROBUST_RELAX_ROTATION),
+        }
+    }
+
     /// The MOOD degree cascade: the setting, or `[degree, …, 1, 0]` when absent.
     pub fn cascade(&self) -> Vec<usize> {
         self.cascade
@@ -449,7 +542,7 @@ mod tests {
             let p: SchemeParams = serde_json::from_value(json!({ "preset": preset })).unwrap();
             assert_eq!(
                 (p.dmp_relax, p.dmp_floor, p.shock_smooth),
-                (0.0, 0.0, false)
+                (None, None, false)
             );
             let text = serde_json::to_string(&p).unwrap();
             assert!(
@@ -465,7 +558,7 @@ mod tests {
         .unwrap();
         assert_eq!(
             (p.dmp_relax, p.dmp_floor, p.shock_smooth),
-            (1.0, 1e-3, true)
+            (Some(1.0), Some(1e-3), true)
         );
         p.validate().unwrap();
         let text = serde_json::to_string(&p).unwrap();
@@ -473,6 +566,71 @@ mod tests {
             text.contains("\"dmp_relax\":1.0") && text.contains("\"shock_smooth\":true"),
             "{text}"
         );
+    }
+
+    #[test]
+    fn the_thresholds_of_issue_26_follow_the_preset_unless_given() {
+        let paper = SchemeParams::default().effective_tuning();
+        assert_eq!(
+            paper,
+            MoodTuning {
+                dmp_relax: 0.0,
+                dmp_floor: 0.0,
+                plateau_rel: 0.0,
+                shock_ducros: 0.0,
+                relax_rotation: 0.0,
+            }
+        );
+        let p: SchemeParams = serde_json::from_value(json!({"preset": "robust"})).unwrap();
+        assert_eq!(
+            p.effective_tuning(),
+            MoodTuning {
+                dmp_relax: ROBUST_DMP_RELAX,
+                dmp_floor: ROBUST_DMP_FLOOR,
+                plateau_rel: ROBUST_PLATEAU_REL,
+                shock_ducros: ROBUST_SHOCK_DUCROS,
+                relax_rotation: ROBUST_RELAX_ROTATION,
+            }
+        );
+        // The robust values stay out of the stored scene (its fingerprint).
+        let text = serde_json::to_string(&p).unwrap();
+        for f in [
+            "dmp_relax",
+            "dmp_floor",
+            "plateau_rel",
+            "shock_ducros",
+            "relax_rotation",
+        ] {
+            assert!(!text.contains(f), "{text}");
+        }
+        // A value given wins over the preset's, 0 included, and is stored.
+        let p: SchemeParams = serde_json::from_value(
+            json!({"preset": "robust", "dmp_relax": 0.0, "shock_ducros": 0.5}),
+        )
+        .unwrap();
+        let t = p.effective_tuning();
+        assert_eq!(
+            (t.dmp_relax, t.shock_ducros, t.dmp_floor),
+            (0.0, 0.5, ROBUST_DMP_FLOOR)
+        );
+        assert!(
+            serde_json::to_string(&p)
+                .unwrap()
+                .contains("\"dmp_relax\":0.0")
+        );
+        let p: SchemeParams = serde_json::from_value(json!({"plateau_rel": 1e-3})).unwrap();
+        assert_eq!(p.effective_tuning().plateau_rel, 1e-3);
+        // Out of range: named errors.
+        for (v, field) in [
+            (json!({"shock_ducros": 1.0}), "scheme.shock_ducros"),
+            (json!({"shock_ducros": -0.1}), "scheme.shock_ducros"),
+            (json!({"relax_rotation": 1.5}), "scheme.relax_rotation"),
+            (json!({"plateau_rel": -1e-6}), "scheme.plateau_rel"),
+        ] {
+            let p: SchemeParams = serde_json::from_value(v).unwrap();
+            let e = p.validate().unwrap_err();
+            assert!(e.starts_with(field), "{e}");
+        }
     }
 
     #[test]
@@ -590,8 +748,8 @@ mod tests {
         ] {
             bad(
                 SchemeParams {
-                    dmp_relax: relax,
-                    dmp_floor: floor,
+                    dmp_relax: Some(relax),
+                    dmp_floor: Some(floor),
                     ..Default::default()
                 },
                 field,

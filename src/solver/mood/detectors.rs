@@ -107,11 +107,14 @@ pub enum Detector {
     /// Relaxed (Diot, Clain & Loubère 2012, §3.1; not in the paper), the range
     /// is `[m − δ, M + δ]` with `δ = max(ε_r (M − m), ε_a max(|m|, |M|))`,
     /// `ε_r = scheme.dmp_relax`, `ε_a = scheme.dmp_floor` (both 0 by default:
-    /// eq. 16 exactly; [`dmp_range`]).
+    /// eq. 16 exactly; [`dmp_range`]); with `scheme.relax_rotation` φ_c > 0
+    /// only at [`rotation_dominated`] particles.
     Dmp,
     /// Plateau (paper §3.2.3): releases a DMP failure when the candidate is flat
     /// around the particle, `|φ_i − φ_j| ≤ ε_P` for every `j ∈ 𝒱_i` with the
-    /// absolute threshold `scheme.plateau_eps` ([`Outcome::Plateau`]). It acts
+    /// absolute threshold `scheme.plateau_eps`, or, with the relative threshold
+    /// ε_R = `scheme.plateau_rel` > 0, `|φ_i − φ_j| ≤ max(ε_P, ε_R max(|φ_i|, |φ_j|))`
+    /// ([`Outcome::Plateau`]). It acts
     /// on the DMP's failures, so it needs a `dmp` before it in the chain.
     Plateau,
     /// Smooth extremum (opt-in, not in the paper; issue 18): releases a DMP
@@ -132,7 +135,10 @@ pub enum Detector {
     /// jump, its stage-start pressure is not smooth by the u2 curvature test
     /// of Diot, Clain & Loubère 2012 over `{i} ∪ 𝒱_i`
     /// ([`crate::solver::mood::smooth::smooth_curvatures`] on the curvatures of
-    /// the stage-start pressure at the stage-start positions).
+    /// the stage-start pressure at the stage-start positions). With
+    /// `scheme.shock_ducros` θ_c > 0 it flags only [`compression_dominated`]
+    /// particles (Ducros et al. 1999: divergence against curl of the
+    /// stage-start velocity gradient).
     Shock,
 }
 
@@ -196,6 +202,8 @@ pub struct Candidate<'a, const D: usize> {
     pub dmp_vars: &'a [DmpVar],
     /// Plateau threshold ε_P.
     pub plateau_eps: f64,
+    /// Relative plateau threshold ε_R (0: the paper's absolute test).
+    pub plateau_rel: f64,
     /// Relative pressure jump κ of the shock sensor.
     pub shock_jump: f64,
     /// Relative relaxation ε_r of the DMP range ([`dmp_range`]; 0: eq. 16).
@@ -205,6 +213,10 @@ pub struct Candidate<'a, const D: usize> {
     /// The shock sensor spares particles whose stage-start pressure passes the
     /// u2 curvature test ([`Detector::Shock`]).
     pub shock_smooth: bool,
+    /// Compression gate θ_c of the shock sensor ([`compression_dominated`]; 0: off).
+    pub shock_ducros: f64,
+    /// Rotation gate φ_c of the DMP relaxation ([`rotation_dominated`]; 0: off).
+    pub relax_rotation: f64,
 }
 
 impl<const D: usize> Candidate<'_, D> {
@@ -262,6 +274,11 @@ impl DetectorChain {
         let smooth = self.0.contains(&Detector::Smooth);
         let mut released = false;
         let mut smooth_released = false;
+        // The rotation gate: with φ_c > 0, relaxed bounds only where rotation
+        // dominates the velocity gradient.
+        let gated = (c.dmp_relax > 0.0 || c.dmp_floor > 0.0)
+            && c.relax_rotation > 0.0
+            && !rotation_dominated(c, i);
         for det in &self.0 {
             match det {
                 Detector::Pad => {
@@ -310,12 +327,18 @@ impl DetectorChain {
                         }
                         // Relaxed range (eq. 16 itself when ε_r = ε_a = 0); the
                         // smooth release measures the excess beyond it.
-                        let (lo, hi) = dmp_range(lo, hi, c.dmp_relax, c.dmp_floor);
+                        let (lo, hi) = if gated {
+                            (lo, hi)
+                        } else {
+                            dmp_range(lo, hi, c.dmp_relax, c.dmp_floor)
+                        };
                         if vi < lo || vi > hi {
                             let flat = release
                                 && set.iter().all(|&j| {
                                     let uj = c.cand.q[j] * (1.0 / c.cand.vol[j]);
-                                    (vi - var.of(c.gas, &uj, k)).abs() <= c.plateau_eps
+                                    let vj = var.of(c.gas, &uj, k);
+                                    (vi - vj).abs()
+                                        <= c.plateau_eps.max(c.plateau_rel * vi.abs().max(vj.abs()))
                                 });
                             if flat {
                                 released = true;
@@ -391,6 +414,70 @@ fn shocked<const D: usize>(c: &Candidate<'_, D>, i: usize) -> bool {
         dv.dot(&dx) < 0.0 && (pj - pi).abs() > c.shock_jump * pi.min(pj)
     });
     jump && !(c.shock_smooth && smooth_pressure(c, i))
+        && (c.shock_ducros <= 0.0 || compression_dominated(c, i))
+}
+
+/// Scale of the velocity-gradient floor in [`ducros`]: a gradient below
+/// `DUCROS_FLOOR · c_i / Δ_i` counts as neither compression nor rotation.
+pub const DUCROS_FLOOR: f64 = 1e-7;
+
+/// The velocity-gradient split of particle `i` (after Ducros et al., J.
+/// Comput. Phys. 152, 1999) from its stage-start data: the gradient `G`, least
+/// squares over `{i} ∪ 𝒱_i` (`G = Σ Δu ⊗ Δx · (Σ Δx ⊗ Δx)⁻¹`), gives `d = tr G`
+/// (the divergence), `|ω|²` (the squared curl, 0 in 1D) and
+///
+/// ```text
+///     θ = d² / (d² + |ω|² + f²),   φ = |ω|² / (d² + |ω|² + f²),
+///     f = DUCROS_FLOOR · c_i / Δ_i,
+/// ```
+///
+/// `c_i` the sound speed, `Δ_i` the mean distance to the set: `(d, θ, φ)`.
+/// `None` for an empty set or a singular fit (fewer directions than `D`).
+pub fn ducros<const D: usize>(c: &Candidate<'_, D>, i: usize) -> Option<(f64, f64, f64)> {
+    use nalgebra::SMatrix;
+    let set = c.dmp_set(i);
+    if set.is_empty() {
+        return None;
+    }
+    let ui = &c.start_u[i];
+    let vi = ui.mom * (1.0 / ui.rho);
+    let mut a = SMatrix::<f64, D, D>::zeros();
+    let mut b = SMatrix::<f64, D, D>::zeros();
+    let mut dist = 0.0;
+    for &j in set {
+        let dx = c.start_pos[j] - c.start_pos[i];
+        let uj = &c.start_u[j];
+        let dv = uj.mom * (1.0 / uj.rho) - vi;
+        a += dx * dx.transpose();
+        b += dv * dx.transpose();
+        dist += dx.norm();
+    }
+    let g = b * a.try_inverse()?;
+    let d = g.trace();
+    let mut w2 = 0.0;
+    for k in 0..D {
+        for l in k + 1..D {
+            w2 += (g[(k, l)] - g[(l, k)]).powi(2);
+        }
+    }
+    let delta = dist / set.len() as f64;
+    let cs = c.gas.sound_speed(ui.rho, c.gas.pressure(ui));
+    let total = d * d + w2 + (DUCROS_FLOOR * cs / delta).powi(2);
+    Some((d, d * d / total, w2 / total))
+}
+
+/// Compression-dominated (`scheme.shock_ducros` θ_c > 0): [`ducros`] gives
+/// `d < 0` and `θ > θ_c`. With θ_c > 0 the shock sensor flags only such
+/// particles.
+pub fn compression_dominated<const D: usize>(c: &Candidate<'_, D>, i: usize) -> bool {
+    matches!(ducros(c, i), Some((d, t, _)) if d < 0.0 && t > c.shock_ducros)
+}
+
+/// Rotation-dominated (`scheme.relax_rotation` φ_c > 0): [`ducros`] gives
+/// `φ > φ_c`. With φ_c > 0 the DMP relaxation applies only to such particles
+/// (never in 1D, where `ω = 0`).
+pub fn rotation_dominated<const D: usize>(c: &Candidate<'_, D>, i: usize) -> bool {
+    matches!(ducros(c, i), Some((_, _, f)) if f > c.relax_rotation)
 }
 
 /// The u2 curvature test of Diot, Clain & Loubère 2012 on the stage-start
@@ -538,11 +625,14 @@ mod tests {
                 dmp: &dmp,
                 lagrangian: true,
                 dmp_vars: &[DmpVar::Rho],
+                plateau_rel: 0.0,
                 plateau_eps: 1e-15,
                 shock_jump: 0.1,
                 dmp_relax: 0.0,
                 dmp_floor: 0.0,
                 shock_smooth: false,
+                shock_ducros: 0.0,
+                relax_rotation: 0.0,
             };
             let chain = DetectorChain(vec![Detector::Shock]);
             (0..3).map(|i| chain.examine(&c, i)).collect::<Vec<_>>()
@@ -611,11 +701,14 @@ mod tests {
             dmp: &dmp,
             lagrangian: false,
             dmp_vars: &[DmpVar::Rho],
+            plateau_rel: 0.0,
             plateau_eps: 1e-15,
             shock_jump: 0.1,
             dmp_relax: relax,
             dmp_floor: floor,
             shock_smooth: false,
+            shock_ducros: 0.0,
+            relax_rotation: 0.0,
         };
         DetectorChain(vec![Detector::Dmp]).examine(&c, 1)
     }
@@ -697,11 +790,14 @@ mod tests {
                 dmp: &dmp,
                 lagrangian: false,
                 dmp_vars: &[DmpVar::Rho],
+                plateau_rel: 0.0,
                 plateau_eps: 1e-15,
                 shock_jump: 0.1,
                 dmp_relax: 0.0,
                 dmp_floor: 0.0,
                 shock_smooth,
+                shock_ducros: 0.0,
+                relax_rotation: 0.0,
             };
             DetectorChain(vec![Detector::Shock]).examine(&c, 6)
         };

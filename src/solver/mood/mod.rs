@@ -77,8 +77,9 @@ impl std::fmt::Display for StageFailure {
 
 /// What the MOOD pass reads of the scheme's settings (`scheme.mood`,
 /// `scheme.degree`, `scheme.cascade`, `scheme.detectors`, `scheme.dmp_vars`,
-/// `scheme.plateau_eps`, `scheme.shock_jump`, `scheme.dmp_relax`,
-/// `scheme.dmp_floor`, `scheme.shock_smooth`, `scheme.mood_loop`), resolved by
+/// `scheme.plateau_eps`, `scheme.plateau_rel`, `scheme.shock_jump`, `scheme.dmp_relax`,
+/// `scheme.dmp_floor`, `scheme.shock_smooth`, `scheme.shock_ducros`, `scheme.relax_rotation`,
+/// `scheme.mood_loop`), resolved by
 /// the operator (presets applied).
 #[derive(Clone, Debug, PartialEq)]
 pub struct MoodParams {
@@ -94,6 +95,8 @@ pub struct MoodParams {
     pub dmp_vars: Vec<DmpVar>,
     /// Plateau threshold ε_P.
     pub plateau_eps: f64,
+    /// Relative plateau threshold ε_R (`scheme.plateau_rel`; 0: the paper's test).
+    pub plateau_rel: f64,
     /// Relative pressure jump κ of the shock sensor.
     pub shock_jump: f64,
     /// Relative relaxation ε_r of the DMP range (`scheme.dmp_relax`).
@@ -102,6 +105,10 @@ pub struct MoodParams {
     pub dmp_floor: f64,
     /// The shock sensor spares smooth stage-start pressure (`scheme.shock_smooth`).
     pub shock_smooth: bool,
+    /// Compression gate θ_c of the shock sensor (`scheme.shock_ducros`; 0: off).
+    pub shock_ducros: f64,
+    /// Rotation gate φ_c of the DMP relaxation (`scheme.relax_rotation`; 0: off).
+    pub relax_rotation: f64,
     /// Which candidates are examined again after a pass.
     pub mood_loop: MoodLoop,
     /// Particles move (the region detector applies).
@@ -302,10 +309,13 @@ fn detect<const D: usize>(
         lagrangian: prm.lagrangian,
         dmp_vars: &prm.dmp_vars,
         plateau_eps: prm.plateau_eps,
+        plateau_rel: prm.plateau_rel,
         shock_jump: prm.shock_jump,
         dmp_relax: prm.dmp_relax,
         dmp_floor: prm.dmp_floor,
         shock_smooth: prm.shock_smooth,
+        shock_ducros: prm.shock_ducros,
+        relax_rotation: prm.relax_rotation,
     };
     let chain = &prm.chain;
     let ppd = &pass.ppd;

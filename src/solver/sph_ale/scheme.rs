@@ -214,6 +214,7 @@ impl<const D: usize> Operator<D> for SphAle<D> {
 
     fn mood_params(&self) -> MoodParams {
         let prm = &self.params;
+        let tuning = prm.effective_tuning();
         MoodParams {
             enabled: prm.mood && prm.degree > 0,
             degree: prm.degree,
@@ -221,10 +222,13 @@ impl<const D: usize> Operator<D> for SphAle<D> {
             chain: prm.effective_chain(),
             dmp_vars: prm.effective_dmp_vars(),
             plateau_eps: prm.plateau_eps,
+            plateau_rel: tuning.plateau_rel,
             shock_jump: prm.shock_jump,
-            dmp_relax: prm.dmp_relax,
-            dmp_floor: prm.dmp_floor,
+            dmp_relax: tuning.dmp_relax,
+            dmp_floor: tuning.dmp_floor,
             shock_smooth: prm.shock_smooth,
+            shock_ducros: tuning.shock_ducros,
+            relax_rotation: tuning.relax_rotation,
             mood_loop: prm.mood_loop,
             lagrangian: self.motion == Motion::Lagrangian,
         }

@@ -25,6 +25,7 @@
 //! than the other cases' (docs/studies.md, § LeBlanc, which also gives why the
 //! robust preset's L1 u still rises from N = 100 to 200 there).
 
+use crate::harness::errors::{SPURIOUS_TOLS, spurious_extrema_1d};
 use crate::harness::radial::measures;
 use crate::harness::sweep::{
     Claim, Planned, Stored, drive_store, first_table, missing_note, print_summary, report_complete,
@@ -384,6 +385,9 @@ pub struct Row {
     pub l1: Option<[f64; 3]>,
     /// Smallest ρ and p of the initial data.
     pub data_min: (f64, f64),
+    /// Spurious extrema of the final ρ and p at the amplitudes of
+    /// [`SPURIOUS_TOLS`] (1D Riemann problems that finished; issue 26).
+    pub spurious: Option<Vec<usize>>,
 }
 
 impl Row {
@@ -539,7 +543,9 @@ pub fn sweep(
         for scheme in SCHEMES {
             for &n in &case.sizes {
                 let scene = scene_with(case, scheme, n, args.max_steps, &args.sets)?;
-                let keep = matches!(case.reference, Reference::Radial(_));
+                // The final particles: the radial L1 of the blasts and the
+                // spurious-extrema count of the Riemann problems need them.
+                let keep = !matches!(case.reference, Reference::None);
                 let slug = format!("{}-{}-n{n}", case.key, scheme.name());
                 plan.push(Planned::new(&slug, scene, keep, "")?);
                 slots.push(Slot::Suite(k, scheme, n));
@@ -569,7 +575,7 @@ pub fn sweep(
             for &n in &case.sizes {
                 let scene = scene_with(case, scheme, n, args.max_steps, &args.sets)?;
                 let slug = format!("{}-n{n}", case.key);
-                let keep = matches!(case.reference, Reference::Radial(_));
+                let keep = !matches!(case.reference, Reference::None);
                 if let Some(p) = Planned::external(&slug, scene, keep, x, &mut skipped)? {
                     plan.push(p);
                     slots.push(Slot::Suite(k, scheme, n));
@@ -631,6 +637,17 @@ pub fn sweep(
                         Reference::None => None,
                     }
                 };
+                let spurious = match (&case.reference, &data.profile) {
+                    (Reference::Riemann, Some(prof)) if passed(&data) => spurious_extrema_1d(
+                        &p.scene,
+                        &prof.col("x"),
+                        &prof.col("rho"),
+                        &prof.col("p"),
+                        data.summary.t_final,
+                        &SPURIOUS_TOLS,
+                    )?,
+                    _ => None,
+                };
                 rows.push(Row {
                     case: k,
                     scheme,
@@ -638,6 +655,7 @@ pub fn sweep(
                     particles: data.summary.particles,
                     data_min: data_minimum(&p.scene),
                     l1,
+                    spurious,
                     data,
                 });
             }
@@ -915,6 +933,7 @@ mod tests {
             },
             l1: failure.is_none().then_some(l1),
             data_min: (1.0, 1.0),
+            spurious: None,
         }
     }
 

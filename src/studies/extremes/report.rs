@@ -7,6 +7,7 @@ use super::{
     Args, CFL_SWEEP, ExtremeCase, RADIAL_CELLS, Reference, Row, SchemeKind, case_passes,
     failure_reason, order_of, passed, previous, schemes_of, verdict,
 };
+use crate::harness::errors::SPURIOUS_TOLS;
 use crate::harness::provenance::Provenance;
 use crate::harness::table::Table;
 use crate::harness::{StoredCase, sci};
@@ -15,7 +16,8 @@ use std::fmt::Write as _;
 /// The report in its steps: (1) title, invocation and method, (2) pass / fail
 /// per case and scheme, (3) robust against base at the finest size, (4) every
 /// run, (5) the failures, (6) the CFL sweep, (7) figures and wall time,
-/// (8) provenance. `wall`: seconds this invocation took.
+/// (8) provenance, with the spurious extrema of the 1D cases after step 3.
+/// `wall`: seconds this invocation took.
 pub(super) fn report(
     args: &Args,
     cases: &[ExtremeCase],
@@ -27,6 +29,7 @@ pub(super) fn report(
     intro(&mut m, args);
     pass_fail(&mut m, cases, rows);
     robust_against_base(&mut m, cases, rows);
+    spurious_extrema(&mut m, cases, rows);
     every_run(&mut m, cases, rows);
     failures(&mut m, cases, rows);
     cfl_sweep(&mut m, cfl);
@@ -127,6 +130,62 @@ fn robust_against_base(m: &mut String, cases: &[ExtremeCase], rows: &[Row]) {
         ]);
     }
     m.push_str(&t.render());
+}
+
+/// Step 3b: the spurious extrema of the 1D Riemann problems at the finest size
+/// per scheme, at both amplitudes of [`SPURIOUS_TOLS`], and whether the robust
+/// chain lets through no more than the paper's (issue 26).
+fn spurious_extrema(m: &mut String, cases: &[ExtremeCase], rows: &[Row]) {
+    let schemes: Vec<SchemeKind> = schemes_of(rows);
+    let _ = writeln!(m, "\n## Spurious extrema at the finest size (1D)\n");
+    let _ = writeln!(
+        m,
+        "Particles whose final ρ or p is a strict local extremum among their two neighbours by more than a share of its value ({:e} and {:e}) where the exact solution, sampled at the same particles, has none of that size at the particle or beside it (`harness::errors::spurious_extrema_1d`). Each cell: count at {:e} / at {:e}; `n/a`: the run did not finish.\n",
+        SPURIOUS_TOLS[0], SPURIOUS_TOLS[1], SPURIOUS_TOLS[0], SPURIOUS_TOLS[1]
+    );
+    let mut head = vec!["case".to_string(), "N".to_string()];
+    head.extend(schemes.iter().map(|s| s.name().to_string()));
+    let head_refs: Vec<&str> = head.iter().map(String::as_str).collect();
+    let mut t = Table::new(&head_refs);
+    let mut worse = Vec::new();
+    let mut compared = 0;
+    for (k, c) in cases.iter().enumerate() {
+        let Some(&n) = c.sizes.last() else { continue };
+        if c.reference != Reference::Riemann {
+            continue;
+        }
+        let find = |s: SchemeKind| {
+            rows.iter()
+                .find(|r| r.case == k && r.scheme == s && r.n == n)
+                .and_then(|r| r.spurious.clone())
+        };
+        let mut cells = vec![c.label.to_string(), n.to_string()];
+        for &s in &schemes {
+            cells.push(match find(s) {
+                Some(v) => format!("{} / {}", v[0], v[1]),
+                None => "n/a".into(),
+            });
+        }
+        t.row(cells);
+        if let (Some(r), Some(p)) = (find(SchemeKind::Robust), find(SchemeKind::Paper)) {
+            compared += 1;
+            if r.iter().zip(&p).any(|(a, b)| a > b) {
+                worse.push(c.label);
+            }
+        }
+    }
+    m.push_str(&t.render());
+    if compared > 0 {
+        let _ = writeln!(
+            m,
+            "\nRobust lets through no more spurious extrema than the paper's chain, at both amplitudes (1D cases where both finished: {compared}): {}.",
+            if worse.is_empty() {
+                "**holds**".to_string()
+            } else {
+                format!("**does not hold** ({})", worse.join("; "))
+            }
+        );
+    }
 }
 
 /// Step 4: every run of the suite, one row each: verdict, L1 errors, observed
@@ -304,9 +363,22 @@ pub(super) fn write_results(
         study: "extremes".into(),
         cases: suite.chain(cfl_cases).collect(),
     };
+    // The spurious-extrema counts per run (1D Riemann problems that finished).
+    let spurious: serde_json::Map<String, serde_json::Value> = rows
+        .iter()
+        .filter_map(|r| {
+            let v = r.spurious.as_ref()?;
+            let id = format!("{}-{}-n{}", cases[r.case].key, r.scheme.name(), r.n);
+            Some((id, serde_json::json!(v)))
+        })
+        .collect();
     write_results_json(
         out,
-        &serde_json::json!({ "solver_hash": crate::harness::SOLVER_HASH }),
+        &serde_json::json!({
+            "solver_hash": crate::harness::SOLVER_HASH,
+            "spurious_extrema_tols": SPURIOUS_TOLS,
+            "spurious_extrema": spurious,
+        }),
         &section,
     )
 }

@@ -8,11 +8,13 @@
 //! **Lagrangian** particles with the vortex at rest, which turns and shears the
 //! lattice (`studies/scenes/vortex-lagrangian.json`). Every degree of the study
 //! file, MOOD on and off (degree 0 once: MOOD is idle there), on lattices of
-//! `n × n` particles. Errors: volume-weighted L1 and L2 of ρ and the L2 of the
+//! `n × n` particles, with the scene's (paper) preset; and the degrees of
+//! `robust_degrees` with `scheme.preset = "robust"`, MOOD on and off (issue 26). Errors: volume-weighted L1 and L2 of ρ and the L2 of the
 //! relative entropy deviation (eq. 17); orders: least squares of `ln E` against
 //! `ln h`, `h ∝ N^(−1/2)`, with Student's 95 % interval. The gate: the L2(ρ)
-//! order of the study file's gated series (degree 1, Eulerian, MOOD off) over
-//! its quick lattices is at least `gates.order_min`.
+//! order of the study file's gated series (Eulerian; preset, degree and MOOD
+//! setting of `gates`: robust, degree 1, MOOD on) over its quick lattices is
+//! in `[gates.order_min, gates.order_max]`.
 
 mod report;
 use report::write_outputs;
@@ -24,6 +26,7 @@ use crate::harness::convergence::{
 };
 use crate::harness::provenance::Provenance;
 use crate::harness::sweep::{missing_note, report_complete};
+use crate::solver::settings::Preset;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -42,6 +45,9 @@ pub struct Args {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Gates {
+    /// Preset of the gated series (default `paper`, the scene's).
+    #[serde(default, skip_serializing_if = "Preset::is_default")]
+    pub preset: Preset,
     /// Degree gated (Eulerian kind).
     pub degree: usize,
     /// MOOD setting of the gated series.
@@ -68,6 +74,10 @@ pub struct StudyFile {
     pub quick_resolutions: Vec<usize>,
     /// Degrees to run.
     pub degrees: Vec<usize>,
+    /// Degrees also run with `scheme.preset = "robust"`, MOOD on and off
+    /// (each in 1..=3; default none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub robust_degrees: Vec<usize>,
     /// Gate thresholds.
     pub gates: Gates,
 }
@@ -80,6 +90,18 @@ impl StudyFile {
         check.lattices("resolutions", &f.resolutions)?;
         check.lattices("quick_resolutions", &f.quick_resolutions)?;
         check.degrees("degrees", &f.degrees)?;
+        if !f.robust_degrees.is_empty() {
+            check.degrees("robust_degrees", &f.robust_degrees)?;
+        }
+        if f.robust_degrees.contains(&0) {
+            return Err(check.error(
+                "robust_degrees",
+                format!(
+                    "each must be in 1..=3 (degree 0 has no MOOD to tune), got {:?}",
+                    f.robust_degrees
+                ),
+            ));
+        }
         if f.kinds.is_empty() || f.kinds.iter().any(|k| k != "eulerian" && k != "lagrangian") {
             return Err(check.error(
                 "kinds",
@@ -112,6 +134,9 @@ pub struct Row {
     pub degree: usize,
     /// MOOD on (always false at degree 0, where it is idle).
     pub mood: bool,
+    /// Run with `scheme.preset = "robust"` (else the scene's preset, `paper`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub robust: bool,
     /// Particles per axis.
     pub n_axis: usize,
     /// Particles (N = n²).
@@ -137,6 +162,9 @@ pub struct Fit {
     pub degree: usize,
     /// MOOD on.
     pub mood: bool,
+    /// The robust preset's series.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub robust: bool,
     /// Order of L1(ρ) over the sweep.
     pub rho_l1: Option<LsqOrder>,
     /// Order of L2(ρ) over the sweep.
@@ -208,6 +236,27 @@ pub struct ExternalSeries {
     pub rho_l2: Vec<(String, Option<LsqOrder>)>,
 }
 
+/// A series: kind, degree, MOOD on, robust preset.
+type Key = (String, usize, bool, bool);
+
+/// The series of the study file, in order: every degree with the scene's
+/// preset (MOOD on then off; degree 0 once), then every robust degree (MOOD
+/// on then off): `(degree, mood, robust)`.
+pub(crate) fn series(study: &StudyFile) -> Vec<(usize, bool, bool)> {
+    let mut out = Vec::new();
+    for &d in &study.degrees {
+        for mood in mood_settings(d) {
+            out.push((d, mood, false));
+        }
+    }
+    for &d in &study.robust_degrees {
+        for mood in [true, false] {
+            out.push((d, mood, true));
+        }
+    }
+    out
+}
+
 /// The degree that keys an external program's cases in the plan.
 const EXTERNAL: usize = usize::MAX;
 
@@ -229,6 +278,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
         "particles.n",
         "scheme.degree",
         "scheme.mood",
+        "scheme.preset",
         "particles",
         "motion",
     ])?;
@@ -274,33 +324,34 @@ pub fn run(args: &Args) -> Result<bool, String> {
     });
     let mut fits = Vec::new();
     for kind in &kinds {
-        for &d in &study.degrees {
-            for mood in mood_settings(d) {
-                let r: Vec<&Row> = rows
-                    .iter()
-                    .filter(|r| &r.kind == kind && r.degree == d && r.mood == mood)
-                    .collect();
-                let col = |f: fn(&Row) -> Option<f64>| -> Vec<(usize, Option<f64>)> {
-                    r.iter().map(|x| (x.n, f(x))).collect()
-                };
-                let quick: Vec<(usize, Option<f64>)> = r
-                    .iter()
-                    .filter(|x| study.quick_resolutions.contains(&x.n_axis))
-                    .map(|x| (x.n, x.rho_l2))
-                    .collect();
-                let rho_l2_quick = (quick.len() == study.quick_resolutions.len())
-                    .then(|| series_order(&quick))
-                    .flatten();
-                fits.push(Fit {
-                    kind: kind.clone(),
-                    degree: d,
-                    mood,
-                    rho_l1: series_order(&col(|x| x.rho_l1)),
-                    rho_l2: series_order(&col(|x| x.rho_l2)),
-                    entropy_l2: series_order(&col(|x| x.entropy_l2)),
-                    rho_l2_quick,
-                });
-            }
+        for (d, mood, robust) in series(&study) {
+            let r: Vec<&Row> = rows
+                .iter()
+                .filter(|r| {
+                    &r.kind == kind && r.degree == d && r.mood == mood && r.robust == robust
+                })
+                .collect();
+            let col = |f: fn(&Row) -> Option<f64>| -> Vec<(usize, Option<f64>)> {
+                r.iter().map(|x| (x.n, f(x))).collect()
+            };
+            let quick: Vec<(usize, Option<f64>)> = r
+                .iter()
+                .filter(|x| study.quick_resolutions.contains(&x.n_axis))
+                .map(|x| (x.n, x.rho_l2))
+                .collect();
+            let rho_l2_quick = (quick.len() == study.quick_resolutions.len())
+                .then(|| series_order(&quick))
+                .flatten();
+            fits.push(Fit {
+                kind: kind.clone(),
+                degree: d,
+                mood,
+                robust,
+                rho_l1: series_order(&col(|x| x.rho_l1)),
+                rho_l2: series_order(&col(|x| x.rho_l2)),
+                entropy_l2: series_order(&col(|x| x.entropy_l2)),
+                rho_l2_quick,
+            });
         }
     }
     let gate_failures = gate(&study, &kinds, &res, &fits);
@@ -360,6 +411,16 @@ pub fn run(args: &Args) -> Result<bool, String> {
     Ok(true)
 }
 
+/// The id of a case (and, without `-n<n>`, of its series in results.json):
+/// `vortex-<kind>[-robust]-d<degree>-<mood|nomood>-n<n>`.
+pub(crate) fn case_slug(kind: &str, d: usize, mood: bool, robust: bool, n: usize) -> String {
+    format!(
+        "vortex-{kind}{}-d{d}-{}-n{n}",
+        if robust { "-robust" } else { "" },
+        if mood { "mood" } else { "nomood" }
+    )
+}
+
 /// The scene of a kind.
 fn scene_of<'a>(study: &'a StudyFile, kind: &str) -> &'a String {
     if kind == "eulerian" {
@@ -378,25 +439,24 @@ fn plan_cases(
     res: &[usize],
     c: &CommonArgs,
     ext: Option<&std::sync::Arc<crate::harness::external::External>>,
-) -> Result<(Plan<(String, usize, bool)>, Vec<(String, String)>), String> {
+) -> Result<(Plan<Key>, Vec<(String, String)>), String> {
     let mut plan = Plan::default();
     for kind in kinds {
         let scene = scene_of(study, kind);
-        for &d in &study.degrees {
-            for mood in mood_settings(d) {
-                for &n in res {
-                    plan.push(
-                        (kind.clone(), d, mood),
-                        n,
-                        &format!(
-                            "vortex-{kind}-d{d}-{}-n{n}",
-                            if mood { "mood" } else { "nomood" }
-                        ),
-                        scene,
-                        vec![format!("scheme.degree={d}"), format!("scheme.mood={mood}")],
-                        &c.sets,
-                    )?;
+        for (d, mood, robust) in series(study) {
+            for &n in res {
+                let mut sets = vec![format!("scheme.degree={d}"), format!("scheme.mood={mood}")];
+                if robust {
+                    sets.push("scheme.preset=\"robust\"".into());
                 }
+                plan.push(
+                    (kind.clone(), d, mood, robust),
+                    n,
+                    &case_slug(kind, d, mood, robust, n),
+                    scene,
+                    sets,
+                    &c.sets,
+                )?;
             }
         }
     }
@@ -404,7 +464,7 @@ fn plan_cases(
     if let Some(x) = ext {
         for kind in kinds {
             for &n in res {
-                let key = (kind.clone(), EXTERNAL, false);
+                let key = (kind.clone(), EXTERNAL, false, false);
                 let slug = format!("vortex-{kind}-n{n}");
                 plan.push_external(
                     key,
@@ -431,8 +491,8 @@ fn plan_cases(
 }
 
 /// The rows of the cases at hand: errors and pairwise orders of L2(ρ).
-fn rows_of(points: Vec<crate::harness::convergence::Point<(String, usize, bool)>>) -> Vec<Row> {
-    let rho: Vec<((String, usize, bool), usize, Option<f64>)> = points
+fn rows_of(points: Vec<crate::harness::convergence::Point<Key>>) -> Vec<Row> {
+    let rho: Vec<(Key, usize, Option<f64>)> = points
         .iter()
         .map(|p| {
             let nn = p.n_axis * p.n_axis;
@@ -444,11 +504,12 @@ fn rows_of(points: Vec<crate::harness::convergence::Point<(String, usize, bool)>
         .into_iter()
         .zip(rho.into_iter().zip(orders))
         .map(|(p, ((_, nn, rho_l2), order))| {
-            let (kind, degree, mood) = p.key;
+            let (kind, degree, mood, robust) = p.key;
             Row {
                 kind,
                 degree,
                 mood,
+                robust,
                 n_axis: p.n_axis,
                 n: nn,
                 rho_l1: measured(&p.case, |c| c.l1("rho")),
@@ -472,8 +533,14 @@ pub fn gate(
     fits: &[Fit],
 ) -> Option<Vec<GateFailure>> {
     let d = study.gates.degree;
+    let robust = study.gates.preset == Preset::Robust;
+    let degrees = if robust {
+        &study.robust_degrees
+    } else {
+        &study.degrees
+    };
     if !kinds.iter().any(|k| k == "eulerian")
-        || !study.degrees.contains(&d)
+        || !degrees.contains(&d)
         || !study.quick_resolutions.iter().all(|n| res.contains(n))
     {
         return None;
@@ -483,11 +550,12 @@ pub fn gate(
     {
         let m = fits
             .iter()
-            .find(|f| f.kind == "eulerian" && f.degree == d && f.mood == mood)
+            .find(|f| f.kind == "eulerian" && f.degree == d && f.mood == mood && f.robust == robust)
             .and_then(|f| f.rho_l2_quick)
             .map(|o| o.order);
         let check = format!(
-            "eulerian degree {d} MOOD {}: L2(rho) LSQ order over the lattices {:?}",
+            "eulerian{} degree {d} MOOD {}: L2(rho) LSQ order over the lattices {:?}",
+            if robust { " robust" } else { "" },
             if mood { "on" } else { "off" },
             study.quick_resolutions
         );
@@ -530,7 +598,7 @@ mod tests {
         .unwrap()
     }
 
-    fn fit(kind: &str, d: usize, mood: bool, order: f64) -> Fit {
+    fn fit(kind: &str, d: usize, mood: bool, robust: bool, order: f64) -> Fit {
         let o = LsqOrder {
             order,
             intercept: 0.0,
@@ -543,6 +611,7 @@ mod tests {
             kind: kind.into(),
             degree: d,
             mood,
+            robust,
             rho_l1: None,
             rho_l2: None,
             entropy_l2: None,
@@ -553,41 +622,90 @@ mod tests {
     #[test]
     fn the_gate_checks_the_eulerian_series_of_the_study_file() {
         let mut s = study();
-        assert_eq!((s.gates.degree, s.gates.mood), (1, false));
+        assert_eq!(
+            (s.gates.preset, s.gates.degree, s.gates.mood),
+            (Preset::Robust, 1, true)
+        );
         let k = vec!["eulerian".to_string()];
         let res = s.quick_resolutions.clone();
+        // The robust MOOD-on series decides; the paper preset's does not stand in.
         let good = vec![
-            fit("eulerian", 1, true, 0.3),
-            fit("eulerian", 1, false, 1.9),
+            fit("eulerian", 1, true, false, 0.3),
+            fit("eulerian", 1, true, true, 1.9),
+            fit("eulerian", 1, false, true, 1.5),
         ];
         assert_eq!(gate(&s, &k, &res, &good).unwrap().len(), 0);
         let bad = vec![
-            fit("eulerian", 1, true, 2.0),
-            fit("eulerian", 1, false, 1.5),
+            fit("eulerian", 1, true, false, 2.0),
+            fit("eulerian", 1, true, true, 1.5),
+            fit("eulerian", 1, false, true, 2.0),
         ];
         let f = gate(&s, &k, &res, &bad).unwrap();
         assert_eq!(f.len(), 1);
-        assert!(f[0].check.contains("MOOD off"), "{}", f[0].check);
+        assert!(
+            f[0].check.contains("robust degree 1 MOOD on"),
+            "{}",
+            f[0].check
+        );
         assert_eq!(f[0].measured, Some(1.5));
-        // With MOOD on gated, the MOOD-on series decides.
-        s.gates.mood = true;
-        assert_eq!(gate(&s, &k, &res, &bad).unwrap().len(), 0);
-        assert_eq!(gate(&s, &k, &res, &good).unwrap().len(), 1);
-        // A Lagrangian fit does not stand in for the Eulerian one.
-        let other = vec![
-            fit("lagrangian", 1, true, 2.0),
-            fit("lagrangian", 1, false, 2.0),
+        // Gating the paper preset with MOOD off: that series decides.
+        s.gates.preset = Preset::Paper;
+        s.gates.mood = false;
+        let paper = vec![
+            fit("eulerian", 1, false, false, 1.9),
+            fit("eulerian", 1, true, true, 0.5),
         ];
+        assert_eq!(gate(&s, &k, &res, &paper).unwrap().len(), 0);
+        assert_eq!(gate(&s, &k, &res, &bad).unwrap().len(), 1);
+        // A Lagrangian fit does not stand in for the Eulerian one.
+        let other = vec![fit("lagrangian", 1, false, false, 2.0)];
         assert_eq!(gate(&s, &k, &res, &other).unwrap().len(), 1);
         // Above the upper bound: a failure of its own.
-        s.gates.mood = false;
-        let high = vec![fit("eulerian", 1, false, s.gates.order_max + 0.5)];
+        let high = vec![fit("eulerian", 1, false, false, s.gates.order_max + 0.5)];
         let f = gate(&s, &k, &res, &high).unwrap();
         assert_eq!(f.len(), 1);
         assert!(f[0].check.contains("<= max"), "{}", f[0].check);
         assert_eq!(f[0].threshold, s.gates.order_max);
-        // Without the Eulerian kind, or a lattice of the gate, it cannot be checked.
-        assert!(gate(&s, &["lagrangian".to_string()], &res, &good).is_none());
-        assert!(gate(&s, &k, &[32, 48], &good).is_none());
+        // Without the Eulerian kind, a lattice of the gate, or (robust) the
+        // degree among the robust degrees, it cannot be checked.
+        assert!(gate(&s, &["lagrangian".to_string()], &res, &paper).is_none());
+        assert!(gate(&s, &k, &[32, 48], &paper).is_none());
+        s.gates.preset = Preset::Robust;
+        s.robust_degrees = vec![2, 3];
+        assert!(gate(&s, &k, &res, &good).is_none());
+    }
+
+    #[test]
+    fn robust_degrees_are_checked_and_add_their_series() {
+        let dir = std::env::temp_dir().join(format!("sphmood-vortex-sf-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let base = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("studies")
+                .join("vortex.json"),
+        )
+        .unwrap();
+        let bad = base.replace(
+            "\"robust_degrees\": [1, 2, 3]",
+            "\"robust_degrees\": [0, 1]",
+        );
+        assert_ne!(bad, base);
+        let path = dir.join("vortex.json");
+        std::fs::write(&path, &bad).unwrap();
+        let e = StudyFile::load(&path).unwrap_err();
+        assert!(e.contains("robust_degrees") && e.contains("1..=3"), "{e}");
+        let s = study();
+        let series = series(&s);
+        assert_eq!(series.iter().filter(|x| x.2).count(), 6);
+        assert_eq!(series.iter().filter(|x| !x.2).count(), 7);
+        assert_eq!(
+            case_slug("eulerian", 3, false, true, 64),
+            "vortex-eulerian-robust-d3-nomood-n64"
+        );
+        assert_eq!(
+            case_slug("lagrangian", 1, true, false, 32),
+            "vortex-lagrangian-d1-mood-n32"
+        );
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -2,7 +2,7 @@
 //! figures, written from the measured rows. Presentation only: the numbers come
 //! from the study's module.
 
-use super::{Results, Row, label, mood_settings};
+use super::{Results, Row, case_slug, label};
 use crate::harness::analysis::{LsqOrder, fmt_opt};
 use crate::harness::compare::{CaseResult, Comparable, write_results_json};
 use crate::harness::convergence::{
@@ -18,13 +18,13 @@ use std::path::Path;
 /// figures into `out`.
 pub(super) fn write_outputs(out: &Path, r: &Results, gate: bool, note: &str) -> Result<(), String> {
     let mut csv = String::from(
-        "kind,degree,mood,n_axis,n,rho_l1,rho_l2,entropy_l2,order_rho_l2,wall_s,steps\n",
+        "kind,degree,mood,n_axis,n,rho_l1,rho_l2,entropy_l2,order_rho_l2,wall_s,steps,preset\n",
     );
     let e = |x: Option<f64>| x.map(|v| format!("{v:.6e}")).unwrap_or("n/a".into());
     for row in &r.rows {
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{:.3},{}",
+            "{},{},{},{},{},{},{},{},{},{:.3},{},{}",
             row.kind,
             row.degree,
             row.mood,
@@ -35,26 +35,27 @@ pub(super) fn write_outputs(out: &Path, r: &Results, gate: bool, note: &str) -> 
             e(row.entropy_l2),
             fmt_opt(row.order_rho_l2, 4),
             row.case.summary.wall_s,
-            row.case.summary.steps
+            row.case.summary.steps,
+            if row.robust { "robust" } else { "paper" }
         );
     }
     std::fs::write(out.join("results.csv"), csv).map_err(|e| e.to_string())?;
     write_results_json(out, r, &comparable(r))?;
     for kind in &r.kinds {
-        figure(out, r, kind)?;
+        figure(out, r, kind, false)?;
+        if r.rows.iter().any(|x| &x.kind == kind && x.robust) {
+            figure(out, r, kind, true)?;
+        }
     }
     std::fs::write(out.join("report.md"), markdown(r, gate) + note).map_err(|e| e.to_string())?;
     Ok(())
 }
 
 /// The common section of results.json (`study compare`): every case by its
-/// id `vortex-<kind>-d<degree>-<mood|nomood>-n<n>`, every norm of every
-/// measured variable.
+/// id `vortex-<kind>[-robust]-d<degree>-<mood|nomood>-n<n>`, every norm of
+/// every measured variable.
 fn comparable(r: &Results) -> Comparable {
-    let id = |x: &Row| {
-        let mood = if x.mood { "mood" } else { "nomood" };
-        format!("vortex-{}-d{}-{mood}-n{}", x.kind, x.degree, x.n_axis)
-    };
+    let id = |x: &Row| case_slug(&x.kind, x.degree, x.mood, x.robust, x.n_axis);
     Comparable {
         study: "vortex".into(),
         cases: r
@@ -72,41 +73,47 @@ fn comparable(r: &Results) -> Comparable {
 }
 
 /// The convergence figure of one kind (Eulerian or Lagrangian): L2 density
-/// error against N per scheme.
-fn figure(out: &Path, r: &Results, kind: &str) -> Result<(), String> {
+/// error against N per scheme; the paper preset's series (`fig-<kind>`) or the
+/// robust preset's (`fig-<kind>-robust`).
+fn figure(out: &Path, r: &Results, kind: &str, robust: bool) -> Result<(), String> {
     let panel = |title: &str, ylabel: &str, f: fn(&Row) -> Option<f64>| {
         let mut series = Vec::new();
         let mut guides = Vec::new();
         // Colour: degree; filled circles: MOOD on; larger empty squares: MOOD off.
-        for &d in &r.study.degrees {
-            for mood in mood_settings(d) {
-                let pts: Vec<(f64, f64)> = r
-                    .rows
-                    .iter()
-                    .filter(|x| x.kind == kind && x.degree == d && x.mood == mood)
-                    .filter_map(|x| f(x).map(|e| (x.n as f64, e)))
-                    .collect();
-                if pts.is_empty() {
-                    continue;
-                }
-                let on = mood || d == 0;
-                // Two grey guides: order 1 beside the base scheme, order 2
-                // beside the unlimited linear scheme.
-                if d == 0 {
-                    guides.push(order_guide(1, series.len(), None));
-                }
-                if d == 1 && !mood {
-                    guides.push(order_guide(2, series.len(), None));
-                }
-                let name = if d == 0 {
-                    NAMES[0].to_string()
-                } else {
-                    format!("{} MOOD {}", NAMES[d], if mood { "on" } else { "off" })
-                };
-                series.push(error_series(name, pts.into_iter().unzip(), d, on));
+        for (d, mood, rb) in super::series(&r.study) {
+            if rb != robust {
+                continue;
             }
+            let pts: Vec<(f64, f64)> = r
+                .rows
+                .iter()
+                .filter(|x| x.kind == kind && x.degree == d && x.mood == mood && x.robust == rb)
+                .filter_map(|x| f(x).map(|e| (x.n as f64, e)))
+                .collect();
+            if pts.is_empty() {
+                continue;
+            }
+            let on = mood || d == 0;
+            // Grey guides: order 1 beside the base scheme, order 2 beside the
+            // unlimited linear scheme; on the robust figure also order 4
+            // beside the unlimited cubic one.
+            if d == 0 {
+                guides.push(order_guide(1, series.len(), None));
+            }
+            if d == 1 && !mood {
+                guides.push(order_guide(2, series.len(), None));
+            }
+            if robust && d == 3 && !mood {
+                guides.push(order_guide(4, series.len(), None));
+            }
+            let name = if d == 0 {
+                NAMES[0].to_string()
+            } else {
+                format!("{} MOOD {}", NAMES[d], if mood { "on" } else { "off" })
+            };
+            series.push(error_series(name, pts.into_iter().unzip(), d, on));
         }
-        if let Some(e) = &r.external {
+        if let Some(e) = &r.external.as_ref().filter(|_| !robust) {
             let pts: Vec<(f64, f64)> = e
                 .rows
                 .iter()
@@ -129,11 +136,17 @@ fn figure(out: &Path, r: &Results, kind: &str) -> Result<(), String> {
         panel_width: 720,
         panel_height: 560,
         title: Some(format!(
-            "Isentropic vortex, t = 2: {}; triangles: order p in h, slope -p/2 in N",
-            label(kind)
+            "Isentropic vortex, t = 2: {}{}; triangles: order p in h, slope -p/2 in N",
+            label(kind),
+            if robust { ", robust preset" } else { "" }
         )),
     };
-    save(&fig, &out.join(format!("fig-{kind}"))).map_err(|e| e.to_string())?;
+    let name = if robust {
+        format!("fig-{kind}-robust")
+    } else {
+        format!("fig-{kind}")
+    };
+    save(&fig, &out.join(name)).map_err(|e| e.to_string())?;
     Ok(())
 }
 
@@ -142,13 +155,63 @@ fn lsq_text(o: &Option<LsqOrder>) -> String {
     convergence::lsq_text(o, 2, "(2 points)")
 }
 
-/// The scheme's name in the tables: the degree, and whether MOOD is on.
-fn scheme_name(d: usize, mood: bool) -> String {
-    if d == 0 {
+/// The scheme's name in the tables: the degree, whether MOOD is on, and the
+/// preset when it is the robust one.
+fn scheme_name(d: usize, mood: bool, robust: bool) -> String {
+    let base = if d == 0 {
         NAMES[0].to_string()
     } else {
         format!("{} {}", NAMES[d], if mood { "MOOD" } else { "no MOOD" })
+    };
+    if robust {
+        format!("{base}, robust")
+    } else {
+        base
     }
+}
+
+/// The robust preset with MOOD on against MOOD off, degree by degree and
+/// lattice by lattice (issue 26's targets: ratio ≤ 1.3, share ≤ 1 %).
+fn robust_table(m: &mut String, r: &Results, kind: &str) {
+    let on: Vec<&Row> = r
+        .rows
+        .iter()
+        .filter(|x| x.kind == kind && x.robust && x.mood)
+        .collect();
+    if on.is_empty() {
+        return;
+    }
+    let _ = writeln!(m, "### Robust preset: MOOD on against MOOD off\n");
+    let _ = writeln!(
+        m,
+        "![robust preset: errors against N](fig-{kind}-robust.png)\n\n(`fig-{kind}-robust.svg`, `.pdf`: vector versions; the same markers, grey triangles: orders 2 and 4 in h.)\n"
+    );
+    let _ = writeln!(
+        m,
+        "| degree | n | L2(ρ) MOOD on | L2(ρ) MOOD off | on / off | share of particle-stages below the degree | at degree 0 |"
+    );
+    let _ = writeln!(m, "|---|---|---|---|---|---|---|");
+    for x in on {
+        let off = r.rows.iter().find(|y| {
+            y.kind == kind && y.robust && !y.mood && y.degree == x.degree && y.n_axis == x.n_axis
+        });
+        let off_l2 = off.and_then(|y| y.rho_l2);
+        let ratio = x.rho_l2.zip(off_l2).map(|(a, b)| a / b);
+        let sh = x.case.summary.mood.degree_share();
+        let below: f64 = sh[..x.degree].iter().sum();
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {} | {} | {:.2} % | {:.2} % |",
+            NAMES[x.degree],
+            x.n_axis,
+            sci(x.rho_l2),
+            sci(off_l2),
+            fmt_opt(ratio, 3),
+            100.0 * below,
+            100.0 * sh[0]
+        );
+    }
+    let _ = writeln!(m);
 }
 
 /// The external program's series: its errors and orders, kind by kind.
@@ -239,7 +302,7 @@ fn markdown(r: &Results, gate: bool) -> String {
             let _ = writeln!(
                 m,
                 "| {} | {} | {} | {} | {} |",
-                scheme_name(f.degree, f.mood),
+                scheme_name(f.degree, f.mood, f.robust),
                 lsq_text(&f.rho_l1),
                 lsq_text(&f.rho_l2),
                 lsq_text(&f.entropy_l2),
@@ -258,7 +321,7 @@ fn markdown(r: &Results, gate: bool) -> String {
             let _ = writeln!(
                 m,
                 "| {} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} / {} | {:.3} / {:.3} / {:.3} / {:.3} | {} |",
-                scheme_name(row.degree, row.mood),
+                scheme_name(row.degree, row.mood, row.robust),
                 row.n_axis,
                 row.n,
                 sci(row.rho_l1),
@@ -280,11 +343,17 @@ fn markdown(r: &Results, gate: bool) -> String {
             );
         }
         let _ = writeln!(m);
+        robust_table(&mut m, r, kind);
     }
     let _ = writeln!(m, "## Gate\n");
     let _ = writeln!(
         m,
-        "Thresholds (`studies/vortex.json`): Eulerian, degree {}, MOOD {}: the least-squares L2(ρ) order over n = {:?} in [{}, {}] (an order far above nominal fails too: a broken error measure).\n",
+        "Thresholds (`studies/vortex.json`): Eulerian, {} preset, degree {}, MOOD {}: the least-squares L2(ρ) order over n = {:?} in [{}, {}] (an order far above nominal fails too: a broken error measure).\n",
+        if r.study.gates.preset == crate::solver::settings::Preset::Robust {
+            "robust"
+        } else {
+            "paper"
+        },
         r.study.gates.degree,
         if r.study.gates.mood { "on" } else { "off" },
         r.study.quick_resolutions,
