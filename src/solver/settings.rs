@@ -312,8 +312,11 @@ pub struct SchemeParams {
     /// with φ_c > 0 the relaxed range (`dmp_relax`, `dmp_floor`) applies only
     /// where the stage-start velocity gradient is rotation-dominated,
     /// `|∇×u|² > φ_c ((∇·u)² + |∇×u|² + f²)` (the same split as
-    /// `shock_ducros`); elsewhere — shocks, contacts, rarefactions, uniform
-    /// states, every 1D flow — eq. 16 holds exactly. 0: the relaxation, if
+    /// `shock_ducros`); elsewhere eq. 16 holds exactly: every 1D flow (no
+    /// curl), and in 2D/3D wherever divergence dominates (shocks, 1D-like
+    /// rarefactions and contacts). The gate is a ratio: above the floor `f` a
+    /// shear layer, a slip line or velocity noise in a near-uniform region is
+    /// rotation-dominated too, and relaxed. 0: the relaxation, if
     /// any, everywhere. Absent: the preset's value (`paper` 0, `robust`
     /// [`ROBUST_RELAX_ROTATION`]); in [0, 1). Omitted from the stored scene when
     /// absent.

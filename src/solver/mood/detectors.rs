@@ -432,7 +432,10 @@ pub const DUCROS_FLOOR: f64 = 1e-7;
 /// ```
 ///
 /// `c_i` the sound speed, `Δ_i` the mean distance to the set: `(d, θ, φ)`.
-/// `None` for an empty set or a singular fit (fewer directions than `D`).
+/// `None` for an empty set or an exactly singular fit (`Σ Δx ⊗ Δx` not
+/// invertible; a nearly collinear set is not caught and gives a large `G`).
+/// With `None` the particle is neither compression- nor rotation-dominated:
+/// the gated sensor does not fire and the gated relaxation is withheld.
 pub fn ducros<const D: usize>(c: &Candidate<'_, D>, i: usize) -> Option<(f64, f64, f64)> {
     use nalgebra::SMatrix;
     let set = c.dmp_set(i);

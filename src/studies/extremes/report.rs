@@ -140,7 +140,7 @@ fn spurious_extrema(m: &mut String, cases: &[ExtremeCase], rows: &[Row]) {
     let _ = writeln!(m, "\n## Spurious extrema at the finest size (1D)\n");
     let _ = writeln!(
         m,
-        "Particles whose final ρ or p is a strict local extremum among their two neighbours by more than a share of its value ({:e} and {:e}) where the exact solution, sampled at the same particles, has none of that size at the particle or beside it (`harness::errors::spurious_extrema_1d`). Each cell: count at {:e} / at {:e}; `n/a`: the run did not finish.\n",
+        "Particles whose final ρ or p is a strict local extremum among their two neighbours by more than a share of its value ({:e} and {:e}) where the exact solution, sampled at the same particles, has none of that size at the particle or beside it (`harness::errors::spurious_extrema_1d`). Each cell: count at {:e} / at {:e}; `n/a`: not run, or the run did not finish.\n",
         SPURIOUS_TOLS[0], SPURIOUS_TOLS[1], SPURIOUS_TOLS[0], SPURIOUS_TOLS[1]
     );
     let mut head = vec!["case".to_string(), "N".to_string()];

@@ -90,10 +90,7 @@ impl StudyFile {
         check.lattices("resolutions", &f.resolutions)?;
         check.lattices("quick_resolutions", &f.quick_resolutions)?;
         check.degrees("degrees", &f.degrees)?;
-        if !f.robust_degrees.is_empty() {
-            check.degrees("robust_degrees", &f.robust_degrees)?;
-        }
-        if f.robust_degrees.contains(&0) {
+        if f.robust_degrees.iter().any(|&d| d == 0 || d > 3) {
             return Err(check.error(
                 "robust_degrees",
                 format!(
@@ -112,6 +109,25 @@ impl StudyFile {
             return Err(check.error(
                 "gates.degree",
                 format!("must be in 0..=3, got {}", f.gates.degree),
+            ));
+        }
+        let (gated, field) = if f.gates.preset == Preset::Robust {
+            (&f.robust_degrees, "robust_degrees")
+        } else {
+            (&f.degrees, "degrees")
+        };
+        if !gated.contains(&f.gates.degree) {
+            return Err(check.error(
+                "gates.degree",
+                format!(
+                    "the gated degree {} must be one of `{field}` ({gated:?}) for the {} preset",
+                    f.gates.degree,
+                    if f.gates.preset == Preset::Robust {
+                        "robust"
+                    } else {
+                        "paper"
+                    }
+                ),
             ));
         }
         check.finite("gates.order_min", f.gates.order_min)?;
@@ -522,8 +538,8 @@ fn rows_of(points: Vec<crate::harness::convergence::Point<Key>>) -> Vec<Row> {
         .collect()
 }
 
-/// The gate: the least-squares L2(ρ) order of the gated series (degree and
-/// MOOD setting of `gates`, Eulerian particles) over the quick lattices is at
+/// The gate: the least-squares L2(ρ) order of the gated series (preset, degree
+/// and MOOD setting of `gates`, Eulerian particles) over the quick lattices is at
 /// least `gates.order_min` and at most `gates.order_max` (an order far above
 /// nominal is a broken error measure); `None` when those cases were not run.
 pub fn gate(
@@ -694,6 +710,20 @@ mod tests {
         std::fs::write(&path, &bad).unwrap();
         let e = StudyFile::load(&path).unwrap_err();
         assert!(e.contains("robust_degrees") && e.contains("1..=3"), "{e}");
+        let four = base.replace("\"robust_degrees\": [1, 2, 3]", "\"robust_degrees\": [4]");
+        std::fs::write(&path, &four).unwrap();
+        let e = StudyFile::load(&path).unwrap_err();
+        assert!(e.contains("robust_degrees") && e.contains("1..=3"), "{e}");
+        let ungated = base.replace(
+            "\"robust_degrees\": [1, 2, 3]",
+            "\"robust_degrees\": [2, 3]",
+        );
+        std::fs::write(&path, &ungated).unwrap();
+        let e = StudyFile::load(&path).unwrap_err();
+        assert!(
+            e.contains("gates.degree") && e.contains("robust_degrees"),
+            "{e}"
+        );
         let s = study();
         let series = series(&s);
         assert_eq!(series.iter().filter(|x| x.2).count(), 6);
