@@ -10,6 +10,22 @@ use sphmood::harness::run::RunOptions;
 use sphmood::harness::{StoredCase, named_scene, run_case};
 use sphmood::studies::extremes::{failure_reason, passed};
 
+/// `study extremes --quick ARGS` from the crate root: exit code, stdout, stderr.
+fn quick_study(args: &[&str]) -> (i32, String, String) {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_study"))
+        .arg("extremes")
+        .arg("--quick")
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("spawn study");
+    (
+        o.status.code().expect("exit code"),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
 fn quick(scene: &str, degree: usize, extra: &[&str]) -> StoredCase {
     let mut sets = vec![
         format!("scheme.degree={degree}"),
@@ -196,26 +212,12 @@ fn leblanc_size_is_the_same_problem_as_n_per_unit_length() {
 #[ignore = "release: one LeBlanc run to its failure (~4 s)"]
 fn paper_preset_failure_is_reported_with_its_reason() {
     use std::path::PathBuf;
-    use std::process::Command;
     let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
         .join(format!("extremes-paper-failure-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
     let (store, out) = (tmp.join("store"), tmp.join("out"));
-    let study = |args: &[&str]| {
-        let o = Command::new(env!("CARGO_BIN_EXE_study"))
-            .arg("extremes")
-            .arg("--quick")
-            .args(args)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .output()
-            .expect("spawn study");
-        (
-            o.status.code().expect("exit code"),
-            String::from_utf8_lossy(&o.stdout).into_owned(),
-            String::from_utf8_lossy(&o.stderr).into_owned(),
-        )
-    };
-    let (code, list, err) = study(&["--list-cases"]);
+
+    let (code, list, err) = quick_study(&["--list-cases"]);
     assert_eq!(code, 0, "{err}");
     let id = list
         .split_whitespace()
@@ -223,7 +225,7 @@ fn paper_preset_failure_is_reported_with_its_reason() {
         .unwrap_or_else(|| panic!("no LeBlanc paper N = 50 case in:\n{list}"))
         .to_string();
     let store_arg = store.display().to_string();
-    let (code, _, err) = study(&["--case", &id, "--store", &store_arg]);
+    let (code, _, err) = quick_study(&["--case", &id, "--store", &store_arg]);
     assert_eq!(code, 0, "the case is computed and stored: {err}");
     // The stored case holds the failure.
     let entries: Vec<String> = std::fs::read_dir(&store)
@@ -235,7 +237,7 @@ fn paper_preset_failure_is_reported_with_its_reason() {
         "no stored entry names the crossing"
     );
     let out_arg = out.display().to_string();
-    let (code, _, err) = study(&["--report", "--store", &store_arg, "--out", &out_arg]);
+    let (code, _, err) = quick_study(&["--report", "--store", &store_arg, "--out", &out_arg]);
     assert_eq!(code, 1, "every other case is missing: {err}");
     let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
     let row = csv
@@ -335,26 +337,12 @@ fn extremes_set_overrides_every_run_and_refuses_suite_keys() {
 #[ignore = "release: two Sod runs (~2 s)"]
 fn spurious_extrema_of_the_1d_cases_are_counted_and_reported() {
     use std::path::PathBuf;
-    use std::process::Command;
     let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
         .join(format!("extremes-spurious-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
     let (store, out) = (tmp.join("store"), tmp.join("out"));
-    let study = |args: &[&str]| {
-        let o = Command::new(env!("CARGO_BIN_EXE_study"))
-            .arg("extremes")
-            .arg("--quick")
-            .args(args)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .output()
-            .expect("spawn study");
-        (
-            o.status.code().expect("exit code"),
-            String::from_utf8_lossy(&o.stdout).into_owned(),
-            String::from_utf8_lossy(&o.stderr).into_owned(),
-        )
-    };
-    let (code, list, err) = study(&["--list-cases"]);
+
+    let (code, list, err) = quick_study(&["--list-cases"]);
     assert_eq!(code, 0, "{err}");
     let store_arg = store.display().to_string();
     for scheme in ["paper", "robust"] {
@@ -364,11 +352,11 @@ fn spurious_extrema_of_the_1d_cases_are_counted_and_reported() {
             .find(|w| w.starts_with(&prefix))
             .unwrap_or_else(|| panic!("no {prefix} case in:\n{list}"))
             .to_string();
-        let (code, _, err) = study(&["--case", &id, "--store", &store_arg]);
+        let (code, _, err) = quick_study(&["--case", &id, "--store", &store_arg]);
         assert_eq!(code, 0, "{err}");
     }
     let out_arg = out.display().to_string();
-    let (code, _, err) = study(&["--report", "--store", &store_arg, "--out", &out_arg]);
+    let (code, _, err) = quick_study(&["--report", "--store", &store_arg, "--out", &out_arg]);
     assert_eq!(code, 1, "the other cases are missing: {err}");
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     let section = md

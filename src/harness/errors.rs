@@ -90,13 +90,6 @@ pub fn spurious_extrema_1d(
     }
     let mut order: Vec<usize> = (0..x.len()).collect();
     order.sort_by(|&a, &b| x[a].total_cmp(&x[b]));
-    let exact: Vec<(f64, f64)> = order
-        .iter()
-        .map(|&k| {
-            let s = ex.at(x[k], t);
-            (s.rho, s.p)
-        })
-        .collect();
     // An extremum of `v` at `i` (1 ≤ i < len − 1) by more than `tol`.
     let extremum = |v: &[f64], i: usize, tol: f64| {
         let (a, b, c) = (v[i - 1], v[i], v[i + 1]);
@@ -105,8 +98,9 @@ pub fn spurious_extrema_1d(
     let n = order.len();
     let num_rho: Vec<f64> = order.iter().map(|&k| rho[k]).collect();
     let num_p: Vec<f64> = order.iter().map(|&k| p[k]).collect();
-    let ex_rho: Vec<f64> = exact.iter().map(|e| e.0).collect();
-    let ex_p: Vec<f64> = exact.iter().map(|e| e.1).collect();
+    let exact: Vec<_> = order.iter().map(|&k| ex.at(x[k], t)).collect();
+    let ex_rho: Vec<f64> = exact.iter().map(|e| e.rho).collect();
+    let ex_p: Vec<f64> = exact.iter().map(|e| e.p).collect();
     let (near_rho, near_p) = (exact_extremal(&ex_rho, 2), exact_extremal(&ex_p, 2));
     let mut counts = Vec::with_capacity(tols.len());
     for &tol in tols {
@@ -186,15 +180,9 @@ mod tests {
         // not counted; a bump on the left state (x = 0.02) is.
         let scene = crate::harness::named_scene("toro3", &[]).unwrap();
         let t = 0.012;
-        let Initial::Riemann {
-            interface,
-            left,
-            right,
-        } = &scene.initial
-        else {
-            panic!("toro3 is a Riemann problem");
-        };
-        let ex = exact::Riemann::new(left, right, scene.gamma, *interface).unwrap();
+        let ex = riemann_of(&scene)
+            .unwrap()
+            .expect("toro3 is a Riemann problem");
         let x: Vec<f64> = (0..=800).map(|k| k as f64 / 800.0).collect();
         let smear = |f: &dyn Fn(f64) -> f64| -> Vec<f64> {
             (0..x.len())
@@ -232,15 +220,9 @@ mod tests {
     fn spurious_extrema_count_oscillations_the_exact_solution_lacks() {
         let scene = crate::harness::named_scene("sod-t1", &[]).unwrap();
         let t = 0.2;
-        let Initial::Riemann {
-            interface,
-            left,
-            right,
-        } = &scene.initial
-        else {
-            panic!("sod-t1 is a Riemann problem");
-        };
-        let ex = exact::Riemann::new(left, right, scene.gamma, *interface).unwrap();
+        let ex = riemann_of(&scene)
+            .unwrap()
+            .expect("sod-t1 is a Riemann problem");
         // 401 positions on [0, 1], given out of order: the count sorts them.
         let mut x: Vec<f64> = (0..=400).map(|k| k as f64 / 400.0).collect();
         x.reverse();

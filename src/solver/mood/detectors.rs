@@ -274,11 +274,16 @@ impl DetectorChain {
         let smooth = self.0.contains(&Detector::Smooth);
         let mut released = false;
         let mut smooth_released = false;
-        // The rotation gate: with φ_c > 0, relaxed bounds only where rotation
+        // The velocity-gradient split, computed at most once per candidate and
+        // only if a gate asks for it (stage-start data: the same for every pass).
+        let split = std::cell::OnceCell::new();
+        let split = || *split.get_or_init(|| ducros(c, i));
+        // Relaxed bounds, if any, and with φ_c > 0 only where rotation
         // dominates the velocity gradient.
-        let gated = (c.dmp_relax > 0.0 || c.dmp_floor > 0.0)
-            && c.relax_rotation > 0.0
-            && !rotation_dominated(c, i);
+        let relaxes = || {
+            (c.dmp_relax > 0.0 || c.dmp_floor > 0.0)
+                && (c.relax_rotation <= 0.0 || rotating(split(), c.relax_rotation))
+        };
         for det in &self.0 {
             match det {
                 Detector::Pad => {
@@ -325,14 +330,18 @@ impl DetectorChain {
                             lo = lo.min(vj);
                             hi = hi.max(vj);
                         }
-                        // Relaxed range (eq. 16 itself when ε_r = ε_a = 0); the
+                        // Outside eq. 16's range, the relaxed one (which
+                        // contains it) decides, where the gate lets it; the
                         // smooth release measures the excess beyond it.
-                        let (lo, hi) = if gated {
-                            (lo, hi)
-                        } else {
-                            dmp_range(lo, hi, c.dmp_relax, c.dmp_floor)
-                        };
                         if vi < lo || vi > hi {
+                            let (lo, hi) = if relaxes() {
+                                dmp_range(lo, hi, c.dmp_relax, c.dmp_floor)
+                            } else {
+                                (lo, hi)
+                            };
+                            if !(vi < lo || vi > hi) {
+                                continue;
+                            }
                             let flat = release
                                 && set.iter().all(|&j| {
                                     let uj = c.cand.q[j] * (1.0 / c.cand.vol[j]);
@@ -364,7 +373,7 @@ impl DetectorChain {
                 // Act through the DMP arm above.
                 Detector::Plateau | Detector::Smooth => {}
                 Detector::Shock => {
-                    if shocked(c, i) {
+                    if shocked(c, i, &split) {
                         return Outcome::Shock;
                     }
                 }
@@ -401,8 +410,13 @@ pub fn dmp_range(lo: f64, hi: f64, relax: f64, floor: f64) -> (f64, f64) {
 /// The shock sensor's criterion ([`Detector::Shock`]) on the stage-start data
 /// of particle `i` and its DMP neighbours: a compressive pressure jump above κ
 /// and, with `shock_smooth`, a stage-start pressure that fails the u2
-/// curvature test.
-fn shocked<const D: usize>(c: &Candidate<'_, D>, i: usize) -> bool {
+/// curvature test, and with `shock_ducros` a compression-dominated velocity
+/// gradient (`split`: [`ducros`] of `i`).
+fn shocked<const D: usize>(
+    c: &Candidate<'_, D>,
+    i: usize,
+    split: &dyn Fn() -> Option<(f64, f64, f64)>,
+) -> bool {
     let ui = &c.start_u[i];
     let pi = c.gas.pressure(ui);
     let vi = ui.mom * (1.0 / ui.rho);
@@ -414,7 +428,7 @@ fn shocked<const D: usize>(c: &Candidate<'_, D>, i: usize) -> bool {
         dv.dot(&dx) < 0.0 && (pj - pi).abs() > c.shock_jump * pi.min(pj)
     });
     jump && !(c.shock_smooth && smooth_pressure(c, i))
-        && (c.shock_ducros <= 0.0 || compression_dominated(c, i))
+        && (c.shock_ducros <= 0.0 || compressing(split(), c.shock_ducros))
 }
 
 /// Scale of the velocity-gradient floor in [`ducros`]: a gradient below
@@ -473,14 +487,24 @@ pub fn ducros<const D: usize>(c: &Candidate<'_, D>, i: usize) -> Option<(f64, f6
 /// `d < 0` and `θ > θ_c`. With θ_c > 0 the shock sensor flags only such
 /// particles.
 pub fn compression_dominated<const D: usize>(c: &Candidate<'_, D>, i: usize) -> bool {
-    matches!(ducros(c, i), Some((d, t, _)) if d < 0.0 && t > c.shock_ducros)
+    compressing(ducros(c, i), c.shock_ducros)
+}
+
+/// `d < 0` and `θ > θ_c` for a split of [`ducros`].
+fn compressing(split: Option<(f64, f64, f64)>, theta_c: f64) -> bool {
+    matches!(split, Some((d, t, _)) if d < 0.0 && t > theta_c)
+}
+
+/// `φ > φ_c` for a split of [`ducros`].
+fn rotating(split: Option<(f64, f64, f64)>, phi_c: f64) -> bool {
+    matches!(split, Some((_, _, f)) if f > phi_c)
 }
 
 /// Rotation-dominated (`scheme.relax_rotation` φ_c > 0): [`ducros`] gives
 /// `φ > φ_c`. With φ_c > 0 the DMP relaxation applies only to such particles
 /// (never in 1D, where `ω = 0`).
 pub fn rotation_dominated<const D: usize>(c: &Candidate<'_, D>, i: usize) -> bool {
-    matches!(ducros(c, i), Some((_, _, f)) if f > c.relax_rotation)
+    rotating(ducros(c, i), c.relax_rotation)
 }
 
 /// The u2 curvature test of Diot, Clain & Loubère 2012 on the stage-start
