@@ -47,7 +47,7 @@ fn rates(
     let mut s = op.start_stage(p);
     let ppd = op.initial_ppd(&s);
     let mut flux = vec![Cons::zero(); s.geom.pairs.pairs.len()];
-    op.compute_fluxes(&mut s, p, &ppd, None, &mut flux);
+    op.compute_fluxes(&mut s, p, &ppd, &[], None, &mut flux);
     let all: Vec<usize> = (0..p.len()).collect();
     let r = op.rates(&s, &all, &flux);
     let geo = s

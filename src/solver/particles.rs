@@ -157,8 +157,14 @@ pub struct MoodStats {
     pub passes_total: u64,
     /// Largest number of passes in one stage.
     pub passes_max: u64,
-    /// Particle-stages that finished at degree 0, 1, 2, 3.
+    /// Particle-stages that finished at degree 0, 1, 2, 3 (the limited
+    /// level, `limited`, is not among them).
     pub degree_counts: [u64; 4],
+    /// Particle-stages that finished at the slope-limited linear level of
+    /// `scheme.fallback = "limited"` (issue 26; left out of the serialised
+    /// form when 0, so summaries of runs without it are unchanged).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub limited: u64,
     /// Particles whose MLS fit was capped below `d_max` (largest over stages).
     pub capped_max: u64,
     /// Particles whose MLS stencil was widened (largest over stages).
@@ -199,9 +205,15 @@ impl MoodStats {
         }
     }
 
-    /// Share of particle-stages finished at each degree.
+    /// Particle-stages, every level counted.
+    fn level_total(&self) -> u64 {
+        self.degree_counts.iter().sum::<u64>() + self.limited
+    }
+
+    /// Share of particle-stages finished at each degree (of all
+    /// particle-stages, the limited level's included).
     pub fn degree_share(&self) -> [f64; 4] {
-        let t: u64 = self.degree_counts.iter().sum();
+        let t = self.level_total();
         let mut s = [0.0; 4];
         if t > 0 {
             for (k, c) in self.degree_counts.iter().enumerate() {
@@ -209,5 +221,21 @@ impl MoodStats {
             }
         }
         s
+    }
+
+    /// Share of particle-stages finished at the limited level.
+    pub fn limited_share(&self) -> f64 {
+        match self.level_total() {
+            0 => 0.0,
+            t => self.limited as f64 / t as f64,
+        }
+    }
+
+    /// Share of particle-stages finished below degree `d`: at a degree
+    /// `< d`, or (for `d >= 1`) at the limited level.
+    pub fn share_below(&self, d: usize) -> f64 {
+        let sh = self.degree_share();
+        let lim = if d >= 1 { self.limited_share() } else { 0.0 };
+        sh[..d.min(4)].iter().sum::<f64>() + lim
     }
 }

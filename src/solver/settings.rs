@@ -95,6 +95,28 @@ pub struct MoodTuning {
     pub relax_rotation: f64,
 }
 
+/// What a particle falls back to when MOOD rejects its lowest polynomial
+/// degree above 0 (`scheme.fallback`; not in the paper; issue 26, item 3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Fallback {
+    /// The paper's cascade: straight to degree 0, Vila's first-order scheme
+    /// (the parachute, paper §3.2).
+    Parachute,
+    /// A slope-limited linear level between degree 1 and the parachute: the
+    /// degree-1 MLS gradient of each reconstructed variable scaled by the
+    /// limiter of Barth & Jespersen (AIAA 89-0366, 1989), so that every face
+    /// value of the particle lies within the range of its own and its pair
+    /// neighbours' values ([`crate::solver::sph_ale`], `limiter`). A particle
+    /// the DMP or PAD rejects at its lowest degree above 0 goes to this level
+    /// (checked by PAD only; failing, to degree 0); one the shock sensor or the
+    /// region detector flags still goes to degree 0. Needs `degree >= 1`.
+    Limited,
+}
+
+/// The `robust` preset's fallback (`scheme.fallback`; issue 26, item 3).
+pub const ROBUST_FALLBACK: Fallback = Fallback::Limited;
+
 fn is_default_shock_jump(x: &f64) -> bool {
     *x == SHOCK_JUMP
 }
@@ -322,6 +344,11 @@ pub struct SchemeParams {
     /// absent.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub relax_rotation: Option<f64>,
+    /// What a particle falls back to below degree 1 ([`Fallback`]): absent, the
+    /// preset's choice (`paper` `parachute`, `robust` [`ROBUST_FALLBACK`]).
+    /// `limited` needs `degree >= 1`. Omitted from the stored scene when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fallback: Option<Fallback>,
     /// The MOOD detector chain, in order (default: the paper's
     /// `["pad", "region", "dmp", "plateau"]`).
     #[serde(skip_serializing_if = "DetectorChain::is_default")]
@@ -375,6 +402,7 @@ impl Default for SchemeParams {
             shock_smooth: false,
             shock_ducros: None,
             relax_rotation: None,
+            fallback: None,
             detectors: DetectorChain::default(),
             reconstruct: ReconVars::Conservative,
             mls_radius: 1.0,
@@ -450,6 +478,12 @@ impl SchemeParams {
                 "scheme.cascade: must be strictly decreasing degrees in 0..=3 ending with 0, got {c:?}"
             ));
         }
+        if self.fallback == Some(Fallback::Limited) && self.degree == 0 {
+            return Err(
+                "scheme.fallback: `limited` is a level below degree 1 and needs scheme.degree in 1..=3, got degree 0"
+                    .to_string(),
+            );
+        }
         self.detectors
             .validate()
             .map_err(|e| format!("scheme.detectors: {e}"))?;
@@ -515,6 +549,19 @@ impl SchemeParams {
         }
     }
 
+    /// The fallback below degree 1 as the run uses it: `fallback`, or when
+    /// absent the preset's (`paper` [`Fallback::Parachute`], `robust`
+    /// [`ROBUST_FALLBACK`]). Degree 0 has no level to fall from: parachute.
+    pub fn effective_fallback(&self) -> Fallback {
+        if self.degree == 0 {
+            return Fallback::Parachute;
+        }
+        self.fallback.unwrap_or(match self.preset {
+            Preset::Paper => Fallback::Parachute,
+            Preset::Robust => ROBUST_FALLBACK,
+        })
+    }
+
     /// The MOOD degree cascade: the setting, or `[degree, …, 1, 0]` when absent.
     pub fn cascade(&self) -> Vec<usize> {
         self.cascade
@@ -569,6 +616,48 @@ mod tests {
             text.contains("\"dmp_relax\":1.0") && text.contains("\"shock_smooth\":true"),
             "{text}"
         );
+    }
+
+    #[test]
+    fn the_fallback_follows_the_preset_unless_given() {
+        let deg = |d: usize, v: serde_json::Value| -> SchemeParams {
+            let mut p: SchemeParams = serde_json::from_value(v).unwrap();
+            p.degree = d;
+            p
+        };
+        assert_eq!(deg(3, json!({})).effective_fallback(), Fallback::Parachute);
+        let robust = deg(3, json!({"preset": "robust"}));
+        assert_eq!(robust.effective_fallback(), ROBUST_FALLBACK);
+        assert_eq!(ROBUST_FALLBACK, Fallback::Limited);
+        // Absent stays out of the stored scene; a value given wins and is stored.
+        assert!(!serde_json::to_string(&robust).unwrap().contains("fallback"));
+        let p = deg(3, json!({"preset": "robust", "fallback": "parachute"}));
+        assert_eq!(p.effective_fallback(), Fallback::Parachute);
+        assert!(
+            serde_json::to_string(&p)
+                .unwrap()
+                .contains("\"fallback\":\"parachute\"")
+        );
+        let p = deg(1, json!({"fallback": "limited"}));
+        p.validate().unwrap();
+        assert_eq!(p.effective_fallback(), Fallback::Limited);
+        // Degree 0 has nothing to fall from: the robust preset's default is
+        // the parachute, and `limited` given is refused with the field's name.
+        assert_eq!(
+            deg(0, json!({"preset": "robust"})).effective_fallback(),
+            Fallback::Parachute
+        );
+        let e = deg(0, json!({"fallback": "limited"}))
+            .validate()
+            .unwrap_err();
+        assert!(
+            e.starts_with("scheme.fallback:") && e.contains("1..=3"),
+            "{e}"
+        );
+        let e = serde_json::from_value::<SchemeParams>(json!({"fallback": "linear"}))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("parachute") && e.contains("limited"), "{e}");
     }
 
     #[test]

@@ -111,6 +111,9 @@ pub struct MoodParams {
     pub relax_rotation: f64,
     /// Which candidates are examined again after a pass.
     pub mood_loop: MoodLoop,
+    /// The slope-limited linear level sits between degree 1 and the parachute
+    /// (`scheme.fallback = "limited"`).
+    pub limited: bool,
     /// Particles move (the region detector applies).
     pub lagrangian: bool,
 }
@@ -166,12 +169,17 @@ pub trait Operator<const D: usize> {
     fn flux_buffer(&mut self, npairs: usize) -> Vec<Cons<D>>;
     /// Keeps a stage's flux buffer for the next stage.
     fn keep_flux_buffer(&mut self, flux: Vec<Cons<D>>);
-    /// Fluxes of the listed pairs (`None`: all) at the degrees `ppd`.
+    /// Fluxes of the listed pairs (`None`: all) at the degrees `ppd`; a
+    /// particle with `lim[i]` (degree 1) is at the slope-limited linear level,
+    /// which ranks between degree 0 and 1, so a pair with either end limited
+    /// reconstructs both its faces with limited slopes. `lim` is empty when no
+    /// particle is limited.
     fn compute_fluxes(
         &mut self,
         s: &mut Self::Stage,
         p: &Particles<D>,
         ppd: &[usize],
+        lim: &[bool],
         pairs: Option<&[usize]>,
         flux: &mut [Cons<D>],
     );
@@ -203,6 +211,8 @@ struct Pass<const D: usize> {
     gas: IdealGas,
     /// Degree of each particle (PPD map).
     ppd: Vec<usize>,
+    /// Particles at the limited level (degree 1 in `ppd`); empty until one is.
+    lim: Vec<bool>,
     flux: Vec<Cons<D>>,
     /// The non-fixed particles.
     fluid: Vec<usize>,
@@ -236,7 +246,8 @@ fn mood_loop<const D: usize, O: Operator<D>>(
         }
         pass.passes += 1;
         debug_assert!(
-            pass.passes as usize <= 1 + p.len() * pass.params.degree,
+            pass.passes as usize
+                <= 1 + p.len() * (pass.params.degree + usize::from(pass.params.limited)),
             "MOOD loop exceeded its bound: {} passes",
             pass.passes
         );
@@ -261,7 +272,7 @@ fn first_candidate<const D: usize, O: Operator<D>>(
         (v.pairs.pairs.len(), v.cap.to_vec())
     };
     let mut flux = op.flux_buffer(npairs);
-    op.compute_fluxes(s, p, &ppd, None, &mut flux);
+    op.compute_fluxes(s, p, &ppd, &[], None, &mut flux);
     let mut clock = Lap::start();
     let mut fluid: Vec<usize> = Vec::with_capacity(n);
     fluid.extend((0..n).filter(|&i| !p.fixed[i]));
@@ -280,6 +291,7 @@ fn first_candidate<const D: usize, O: Operator<D>>(
         params: op.mood_params(),
         gas: op.gas(),
         ppd,
+        lim: Vec::new(),
         flux,
         fluid,
         cand,
@@ -318,8 +330,20 @@ fn detect<const D: usize>(
         relax_rotation: prm.relax_rotation,
     };
     let chain = &prm.chain;
-    let ppd = &pass.ppd;
-    let examine = |&i: &usize| (ppd[i] > 0).then(|| (i, chain.examine(&view, i)));
+    let (ppd, lim) = (&pass.ppd, &pass.lim);
+    let (gas, cand) = (&pass.gas, &pass.cand);
+    // The limited level is checked by PAD only: it is the cascade's monotone
+    // second-order level, as the parachute is its first-order one.
+    let examine = |&i: &usize| {
+        (ppd[i] > 0).then(|| {
+            if lim.get(i).copied().unwrap_or(false) {
+                let ok = admissible(gas, &cand.q[i], cand.vol[i]);
+                (i, if ok { Outcome::Accepted } else { Outcome::Pad })
+            } else {
+                (i, chain.examine(&view, i))
+            }
+        })
+    };
     let rejected = |x: &(usize, Outcome)| x.1 != Outcome::Accepted;
     let exec = &pass.exec;
     let outcomes: Vec<(usize, Outcome)> = if exec.parallel(check.len()) {
@@ -336,23 +360,38 @@ fn detect<const D: usize>(
     let mut failed = Vec::new();
     for (i, o) in outcomes {
         stats.count(o);
-        match o {
-            Outcome::Accepted | Outcome::Plateau | Outcome::Smooth => {}
+        let limited = pass.lim.get(i).copied().unwrap_or(false);
+        // The new degree, and whether it may be the limited level instead of 0.
+        let (new, may_limit) = match o {
+            Outcome::Accepted | Outcome::Plateau | Outcome::Smooth => continue,
+            // A limited candidate that fails goes to the parachute.
+            _ if limited => (0, false),
             Outcome::Pad | Outcome::Dmp => {
                 // Schedule rule: a particle failing at detection round p
                 // (1-based) drops at least to the cascade's p-th lower
                 // degree, so after `cascade.len() − 1` rounds every failing
-                // particle is at the parachute.
+                // particle is at the parachute (or the limited level).
                 let cascade = &prm.cascade;
                 let floor = cascade[(pass.passes as usize).min(cascade.len() - 1)];
-                pass.ppd[i] = prm.lower(pass.ppd[i]).min(floor);
-                failed.push(i);
+                (prm.lower(pass.ppd[i]).min(floor), true)
             }
-            Outcome::Region | Outcome::Shock => {
-                pass.ppd[i] = 0;
-                failed.push(i);
+            Outcome::Shock => (0, false),
+            Outcome::Region => (0, false),
+        };
+        if new == 0 && may_limit && prm.limited {
+            // Degree 0 of the cascade becomes the limited level first.
+            if pass.lim.is_empty() {
+                pass.lim = vec![false; pass.ppd.len()];
             }
+            pass.lim[i] = true;
+            pass.ppd[i] = 1;
+        } else {
+            if let Some(l) = pass.lim.get_mut(i) {
+                *l = false;
+            }
+            pass.ppd[i] = new;
         }
+        failed.push(i);
     }
     failed
 }
@@ -379,7 +418,7 @@ fn recompute<const D: usize, O: Operator<D>>(
     dirty.sort_unstable();
     dirty.dedup();
     op.phases_mut().mood += clock.lap();
-    op.compute_fluxes(s, p, &pass.ppd, Some(&dirty), &mut pass.flux);
+    op.compute_fluxes(s, p, &pass.ppd, &pass.lim, Some(&dirty), &mut pass.flux);
     clock = Lap::start();
     let mut changed: Vec<usize> = {
         let pairs = op.view(s).pairs;
@@ -423,7 +462,8 @@ fn next_check<const D: usize>(
                 .filter(|&&i| pass.ppd[i] > 0 && failed.binary_search(&i).is_err())
                 .count() as u64;
             debug_assert!(
-                pass.passes as usize <= pass.params.cascade.len(),
+                pass.passes as usize
+                    <= pass.params.cascade.len() + usize::from(pass.params.limited),
                 "bounded MOOD loop exceeded len(cascade) = {} passes: {}",
                 pass.params.cascade.len(),
                 pass.passes
@@ -445,6 +485,7 @@ fn finish<const D: usize>(
         params,
         gas,
         ppd,
+        lim,
         fluid,
         cand,
         passes,
@@ -456,7 +497,11 @@ fn finish<const D: usize>(
     stats.capped_max = stats.capped_max.max(v.capped as u64);
     stats.extended_max = stats.extended_max.max(v.extended as u64);
     for &i in &fluid {
-        stats.degree_counts[ppd[i].min(3)] += 1;
+        if lim.get(i).copied().unwrap_or(false) {
+            stats.limited += 1;
+        } else {
+            stats.degree_counts[ppd[i].min(3)] += 1;
+        }
     }
     for &i in &fluid {
         if !admissible(&gas, &cand.q[i], cand.vol[i]) {

@@ -30,6 +30,7 @@ use crate::solver::physics::{Cons, IdealGas, Vect};
 use crate::solver::settings::{DmpNeighbours, ReconVars, SchemeParams};
 use rayon::prelude::*;
 
+mod limiter;
 pub mod scheme;
 
 /// Pair geometry and stencils of one particle configuration.
@@ -322,6 +323,10 @@ pub struct StageStart<const D: usize> {
     /// computed lazily.
     coef: Vec<Vec<Cons<D>>>,
     have: Vec<Vec<bool>>,
+    /// The limited level's primitive slopes `α_i ⊙ g_l` of each particle
+    /// ([`limiter`]), computed lazily (empty while no particle needs them).
+    lim_slopes: Vec<[Cons<D>; D]>,
+    have_lim: Vec<bool>,
 }
 
 /// The buffers of a [`StageStart`] (and of the fluid velocities and the
@@ -722,6 +727,8 @@ impl<const D: usize> SphAle<D> {
             face,
             coef,
             have,
+            lim_slopes: Vec::new(),
+            have_lim: Vec::new(),
         }
     }
 
@@ -772,6 +779,7 @@ impl<const D: usize> SphAle<D> {
             face,
             coef,
             have,
+            ..
         } = s;
         let (vel, active, flux) = (
             std::mem::take(&mut self.bufs.vel),
@@ -1020,13 +1028,68 @@ impl<const D: usize> SphAle<D> {
         self.phases.flux += clock.lap();
     }
 
+    /// Makes sure the limiter factors exist for both ends of every listed pair
+    /// (`None`: all) at the limited level: degree 1 (`min(PPD_i, PPD_j)`) with
+    /// an end in `lim`. Their degree-1 coefficients exist already.
+    fn ensure_limiters(
+        &mut self,
+        s: &mut StageStart<D>,
+        ppd: &[usize],
+        lim: &[bool],
+        pairs: Option<&[usize]>,
+        pos: &[Vect<D>],
+    ) {
+        let mut clock = Lap::start();
+        let n = s.u.len();
+        if s.lim_slopes.is_empty() {
+            s.lim_slopes.resize(n, [Cons::zero(); D]);
+            s.have_lim.resize(n, false);
+        }
+        let all = &s.geom.pairs.pairs;
+        let mut todo: Vec<usize> = Vec::new();
+        let mut mark = |pk: usize| {
+            let pr = all[pk];
+            if ppd[pr.i].min(ppd[pr.j]) == 1 && (lim[pr.i] || lim[pr.j]) {
+                for e in [pr.i, pr.j] {
+                    if !s.have_lim[e] && s.have[1][e] {
+                        s.have_lim[e] = true;
+                        todo.push(e);
+                    }
+                }
+            }
+        };
+        match pairs {
+            Some(list) => list.iter().for_each(|&pk| mark(pk)),
+            None => (0..all.len()).for_each(&mut mark),
+        }
+        let m = mls::basis_len(D, 1);
+        let (gas, recon) = (&self.gas, self.params.reconstruct);
+        let (face, coef, geom) = (&s.face, &s.coef[1], &s.geom);
+        let found: Vec<[Cons<D>; D]> = self.exec.map_slice(&todo, |&i| {
+            let c = &coef[i * m + 1..(i + 1) * m];
+            let wi = limiter::pack(&face[i].prim);
+            let g = limiter::primitive_slopes(gas, recon, &face[i].prim, c);
+            let at = |j: usize| limiter::pack(&face[j].prim);
+            let a = limiter::barth_jespersen(i, &wi, at, &g, &geom.pairs, pos, geom.h[i]);
+            g.map(|gl| limiter::hadamard(&a, &gl))
+        });
+        for (&i, sl) in todo.iter().zip(found) {
+            self.work.stencil_evaluations += s.geom.pairs.of(i).len() as u64;
+            s.lim_slopes[i] = sl;
+        }
+        self.phases.flux += clock.lap();
+    }
+
     /// Computes the fluxes of the listed pairs (`None`: all pairs) with face degree
-    /// `min(PPD_i, PPD_j)`.
+    /// `min(PPD_i, PPD_j)`; a pair with an end at the limited level (`lim`,
+    /// empty when none; [`limiter`]) reconstructs both faces with limited
+    /// degree-1 slopes.
     pub fn compute_fluxes(
         &mut self,
         s: &mut StageStart<D>,
         p: &Particles<D>,
         ppd: &[usize],
+        lim: &[bool],
         pairs: Option<&[usize]>,
         flux: &mut [Cons<D>],
     ) {
@@ -1040,7 +1103,7 @@ impl<const D: usize> SphAle<D> {
             // A pass over all pairs at the initial degrees (the first pass of
             // every stage) marks the same particles as long as the geometry
             // stays: fixed particles mark once.
-            let at_cap = pairs.is_none() && ppd == &s.geom.cap[..];
+            let at_cap = pairs.is_none() && lim.is_empty() && ppd == &s.geom.cap[..];
             let cached = if at_cap { s.geom.need_cap.take() } else { None };
             let (need, any) = cached.unwrap_or_else(|| {
                 let mut need = vec![vec![false; n]; dmax + 1];
@@ -1068,6 +1131,9 @@ impl<const D: usize> SphAle<D> {
                     clock = Lap::start();
                 }
             }
+            if !lim.is_empty() {
+                self.ensure_limiters(s, ppd, lim, pairs, &p.pos);
+            }
             if at_cap {
                 s.geom.need_cap = Some((need, any));
             }
@@ -1083,6 +1149,7 @@ impl<const D: usize> SphAle<D> {
             fk: self.params.flux,
             div: self.params.effective_divergence(),
             ppd,
+            lim,
             w: &s_ref.w,
             u: &s_ref.u,
             pos: &p.pos,
@@ -1175,6 +1242,8 @@ struct Faces<'a, const D: usize> {
     coef: [&'a [Cons<D>]; mls::MAX_DEGREE + 1],
     /// [`StageStart::have`] per degree.
     have: [&'a [bool]; mls::MAX_DEGREE + 1],
+    /// [`StageStart::lim_slopes`] (empty while no particle is limited).
+    lim_slopes: &'a [[Cons<D>; D]],
 }
 
 impl<'a, const D: usize> Faces<'a, D> {
@@ -1195,7 +1264,26 @@ impl<'a, const D: usize> Faces<'a, D> {
             m,
             coef,
             have,
+            lim_slopes: &s.lim_slopes,
         }
+    }
+
+    /// The face state of particle `i` at the limited level with the degree-1
+    /// monomials `t[l − 1] = p_l(δ/h_i)`, `l = 1..=D` (the first `D` entries of
+    /// any degree's): `W_i + Σ_l (α_i ⊙ g_l) t_l` in primitive variables
+    /// ([`limiter`]), or `None` (the unreconstructed face) without degree-1
+    /// coefficients.
+    #[inline(always)]
+    fn limited(&self, i: usize, t: &[f64]) -> Option<FaceState<D>> {
+        if !self.have[1][i] {
+            return None;
+        }
+        let w =
+            limiter::pack(&self.face[i].prim) + limiter::linear_increment(&self.lim_slopes[i], t);
+        Some(FaceState::new(
+            &self.gas,
+            to_cons(&self.gas, ReconVars::Primitive, &w),
+        ))
     }
 
     /// The face state of particle `i` with degree `k` and the monomials
@@ -1246,6 +1334,8 @@ struct PairPass<'a, const D: usize> {
     div: Divergence,
     /// Per-particle polynomial degrees.
     ppd: &'a [usize],
+    /// Particles at the limited level (empty: none).
+    lim: &'a [bool],
     /// Particle velocities `w_i`.
     w: &'a [Vect<D>],
     /// States per unit volume `U_i`.
@@ -1264,7 +1354,17 @@ impl<const D: usize> PairPass<'_, D> {
     fn flux(&self, pr: Pair, nk: &Vect<D>, mono: Option<(&[f64], &[f64])>) -> Cons<D> {
         let f = &self.faces;
         let k = self.ppd[pr.i].min(self.ppd[pr.j]);
+        let limited = k == 1 && !self.lim.is_empty() && (self.lim[pr.i] || self.lim[pr.j]);
         let (l, r) = match mono {
+            Some((tl, tr)) if limited => (f.limited(pr.i, tl), f.limited(pr.j, tr)),
+            None if limited => {
+                let half = (self.pos[pr.j] - self.pos[pr.i]) * 0.5;
+                let (tl, tr) = (half / self.h[pr.i], -half / self.h[pr.j]);
+                (
+                    f.limited(pr.i, tl.as_slice()),
+                    f.limited(pr.j, tr.as_slice()),
+                )
+            }
             Some((tl, tr)) => (f.with(pr.i, k, tl), f.with(pr.j, k, tr)),
             None if k == 0 => (None, None),
             None => {

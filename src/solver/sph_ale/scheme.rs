@@ -10,7 +10,7 @@ use crate::solver::exec::Exec;
 use crate::solver::mood::{MoodParams, Operator, StageView, forward_euler};
 use crate::solver::particles::{Lap, MoodStats, Motion, Particles, Phases, Work};
 use crate::solver::physics::{Cons, IdealGas, Prim, Vect};
-use crate::solver::settings::SchemeParams;
+use crate::solver::settings::{Fallback, SchemeParams};
 use crate::solver::time::Scheme;
 use std::borrow::Cow;
 use std::sync::Arc;
@@ -230,6 +230,7 @@ impl<const D: usize> Operator<D> for SphAle<D> {
             shock_ducros: tuning.shock_ducros,
             relax_rotation: tuning.relax_rotation,
             mood_loop: prm.mood_loop,
+            limited: prm.effective_fallback() == Fallback::Limited,
             lagrangian: self.motion == Motion::Lagrangian,
         }
     }
@@ -269,10 +270,11 @@ impl<const D: usize> Operator<D> for SphAle<D> {
         s: &mut StageStart<D>,
         p: &Particles<D>,
         ppd: &[usize],
+        lim: &[bool],
         pairs: Option<&[usize]>,
         flux: &mut [Cons<D>],
     ) {
-        SphAle::compute_fluxes(self, s, p, ppd, pairs, flux)
+        SphAle::compute_fluxes(self, s, p, ppd, lim, pairs, flux)
     }
 
     fn rates(&self, s: &StageStart<D>, particles: &[usize], flux: &[Cons<D>]) -> Vec<Cons<D>> {

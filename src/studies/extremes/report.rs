@@ -206,7 +206,7 @@ fn every_run(m: &mut String, cases: &[ExtremeCase], rows: &[Row]) {
         "mass drift",
         "energy drift",
         "steps",
-        "share at degree 0 / 3",
+        "share at degree 0 / limited / 3",
         "wall s",
     ]);
     let o = |x: f64| {
@@ -244,7 +244,12 @@ fn every_run(m: &mut String, cases: &[ExtremeCase], rows: &[Row]) {
             if matches!(r.scheme, SchemeKind::External(_)) {
                 "n/a".into()
             } else {
-                format!("{:.3} / {:.3}", sh[0], sh[3])
+                format!(
+                    "{:.3} / {:.3} / {:.3}",
+                    sh[0],
+                    s.mood.limited_share(),
+                    sh[3]
+                )
             },
             format!("{:.2}", s.wall_s),
         ]);

@@ -198,7 +198,7 @@ fn robust_table(m: &mut String, r: &Results, kind: &str) {
         let off_l2 = off.and_then(|y| y.rho_l2);
         let ratio = x.rho_l2.zip(off_l2).map(|(a, b)| a / b);
         let sh = x.case.summary.mood.degree_share();
-        let below: f64 = sh[..x.degree].iter().sum();
+        let below = x.case.summary.mood.share_below(x.degree);
         let _ = writeln!(
             m,
             "| {} | {} | {} | {} | {} | {:.2} % | {:.2} % |",
