@@ -92,6 +92,76 @@ impl Rusanov {
     }
 }
 
+/// The HLLC flux of Toro, Spruce & Speares (Shock Waves 4, 1994; Toro,
+/// *Riemann Solvers and Numerical Methods for Fluid Dynamics*, 3rd ed.,
+/// §10.4) in a frame moving with `w`: the three-wave HLLC fan of `U_L`, `U_R`
+/// along `n`, sampled at `ξ = w·n`,
+///
+/// ```text
+/// G = H(U_K, w)·n + (S_K − w·n)(U*_K − U_K)   (K = L if ξ ≤ S*, else R; the
+///                                               second term only when ξ is
+///                                               inside the fan, S_L < ξ ≤ S_R)
+/// ```
+///
+/// with Davis's wave speeds `S_L = min(u_L − c_L, u_R − c_R)` and
+/// `S_R = max(u_L + c_L, u_R + c_R)` (normal velocities), the contact speed
+/// `S* = (p_R − p_L + ρ_L u_L (S_L − u_L) − ρ_R u_R (S_R − u_R))
+/// / (ρ_L (S_L − u_L) − ρ_R (S_R − u_R))` and the star states of Toro
+/// eq. 10.39. Unlike
+/// [`Rusanov`] it resolves a contact exactly: when the frame moves with a
+/// contact (`w·n = S* = u_L = u_R`, `p_L = p_R`) no mass crosses the face.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Hllc;
+
+impl Hllc {
+    /// [`Hllc`]'s flux from the face states of `U_L` and `U_R`.
+    #[inline(always)]
+    pub fn of_states<const D: usize>(
+        gas: &IdealGas,
+        left: &FaceState<D>,
+        right: &FaceState<D>,
+        w: &Vect<D>,
+        n: &Vect<D>,
+    ) -> Cons<D> {
+        let (pl, pr) = (&left.prim, &right.prim);
+        let (ul, ur) = (pl.vel.dot(n), pr.vel.dot(n));
+        let sl = (ul - left.c).min(ur - right.c);
+        let sr = (ul + left.c).max(ur + right.c);
+        let wn = w.dot(n);
+        if wn <= sl {
+            return gas.flux_moving_prim(&left.u, pl, w, n);
+        }
+        if wn > sr {
+            return gas.flux_moving_prim(&right.u, pr, w, n);
+        }
+        let (ml, mr) = (pl.rho * (sl - ul), pr.rho * (sr - ur));
+        let den = ml - mr;
+        let ss = if den != 0.0 {
+            (pr.p - pl.p + ml * ul - mr * ur) / den
+        } else {
+            0.5 * (ul + ur)
+        };
+        // The star state of side K (Toro eq. 10.39) and the flux through the
+        // moving face.
+        let star = |k: &FaceState<D>, sk: f64, uk: f64| {
+            let w_k = &k.prim;
+            let f = w_k.rho * (sk - uk) / (sk - ss);
+            let us = Cons {
+                rho: f,
+                mom: (w_k.vel + n * (ss - uk)) * f,
+                energy: f
+                    * (k.u.energy / w_k.rho + (ss - uk) * (ss + w_k.p / (w_k.rho * (sk - uk)))),
+            };
+            gas.flux_moving_prim(&k.u, w_k, w, n) + (us - k.u) * (sk - wn)
+        };
+        if wn <= ss {
+            star(left, sl, ul)
+        } else {
+            star(right, sr, ur)
+        }
+    }
+}
+
 /// The fluxes a scene can select (`scheme.flux`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -99,6 +169,8 @@ pub enum FluxKind {
     /// [`Rusanov`].
     #[default]
     Rusanov,
+    /// [`Hllc`] (not in the paper; issue 26).
+    Hllc,
 }
 
 impl FluxKind {
@@ -115,6 +187,7 @@ impl FluxKind {
     ) -> Cons<D> {
         match self {
             FluxKind::Rusanov => Rusanov::of_states(gas, left, right, w, n),
+            FluxKind::Hllc => Hllc::of_states(gas, left, right, w, n),
         }
     }
 }
@@ -131,6 +204,10 @@ impl NumericalFlux for FluxKind {
     ) -> Cons<D> {
         match self {
             FluxKind::Rusanov => Rusanov.flux(gas, left, right, w, n),
+            FluxKind::Hllc => {
+                let (l, r) = (FaceState::new(gas, *left), FaceState::new(gas, *right));
+                Hllc::of_states(gas, &l, &r, w, n)
+            }
         }
     }
 }
@@ -167,5 +244,40 @@ mod tests {
         let f3 = FluxKind::Rusanov.of_states(&g, &fa, &fb, &w, &n);
         assert_eq!(f3, f1);
         assert_eq!(fa.c, g.sound_speed(fa.prim.rho, fa.prim.p));
+    }
+
+    #[test]
+    fn hllc_is_consistent_antisymmetric_and_keeps_a_contact_that_moves_with_the_frame() {
+        let g = IdealGas::default();
+        let a = state(1.0, 0.3, -0.2, 1.0);
+        let b = state(0.2, -0.5, 0.1, 0.3);
+        let n = Vect::<2>::new(0.6, 0.8);
+        for w in [
+            Vect::<2>::new(0.1, 0.05),
+            Vect::<2>::new(-3.0, -2.0),
+            Vect::<2>::new(3.0, 2.0),
+        ] {
+            let f = FluxKind::Hllc.flux(&g, &a, &a, &w, &n);
+            assert!((f - g.flux_moving(&a, &w, &n)).max_abs() < 1e-14, "{f:?}");
+            let f1 = FluxKind::Hllc.flux(&g, &a, &b, &w, &n);
+            let f2 = FluxKind::Hllc.flux(&g, &b, &a, &w, &(-n));
+            assert!((f1 + f2).max_abs() < 1e-14, "{f1:?} {f2:?}");
+        }
+        // A contact: equal normal velocity and pressure, density jump 8, a
+        // tangential slip. In the frame of the contact no mass crosses, the
+        // momentum flux is p n, the energy flux p u·n: the face is exact
+        // (Rusanov puts ½ S Δρ of mass across it).
+        let (l, r) = (state(1.0, 0.6, 0.8, 0.4), state(0.125, 0.6, -0.3, 0.4));
+        let n = Vect::<2>::new(1.0, 0.0);
+        let w = Vect::<2>::new(0.6, 0.0);
+        let f = FluxKind::Hllc.flux(&g, &l, &r, &w, &n);
+        assert!(f.rho.abs() < 1e-15, "{f:?}");
+        assert!(
+            (f.mom[0] - 0.4).abs() < 1e-15 && f.mom[1].abs() < 1e-15,
+            "{f:?}"
+        );
+        assert!((f.energy - 0.4 * 0.6).abs() < 1e-15, "{f:?}");
+        let fr = Rusanov.flux(&g, &l, &r, &w, &n);
+        assert!(fr.rho.abs() > 0.1, "{fr:?}");
     }
 }
