@@ -1,8 +1,8 @@
 //! The slope-limited linear fallback of `scheme.fallback = "limited"` (issue
-//! 26, item 3): a particle MOOD rejects at its lowest degree above 0, or that
-//! the shock sensor flags, keeps a Barth–Jespersen-limited linear face state
-//! instead of Vila's first-order one. The `robust` preset takes it; the
-//! `paper` preset keeps the parachute.
+//! 26, item 3): a particle the DMP or PAD rejects when its next degree would
+//! be 0 keeps a Barth–Jespersen-limited linear face state instead of Vila's
+//! first-order one (the shock sensor's particles still take the parachute).
+//! The `robust` preset takes it; the `paper` preset keeps the parachute.
 
 use sphmood::harness::errors::errors_1d;
 use sphmood::harness::run::{RunOptions, RunResult, run};

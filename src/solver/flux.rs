@@ -124,6 +124,12 @@ impl Hllc {
         n: &Vect<D>,
     ) -> Cons<D> {
         let (pl, pr) = (&left.prim, &right.prim);
+        if !(pl.rho > 0.0 && pr.rho > 0.0 && pl.p > 0.0 && pr.p > 0.0) {
+            // No wave fan without positive states (an unlimited high-order
+            // face can have them): Rusanov's flux stays finite, and MOOD's PAD
+            // judges the candidate.
+            return Rusanov::of_states(gas, left, right, w, n);
+        }
         let (ul, ur) = (pl.vel.dot(n), pr.vel.dot(n));
         let sl = (ul - left.c).min(ur - right.c);
         let sr = (ul + left.c).max(ur + right.c);
@@ -279,5 +285,15 @@ mod tests {
         assert!((f.energy - 0.4 * 0.6).abs() < 1e-15, "{f:?}");
         let fr = Rusanov.flux(&g, &l, &r, &w, &n);
         assert!(fr.rho.abs() > 0.1, "{fr:?}");
+        // A non-positive face state (possible at an unlimited face) gets
+        // Rusanov's finite flux, not a NaN.
+        let bad = Cons {
+            rho: 1.0,
+            mom: Vect::<2>::new(0.0, 0.0),
+            energy: -0.1,
+        };
+        let f = FluxKind::Hllc.flux(&g, &bad, &a, &w, &n);
+        assert!(f.is_finite(), "{f:?}");
+        assert_eq!(f, Rusanov.flux(&g, &bad, &a, &w, &n));
     }
 }

@@ -223,6 +223,18 @@ impl MoodStats {
         s
     }
 
+    /// The shares at degree 0, 1, 2, 3 as report tables print them,
+    /// `a / b / c / d` to three decimals, followed by ` + limited e` when
+    /// the limited level was taken.
+    pub fn shares_text(&self) -> String {
+        let sh = self.degree_share();
+        let mut t = format!("{:.3} / {:.3} / {:.3} / {:.3}", sh[0], sh[1], sh[2], sh[3]);
+        if self.limited > 0 {
+            t.push_str(&format!(" + limited {:.3}", self.limited_share()));
+        }
+        t
+    }
+
     /// Share of particle-stages finished at the limited level.
     pub fn limited_share(&self) -> f64 {
         match self.level_total() {

@@ -104,11 +104,14 @@ pub enum Fallback {
     /// (the parachute, paper §3.2).
     Parachute,
     /// A slope-limited linear level between degree 1 and the parachute: the
-    /// degree-1 MLS gradient of each reconstructed variable scaled by the
-    /// limiter of Barth & Jespersen (AIAA 89-0366, 1989), so that every face
-    /// value of the particle lies within the range of its own and its pair
-    /// neighbours' values ([`crate::solver::sph_ale`], `limiter`). A particle
-    /// the DMP or PAD rejects at its lowest degree above 0 goes to this level
+    /// degree-1 MLS slopes taken to the primitive variables `(ρ, u, p)` (by
+    /// the chain rule when the reconstruction is conservative) and scaled per
+    /// variable by the limiter of Barth & Jespersen (AIAA 89-0366, 1989), so
+    /// that every face value of the particle lies within the range of its own
+    /// and its pair neighbours' values ([`crate::solver::sph_ale`], `limiter`);
+    /// such a face keeps the Richardson term of `divergence` at degree 1. A particle the
+    /// DMP or PAD rejects when its next degree of the cascade would be 0 goes
+    /// to this level
     /// (checked by PAD only; failing, to degree 0); one the shock sensor or the
     /// region detector flags still goes to degree 0. Needs `degree >= 1`.
     Limited,

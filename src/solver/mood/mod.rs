@@ -35,6 +35,8 @@ pub struct StageFailure {
     pub particle: usize,
     /// Degree of the particle's update when it failed (0: the parachute itself).
     pub degree: usize,
+    /// The update was the limited level's (`degree` 1; `scheme.fallback`).
+    pub limited: bool,
     /// Its position at the stage start.
     pub position: Vec<f64>,
     /// Candidate density, pressure and volume.
@@ -57,6 +59,8 @@ impl std::fmt::Display for StageFailure {
             self.position,
             if self.degree == 0 {
                 "with the first-order (parachute) scheme".to_string()
+            } else if self.limited {
+                "at the slope-limited linear level".to_string()
             } else {
                 format!(
                     "at degree {} ({})",
@@ -509,6 +513,7 @@ fn finish<const D: usize>(
             return Err(StageFailure {
                 particle: i,
                 degree: ppd[i],
+                limited: lim.get(i).copied().unwrap_or(false),
                 position: p.pos[i].iter().copied().collect(),
                 rho: u.rho,
                 p: gas.pressure(&u),

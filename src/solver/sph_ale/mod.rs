@@ -1382,6 +1382,8 @@ impl<const D: usize> PairPass<'_, D> {
         let g = self.fk.of_states(gas, l, r, &wij, nk);
         // Pair quadrature (`scheme.divergence`; none by default).
         let (ui, uj) = (&self.u[pr.i], &self.u[pr.j]);
+        // A limited face keeps the Richardson term of degree 1 (without it
+        // the 123 problem stops converging at N = 400: docs/studies.md).
         match self.div.correction(gas, k, &l.u, &r.u, ui, uj, &wij, nk) {
             Some(c) => g + c,
             None => g,

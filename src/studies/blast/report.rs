@@ -216,7 +216,6 @@ fn results_table(m: &mut String, cases: &[Case]) {
     ]);
     for c in cases {
         let s = &c.data.summary;
-        let sh = s.mood.degree_share();
         let ok = s.failure.is_none();
         let f = |x: f64| if ok { sci(Some(x)) } else { "n/a".into() };
         t.row([
@@ -239,7 +238,7 @@ fn results_table(m: &mut String, cases: &[Case]) {
             s.steps.to_string(),
             format!("{:.1}", s.wall_s),
             format!("{:.2} / {}", s.mood.passes_mean(), s.mood.passes_max),
-            format!("{:.3} / {:.3} / {:.3} / {:.3}", sh[0], sh[1], sh[2], sh[3]),
+            s.mood.shares_text(),
         ]);
     }
     m.push_str(&t.render());

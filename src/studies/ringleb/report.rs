@@ -317,10 +317,9 @@ fn cost_table(m: &mut String, r: &Results) {
     let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|---|---|");
     for row in &r.rows {
         let s = &row.case.summary;
-        let sh = s.mood.degree_share();
         let _ = writeln!(
             m,
-            "| {} | {} | {} | {:.3} | {} | {:.2} | {:.3e} | {:.3} / {} | {:.3} / {:.3} / {:.3} / {:.3} | {} | {} / {} / {} |",
+            "| {} | {} | {} | {:.3} | {} | {:.2} | {:.3e} | {:.3} / {} | {} | {} | {} / {} / {} |",
             NAMES[row.degree],
             row.n,
             s.steps,
@@ -330,10 +329,7 @@ fn cost_table(m: &mut String, r: &Results) {
             s.neighbour_evaluations as f64,
             s.mood.passes_mean(),
             s.mood.passes_max,
-            sh[0],
-            sh[1],
-            sh[2],
-            sh[3],
+            s.mood.shares_text(),
             s.mood.capped_max,
             s.mood.dmp,
             s.mood.pad,

@@ -67,7 +67,6 @@ fn t1_errors(m: &mut String, cases: &[Case]) {
     for s in t1_schemes(cases) {
         for c in cases.iter().filter(|c| c.case == "T1" && c.scheme == s) {
             let sm = &c.data.summary;
-            let sh = sm.mood.degree_share();
             let fail = sm
                 .failure
                 .as_ref()
@@ -90,7 +89,7 @@ fn t1_errors(m: &mut String, cases: &[Case]) {
                 if s.external {
                     "n/a".into()
                 } else {
-                    format!("{:.3} / {:.3} / {:.3} / {:.3}", sh[0], sh[1], sh[2], sh[3])
+                    sm.mood.shares_text()
                 },
             ]);
         }

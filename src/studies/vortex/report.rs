@@ -317,10 +317,9 @@ fn markdown(r: &Results, gate: bool) -> String {
         let _ = writeln!(m, "|---|---|---|---|---|---|---|---|---|---|---|---|");
         for row in r.rows.iter().filter(|x| &x.kind == kind) {
             let s = &row.case.summary;
-            let sh = s.mood.degree_share();
             let _ = writeln!(
                 m,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} / {} | {:.3} / {:.3} / {:.3} / {:.3} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {:.2} | {:.2} / {} | {} | {} |",
                 scheme_name(row.degree, row.mood, row.robust),
                 row.n_axis,
                 row.n,
@@ -332,10 +331,7 @@ fn markdown(r: &Results, gate: bool) -> String {
                 s.wall_s,
                 s.mood.passes_mean(),
                 s.mood.passes_max,
-                sh[0],
-                sh[1],
-                sh[2],
-                sh[3],
+                s.mood.shares_text(),
                 s.failure
                     .as_ref()
                     .map(|f| format!("FAILED: {f}"))
