@@ -114,7 +114,13 @@ fn timing_protocol_excludes_warmup_and_reports_spread() {
 /// Issue 15: the robust preset on the colliding shocks (Toro Table 4.1 test 4,
 /// on the widened particle domain of the suite) at N = 50 and 100 finishes,
 /// stays positive and its L1 errors of ρ, u and p fall with N — the case's
-/// verdict in `study extremes`.
+/// verdict in `study extremes`. Its smallest pressure stays at the data's
+/// within 10⁻⁵ relative: with the limited fallback of issue 26 (item 3) a
+/// limited candidate is checked by PAD only, and one undershoots the right
+/// state by 1.5·10⁻⁶ of it (46.09493 against 46.09500 at N = 50 and 100;
+/// the parachute stayed within 10⁻⁹) — the small-amplitude extrema that
+/// `reports/extremes/` counts at 10⁻⁶ (docs/studies.md, § the limited
+/// fallback).
 #[test]
 fn robust_preset_converges_on_the_colliding_shocks_in_quick_form() {
     use sphmood::studies::extremes::{Row, SchemeKind, data_minimum, scene_of, suite, verdict};
@@ -155,7 +161,13 @@ fn robust_preset_converges_on_the_colliding_shocks_in_quick_form() {
     for (i, r) in rows.iter().enumerate() {
         let prev = if i > 0 { Some(&rows[i - 1]) } else { None };
         verdict(r, prev).unwrap_or_else(|e| panic!("N = {}: {e}", r.n));
-        assert!(r.data.summary.min_p >= r.data_min.1 * (1.0 - 1e-9));
+        let (min_p, data_p) = (r.data.summary.min_p, r.data_min.1);
+        assert!(min_p > 0.0, "N = {}: min p {min_p:e}", r.n);
+        assert!(
+            min_p >= data_p * (1.0 - 1e-5),
+            "N = {}: min p {min_p:e} below the data's {data_p:e}",
+            r.n
+        );
     }
 }
 
