@@ -209,6 +209,12 @@ pub fn forward_euler<const D: usize, O: Operator<D>>(
     result
 }
 
+/// Is particle `i` at the limited level (`lim` empty: no particle is)?
+#[inline]
+fn at_limited(lim: &[bool], i: usize) -> bool {
+    lim.get(i).copied().unwrap_or(false)
+}
+
 /// The state of one stage's MOOD loop.
 struct Pass<const D: usize> {
     params: MoodParams,
@@ -340,7 +346,7 @@ fn detect<const D: usize>(
     // second-order level, as the parachute is its first-order one.
     let examine = |&i: &usize| {
         (ppd[i] > 0).then(|| {
-            if lim.get(i).copied().unwrap_or(false) {
+            if at_limited(lim, i) {
                 let ok = admissible(gas, &cand.q[i], cand.vol[i]);
                 (i, if ok { Outcome::Accepted } else { Outcome::Pad })
             } else {
@@ -364,7 +370,7 @@ fn detect<const D: usize>(
     let mut failed = Vec::new();
     for (i, o) in outcomes {
         stats.count(o);
-        let limited = pass.lim.get(i).copied().unwrap_or(false);
+        let limited = at_limited(&pass.lim, i);
         // The new degree, and whether it may be the limited level instead of 0.
         let (new, may_limit) = match o {
             Outcome::Accepted | Outcome::Plateau | Outcome::Smooth => continue,
@@ -501,7 +507,7 @@ fn finish<const D: usize>(
     stats.capped_max = stats.capped_max.max(v.capped as u64);
     stats.extended_max = stats.extended_max.max(v.extended as u64);
     for &i in &fluid {
-        if lim.get(i).copied().unwrap_or(false) {
+        if at_limited(&lim, i) {
             stats.limited += 1;
         } else {
             stats.degree_counts[ppd[i].min(3)] += 1;
@@ -513,7 +519,7 @@ fn finish<const D: usize>(
             return Err(StageFailure {
                 particle: i,
                 degree: ppd[i],
-                limited: lim.get(i).copied().unwrap_or(false),
+                limited: at_limited(&lim, i),
                 position: p.pos[i].iter().copied().collect(),
                 rho: u.rho,
                 p: gas.pressure(&u),

@@ -639,14 +639,7 @@ impl<const D: usize> SphAle<D> {
         x.clear();
         match self.params.reconstruct {
             ReconVars::Conservative => x.extend_from_slice(&u),
-            ReconVars::Primitive => x.extend(u.iter().map(|s| {
-                let w = gas.to_prim(s);
-                Cons {
-                    rho: w.rho,
-                    mom: w.vel,
-                    energy: w.p,
-                }
-            })),
+            ReconVars::Primitive => x.extend(u.iter().map(|s| limiter::pack(&gas.to_prim(s)))),
         }
         let mut w = b.w;
         match self.motion {
