@@ -107,6 +107,25 @@ fn sod_mood_degree_3_continues_bitwise() {
 }
 
 #[test]
+fn robust_lagrangian_vortex_with_shift_continues_bitwise() {
+    // Moving particles in 2D under robust: the smooth stencil, the region
+    // detector's moving frame and the shift's transport record all carry
+    // across a checkpoint.
+    let whole = continue_is_bitwise(
+        "vortex-lagrangian",
+        &[
+            "particles.n=16",
+            "scheme.degree=2",
+            "scheme.preset=\"robust\"",
+            "scheme.shift=1",
+        ],
+        &[1, 3],
+    );
+    let t = whole.summary.transport.expect("a transport record");
+    assert!(t.particle_stages > 0 && t.mean_relative > 0.0, "{t:?}");
+}
+
+#[test]
 fn ringleb_steady_continues_bitwise() {
     // Eulerian: the continued run rebuilds the geometry cache with the
     // operators the stopped one had fitted, without counting them again.

@@ -59,9 +59,10 @@ fn vortex_lists_runs_one_case_and_reports_what_is_missing() {
         0,
     );
     let cases = listed(&o);
-    // Two kinds × (degree 0 + degrees 1–3 with MOOD on and off, and the
-    // robust preset's degrees 1–3 with MOOD on and off) × 3 lattices.
-    assert_eq!(cases.len(), 2 * (7 + 6) * 3, "{cases:?}");
+    // Four kinds (Eulerian, Lagrangian, perturbed by 0.1 and 0.25) ×
+    // (degree 0 + degrees 1–3 with MOOD on and off, and the robust preset's
+    // degrees 1–3 with MOOD on and off) × 3 lattices.
+    assert_eq!(cases.len(), 4 * (7 + 6) * 3, "{cases:?}");
     assert_eq!(
         cases
             .iter()

@@ -4,8 +4,8 @@
 //! (`scheme.relax_rotation`) and the relative plateau (`scheme.plateau_rel`).
 
 use sphmood::solver::mood::detectors::{
-    Candidate, Detector, DetectorChain, DmpVar, Outcome, compression_dominated, ducros,
-    rotation_dominated,
+    Candidate, Detector, DetectorChain, DmpVar, Outcome, RegionFrame, compression_dominated,
+    ducros, rotation_dominated,
 };
 use sphmood::solver::particles::Particles;
 use sphmood::solver::physics::{Cons, IdealGas, Prim, Vect};
@@ -77,6 +77,7 @@ impl Lattice {
             dmp_start: &self.dmp_start,
             dmp: &self.dmp,
             lagrangian: false,
+            region_frame: RegionFrame::Start,
             dmp_vars: &[DmpVar::Rho],
             plateau_eps: 1e-15,
             plateau_rel: t.plateau_rel,

@@ -1,7 +1,9 @@
 //! The smooth-extremum detector (`smooth`, issue 18): it keeps the degree at a
 //! smooth extremum of a smooth field and not next to a discontinuity.
 
-use sphmood::solver::mood::detectors::{Candidate, Detector, DetectorChain, DmpVar, Outcome};
+use sphmood::solver::mood::detectors::{
+    Candidate, Detector, DetectorChain, DmpVar, Outcome, RegionFrame,
+};
 use sphmood::solver::particles::Particles;
 use sphmood::solver::physics::{Cons, IdealGas, Prim, Vect};
 
@@ -74,6 +76,7 @@ fn outcome(
         dmp_start: &dmp_start,
         dmp: &flat,
         lagrangian: false,
+        region_frame: RegionFrame::Start,
         dmp_vars: &[DmpVar::Rho],
         plateau_eps: 1e-15,
         plateau_rel: 0.0,

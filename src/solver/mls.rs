@@ -95,6 +95,15 @@ pub struct MlsSettings {
     /// [`DEFAULT_RCOND_MIN`] = 1e−3. Allowed range `0 < rcond_min < 1`; values
     /// below ~1e−13 accept fits whose coefficients are dominated by round-off.
     pub rcond_min: f64,
+    /// Where the weight of eq. 14 truncates, in units of `h`: 0 (default) the
+    /// paper's `d_m = 2 max_j |δ_j|`, which gives every stencil point a weight
+    /// of at least `w(d_m/2)` (≈ 0.65 for `s_x = 1`), so a point that enters
+    /// or leaves the stencil changes the fit by a finite amount; `t > 0`:
+    /// `d_m = t h`, the stencil radius, so that a point at the stencil's edge
+    /// weighs nothing and the fit is continuous in the positions (a stencil
+    /// with a point at or beyond `t h`, one widened for want of points, falls
+    /// back to `2 max_j |δ_j|`). Allowed: 0 or `0 < t ≤ 2`.
+    pub truncation: f64,
 }
 
 impl Default for MlsSettings {
@@ -102,6 +111,7 @@ impl Default for MlsSettings {
         Self {
             shape: 1.0,
             rcond_min: DEFAULT_RCOND_MIN,
+            truncation: 0.0,
         }
     }
 }
@@ -122,6 +132,12 @@ impl MlsSettings {
             return Err(MlsError::invalid(
                 "MlsSettings::rcond_min",
                 format!("must satisfy 0 < rcond_min < 1, got {}", self.rcond_min),
+            ));
+        }
+        if !(self.truncation.is_finite() && (0.0..=2.0).contains(&self.truncation)) {
+            return Err(MlsError::invalid(
+                "MlsSettings::truncation",
+                format!("must be 0 or in (0, 2], got {}", self.truncation),
             ));
         }
         Ok(())
@@ -428,8 +444,11 @@ pub fn mls_weight(d: f64, d_m: f64, shape: f64) -> f64 {
 ///
 /// With `a = (s_x d/d_m)²` and `b = s_x²` the weight is
 /// `(e^{−a} − e^{−b}) / (1 − e^{−b})`. For `b ≥ 1/100` this is evaluated as
-/// written: on the stencil `a ≤ b/4`, so the numerator loses at most a factor
-/// `1/(1 − e^{−3b/4}) ≤ 134` of relative precision to cancellation. For
+/// written: on the stencil `a ≤ b/4` (eq. 14's `d_m`), so the numerator loses
+/// at most a factor `1/(1 − e^{−3b/4}) ≤ 134` of relative precision to
+/// cancellation. (With [`MlsSettings::truncation`] `a` reaches `b` at the
+/// stencil's edge: there the weight itself tends to 0 and its absolute error
+/// stays at round-off.) For
 /// `b < 1/100`, where both exponentials are close to 1, it is evaluated as
 /// `(expm1(−a) − expm1(−b)) / (−expm1(−b))`, which is exact algebra and free
 /// of cancellation. (The exactness of the fit for polynomials does not
@@ -476,14 +495,32 @@ impl TruncatedExponential {
     }
 }
 
-/// The truncation distance of eq. 14, `d_m = 2 max_j |δ_j|`, from the squared
+/// The truncation distance of eq. 14, `d_m = 2 max_j |δ_j|` (or the stencil
+/// radius, [`MlsSettings::truncation`]), from the squared
 /// offset lengths `|δ_j|²` (one square root; the same bits as the maximum of
 /// the lengths, since the square root is monotone and correctly rounded). Used
 /// by the fit and by the shape-function derivatives
 /// ([`crate::solver::mls_shape`]), so both truncate the weight at the same place.
-pub(crate) fn truncation_distance(norms_squared: impl Iterator<Item = f64>) -> f64 {
-    2.0 * norms_squared.fold(0.0, f64::max).sqrt()
+pub(crate) fn truncation_distance(
+    settings: &MlsSettings,
+    h: f64,
+    norms_squared: impl Iterator<Item = f64>,
+) -> f64 {
+    let far = norms_squared.fold(0.0, f64::max).sqrt();
+    let edge = settings.truncation * h * (1.0 + STENCIL_EDGE_TOL);
+    if settings.truncation > 0.0 && far <= edge {
+        edge
+    } else {
+        2.0 * far
+    }
 }
+
+/// Relative tolerance of a stencil's edge: a point within `R h (1 + 1e−9)` is
+/// in a stencil of radius `R h` (so lattice points exactly on the circle
+/// count), and a weight truncated at the stencil radius
+/// ([`MlsSettings::truncation`]) truncates at that same distance, so such a
+/// point weighs ~1e−9 of the centre, not the paper's 0.65.
+pub const STENCIL_EDGE_TOL: f64 = 1e-9;
 
 /// A data-independent MLS fit operator: `c_k = Σ_j L_kj φ_j` gives the
 /// coefficients of the degree-`d` weighted least-squares polynomial
@@ -909,12 +946,13 @@ fn fit_in<const D: usize, const M: usize>(
     let (a, rest) = buffer.split_at_mut(n * m);
     let (sw, r_inv) = rest.split_at_mut(n);
 
-    // Step 1. Square roots of the eq. 14 weights, d_m = 2 max_j |δ_j|.
+    // Step 1. Square roots of the eq. 14 weights, d_m = 2 max_j |δ_j| (or the
+    // stencil radius, `settings.truncation`).
     // `a` is the n × m design matrix √W P, column-major; `sw` holds √w_j.
     for (s, d) in sw.iter_mut().zip(offsets) {
         *s = d.norm_squared();
     }
-    let d_m = truncation_distance(sw.iter().copied());
+    let d_m = truncation_distance(settings, h, sw.iter().copied());
     let weight = TruncatedExponential::new(d_m, settings.shape);
     for s in sw.iter_mut() {
         *s = weight.eval_squared(*s).sqrt();
@@ -1275,6 +1313,84 @@ mod tests {
         assert_eq!(basis_index([4, 0]), None);
         assert_eq!(basis_index([0, 0, 0, 1]), None);
         assert!((derivative_factor([2, 1], 0.5) - 16.0).abs() < 1e-14);
+    }
+
+    /// `MlsSettings::truncation`: with the weight truncated at the stencil
+    /// radius `t h`, a point entering the stencil at its edge changes the fit
+    /// continuously (by O(ε) at a distance ε inside the edge); with the
+    /// paper's `d_m = 2 max_j |δ_j|` it changes the fit by a finite amount.
+    /// Polynomials of the fit's degree stay exact either way.
+    #[test]
+    fn a_point_at_the_truncated_stencils_edge_weighs_nothing() {
+        let h = 2.0;
+        let t = 1.5;
+        // 2D lattice points (spacing 1) strictly inside t h = 3, plus one at
+        // distance t h (1 − ε) along a direction that is no lattice line.
+        let inner: Vec<SVector<f64, 2>> = unit_lattice::<2>(2.9, None);
+        let dir = SVector::<f64, 2>::new(0.6, 0.8);
+        let data = |d: &SVector<f64, 2>| (0.7 * d[0]).sin() + (0.4 * d[1]).exp() + d[0] * d[1];
+        let coefs = |offs: &[SVector<f64, 2>], truncation: f64| {
+            let settings = MlsSettings {
+                truncation,
+                ..MlsSettings::default()
+            };
+            let op = fit(offs, h, 3, &settings).unwrap();
+            let vals: Vec<f64> = offs.iter().map(data).collect();
+            op.coefficients(&vals).unwrap()
+        };
+        let gap = |truncation: f64, eps: f64| {
+            let mut with = inner.clone();
+            with.push(dir * (t * h * (1.0 - eps)));
+            let (a, b) = (coefs(&inner, truncation), coefs(&with, truncation));
+            a.iter()
+                .zip(&b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max)
+        };
+        let (g3, g6) = (gap(t, 1e-3), gap(t, 1e-6));
+        assert!(g6 < 1e-5, "truncated at the edge: the fit moved by {g6}");
+        assert!(
+            g3 > 10.0 * g6,
+            "the change should shrink with ε: {g3} vs {g6}"
+        );
+        let paper = gap(0.0, 1e-6);
+        assert!(
+            paper > 1e-3,
+            "eq. 14's truncation should weigh the new point: {paper}"
+        );
+        // Exactness on a cubic with the truncated weight.
+        let cubic = |d: &SVector<f64, 2>| 1.0 + d[0] - 2.0 * d[1] + d[0] * d[0] * d[1];
+        let settings = MlsSettings {
+            truncation: t,
+            ..MlsSettings::default()
+        };
+        let op = fit(&inner, h, 3, &settings).unwrap();
+        let vals: Vec<f64> = inner.iter().map(cubic).collect();
+        let c = op.coefficients(&vals).unwrap();
+        assert!((c[0] - 1.0).abs() < 1e-12, "value {}", c[0]);
+        // A widened stencil (a point beyond t h) falls back to 2 max |δ|.
+        let far = [SVector::<f64, 2>::zeros(), SVector::<f64, 2>::new(4.0, 0.0)];
+        assert_eq!(
+            truncation_distance(&settings, h, far.iter().map(|d| d.norm_squared())),
+            8.0
+        );
+        assert_eq!(
+            truncation_distance(&settings, h, inner.iter().map(|d| d.norm_squared())),
+            3.0 * (1.0 + STENCIL_EDGE_TOL)
+        );
+        // Lattice points exactly on the edge (3Δ = t h) keep the truncation
+        // at the edge, and weigh next to nothing.
+        let on_edge: Vec<SVector<f64, 2>> = unit_lattice::<2>(3.0, None);
+        assert!(on_edge.iter().any(|d| d.norm() == 3.0));
+        let dm = truncation_distance(&settings, h, on_edge.iter().map(|d| d.norm_squared()));
+        assert_eq!(dm, 3.0 * (1.0 + STENCIL_EDGE_TOL));
+        let w = mls_weight(3.0, dm, 1.0);
+        assert!(w > 0.0 && w < 1e-8, "weight at the edge {w}");
+        let bad = MlsSettings {
+            truncation: 2.5,
+            ..MlsSettings::default()
+        };
+        assert!(bad.validate().is_err());
     }
 
     #[test]

@@ -26,7 +26,7 @@
 //! so the Taylor reconstruction of eq. 10 uses it unchanged. Both definitions
 //! are exact for polynomials of degree `≤ d`; they differ for other data.
 
-use crate::solver::mls::{self, MAX_BASIS_LEN, MlsError, MlsOperator};
+use crate::solver::mls::{self, MAX_BASIS_LEN, MlsError, MlsOperator, MlsSettings};
 use nalgebra::{DMatrix, DVector, SVector};
 use serde::{Deserialize, Serialize};
 
@@ -52,17 +52,17 @@ impl MlsDerivatives {
 
     /// `op` as the reconstruction should use it: unchanged for [`Self::Fit`],
     /// its shape-function derivatives ([`shape_operator`]) for [`Self::Shape`].
-    /// `offsets`, `h` and `shape` must be those `op` was fitted with.
+    /// `offsets`, `h` and `settings` must be those `op` was fitted with.
     pub fn apply<const D: usize>(
         self,
         offsets: &[SVector<f64, D>],
         h: f64,
-        shape: f64,
+        settings: &MlsSettings,
         op: MlsOperator<D>,
     ) -> Result<MlsOperator<D>, MlsError> {
         match self {
             Self::Fit => Ok(op),
-            Self::Shape => shape_operator(offsets, h, shape, &op),
+            Self::Shape => shape_operator(offsets, h, settings, &op),
         }
     }
 }
@@ -105,7 +105,7 @@ fn jet_mul(table: &[(usize, usize, usize)], a: &[f64], b: &[f64], out: &mut [f64
 pub fn shape_operator<const D: usize>(
     offsets: &[SVector<f64, D>],
     h: f64,
-    shape: f64,
+    settings: &MlsSettings,
     op: &MlsOperator<D>,
 ) -> Result<MlsOperator<D>, MlsError> {
     let n = op.n();
@@ -136,7 +136,7 @@ pub fn shape_operator<const D: usize>(
         basis[j * m..(j + 1) * m].copy_from_slice(&pv[..m]);
     }
 
-    let wjet = weight_jets(offsets, &xs, h, shape, degree, m, &table);
+    let wjet = weight_jets(offsets, &xs, h, settings, degree, m, &table);
 
     // Moment-matrix jets M[k][l] (length m each), and M_0 equilibrated.
     let mut mjet = vec![0.0; m * m * m];
@@ -193,14 +193,15 @@ fn weight_jets<const D: usize>(
     offsets: &[SVector<f64, D>],
     xs: &[SVector<f64, D>],
     h: f64,
-    shape: f64,
+    settings: &MlsSettings,
     degree: usize,
     m: usize,
     table: &[(usize, usize, usize)],
 ) -> Vec<f64> {
+    let shape = settings.shape;
     // Weight jets (eq. 14 in scaled units): w = (e^{−κ|x_j − x|²} − e^{−b}) / (1 − e^{−b}),
     // κ = (s_x h / d_m)², b = s_x².
-    let d_m = mls::truncation_distance(offsets.iter().map(|d| d.norm_squared()));
+    let d_m = mls::truncation_distance(settings, h, offsets.iter().map(|d| d.norm_squared()));
     let b = shape * shape;
     let kappa = if d_m > 0.0 {
         (shape * h / d_m).powi(2)
@@ -416,7 +417,7 @@ mod tests {
                     ..MlsSettings::default()
                 };
                 let op = fit(&offs, h, degree, &settings).unwrap();
-                let sop = shape_operator(&offs, h, shape, &op).unwrap();
+                let sop = shape_operator(&offs, h, &settings, &op).unwrap();
                 let idx = mls::multi_indices::<D>(degree).unwrap();
                 // Every monomial of degree ≤ d about a shifted origin.
                 let shift = SVector::<f64, D>::from_fn(|a, _| 0.05 * (a as f64 + 1.0));
@@ -478,7 +479,7 @@ mod tests {
                 .collect();
             let shape = 1.0;
             let op = fit(&offs, h, degree, &MlsSettings::default()).unwrap();
-            let sop = shape_operator(&offs, h, shape, &op).unwrap();
+            let sop = shape_operator(&offs, h, &MlsSettings::default(), &op).unwrap();
             let vals: Vec<f64> = offs.iter().map(data).collect();
             let coefs = sop.coefficients(&vals).unwrap();
             let diffuse = op.coefficients(&vals).unwrap();
@@ -519,11 +520,14 @@ mod tests {
         let offs = scattered::<2>(7, 0.2, 2.2);
         let op = fit(&offs, 1.0, 2, &MlsSettings::default()).unwrap();
         let same = MlsDerivatives::Fit
-            .apply(&offs, 1.0, 1.0, op.clone())
+            .apply(&offs, 1.0, &MlsSettings::default(), op.clone())
             .unwrap();
         assert_eq!(same, op);
         let op0 = fit(&offs, 1.0, 0, &MlsSettings::default()).unwrap();
-        assert_eq!(shape_operator(&offs, 1.0, 1.0, &op0).unwrap(), op0);
-        assert!(shape_operator(&offs[1..], 1.0, 1.0, &op).is_err());
+        assert_eq!(
+            shape_operator(&offs, 1.0, &MlsSettings::default(), &op0).unwrap(),
+            op0
+        );
+        assert!(shape_operator(&offs[1..], 1.0, &MlsSettings::default(), &op).is_err());
     }
 }

@@ -90,6 +90,42 @@ impl Work {
     }
 }
 
+/// How far the transport velocity of moving particles departs from the fluid's
+/// (`scheme.shift`, issue 27): over every fluid particle and stage,
+/// `Σ |w_i − u_i|` and `Σ |u_i|`, `u_i = (ρu)_i / ρ_i`, and their ratio, the
+/// `|u|`-weighted mean of `|w − u| / |u|` (a mean of the ratios themselves
+/// would be set by the particles nearly at rest). Summed in particle order,
+/// so the same on any number of threads.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Transport {
+    /// Particle-stages summed.
+    pub particle_stages: u64,
+    /// `Σ |w_i − u_i|`.
+    pub sum_deviation: f64,
+    /// `Σ |u_i|`.
+    pub sum_speed: f64,
+    /// `sum_deviation / sum_speed` (0 when nothing moves).
+    pub mean_relative: f64,
+}
+
+impl Transport {
+    /// Adds one particle-stage.
+    pub fn add(&mut self, deviation: f64, speed: f64) {
+        self.particle_stages += 1;
+        self.sum_deviation += deviation;
+        self.sum_speed += speed;
+    }
+
+    /// Recomputes [`Transport::mean_relative`] from the sums.
+    pub fn finish(&mut self) {
+        self.mean_relative = if self.sum_speed > 0.0 {
+            self.sum_deviation / self.sum_speed
+        } else {
+            0.0
+        };
+    }
+}
+
 /// Wall time per phase of the operator, in seconds, accumulated over a run
 /// (measured with [`std::time::Instant`] around each phase, a handful of clock
 /// reads per stage, so it stays on). Time the thread pool spends on a phase is

@@ -13,7 +13,7 @@ use crate::solver::divergence::Divergence;
 use crate::solver::flux::FluxKind;
 use crate::solver::mls::MlsSettings;
 use crate::solver::mls_shape::MlsDerivatives;
-use crate::solver::mood::detectors::{Detector, DetectorChain, DmpVar, MoodLoop};
+use crate::solver::mood::detectors::{Detector, DetectorChain, DmpVar, MoodLoop, RegionFrame};
 use serde::{Deserialize, Serialize};
 
 /// Which scheme a scene runs (`scheme.name`).
@@ -119,6 +119,40 @@ pub enum Fallback {
 
 /// The `robust` preset's fallback (`scheme.fallback`; issue 26, item 3).
 pub const ROBUST_FALLBACK: Fallback = Fallback::Limited;
+
+/// The `robust` preset's region frame in 2D and 3D (`scheme.region_frame`;
+/// issue 27). In 1D robust keeps `start`: there the start frame's trips at the
+/// edges of the 123 problem's near-vacuum lower its L1 u threefold
+/// (docs/studies.md), and no 1D case of the extremes suite gains from `moving`.
+pub const ROBUST_REGION_FRAME: RegionFrame = RegionFrame::Moving;
+
+/// The `robust` preset's smooth MLS stencil for moving particles in 2D and 3D
+/// (`scheme.mls_support`; issue 27): radius and weight truncation 1.5 `h_i`.
+/// Not in 1D, where the paper's stencil does not fail on moving particles and
+/// the smooth one raised the 123 problem's L1 u 1.8× (docs/studies.md).
+pub const ROBUST_MLS_SUPPORT_MOVING: f64 = 1.5;
+
+/// The `robust` preset's smooth MLS stencil for moving particles at degree 3
+/// (`scheme.mls_support`; issue 27): 1.75 `h_i`. At 1.5 the cubic Lagrangian
+/// vortex fails at 128² with MOOD off (and MOOD on leaves a spike there);
+/// quadratic is better at 1.5 than wider (docs/studies.md).
+pub const ROBUST_MLS_SUPPORT_MOVING_CUBIC: f64 = 1.75;
+
+/// The `robust` preset's smooth MLS stencil for fixed (Eulerian) particles in
+/// 2D and 3D (`scheme.mls_support`; issue 27): 1.25 `h_i`. On disordered
+/// particles it keeps cubic stable (the paper's stencil diverges), on the
+/// Ringleb lattice it lowers the quadratic and cubic errors 3–9×, and on the
+/// vortex lattice it costs up to 1.35× (docs/studies.md).
+pub const ROBUST_MLS_SUPPORT_FIXED: f64 = 1.25;
+
+/// Largest accepted `scheme.shift` (the time step does not see the shift:
+/// `|w − u| ≤ κ hᵢ |∇Cᵢ| |ū|` stays a fraction of `|u|` for κ ≤ 2 on any cloud
+/// that is not torn apart).
+pub const SHIFT_MAX: f64 = 2.0;
+
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
 
 fn is_default_shock_jump(x: &f64) -> bool {
     *x == SHOCK_JUMP
@@ -352,6 +386,25 @@ pub struct SchemeParams {
     /// `limited` needs `degree >= 1`. Omitted from the stored scene when absent.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fallback: Option<Fallback>,
+    /// The region detector's frame ([`RegionFrame`]): absent, the preset's
+    /// (`paper` `start`; `robust` [`ROBUST_REGION_FRAME`] in 2D and 3D,
+    /// `start` in 1D). Acts on moving
+    /// particles only. Omitted from the stored scene when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub region_frame: Option<RegionFrame>,
+    /// Shifting coefficient κ of the transport velocity of moving particles
+    /// (SPH-ALE lets the particle velocity `w` differ from the fluid's; not in
+    /// the paper): `w_i = ū_i − κ |ū_i| h_i ∇C_i`, `ū_i` the Shepard velocity of
+    /// eq. 5 and `∇C_i = Σ_j V_j ∇W_ij = g_i / (2 V_i)` the gradient of the
+    /// particle concentration (with normalised pair sums, `divergence =
+    /// "richardson-normalised"` as in `robust`, the normalised form of that
+    /// sum), which is zero on a lattice and points to where the particles crowd; the term moves a particle away from crowding at a
+    /// speed proportional to its own. Default 0 (off) in every preset: on the
+    /// Lagrangian vortex it changed errors by under 2 % (docs/studies.md).
+    /// In [0, [`SHIFT_MAX`]]. Acts on Lagrangian motion only. Omitted from
+    /// the stored scene when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub shift: f64,
     /// The MOOD detector chain, in order (default: the paper's
     /// `["pad", "region", "dmp", "plateau"]`).
     #[serde(skip_serializing_if = "DetectorChain::is_default")]
@@ -360,6 +413,23 @@ pub struct SchemeParams {
     pub reconstruct: ReconVars,
     /// MLS stencil radius in units of `h_i` (SCHEME.md §3: default 1), range (0, 2].
     pub mls_radius: f64,
+    /// Smooth MLS stencil of radius `S h_i` (not in the paper): when given, the
+    /// stencil is every neighbour within `S h_i` (in place of `mls_radius`) and
+    /// the weight of eq. 14 truncates at `S h_i` instead of at twice the
+    /// farthest stencil point ([`MlsSettings::truncation`]), so a neighbour
+    /// enters or leaves the stencil with zero weight and the fit is continuous
+    /// in the particle positions (the fit's coefficients; with
+    /// `mls_derivatives = "shape"` the weight's derivative is still finite at
+    /// the edge). In (1, 2], or 0 for the paper's stencil of `mls_radius`; with
+    /// a value > 0 `mls_radius` must keep its default (1).
+    /// Absent: the preset's (`paper` none; `robust` in 2D and 3D, unless
+    /// `mls_radius` differs from 1 (give `mls_support = 0` for the paper's
+    /// stencil at 1), [`ROBUST_MLS_SUPPORT_MOVING`] on moving particles
+    /// ([`ROBUST_MLS_SUPPORT_MOVING_CUBIC`] at degree 3) and
+    /// [`ROBUST_MLS_SUPPORT_FIXED`] on fixed ones; in 1D none). Omitted
+    /// from the stored scene when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mls_support: Option<f64>,
     /// MLS weight shape parameter `s_x` (paper eq. 14: 1), range (0, 10].
     pub mls_shape: f64,
     /// Smallest accepted reciprocal condition number of a weighted MLS design matrix,
@@ -406,9 +476,12 @@ impl Default for SchemeParams {
             shock_ducros: None,
             relax_rotation: None,
             fallback: None,
+            region_frame: None,
+            shift: 0.0,
             detectors: DetectorChain::default(),
             reconstruct: ReconVars::Conservative,
             mls_radius: 1.0,
+            mls_support: None,
             mls_shape: 1.0,
             mls_rcond: MlsSettings::default().rcond_min,
             mls_derivatives: MlsDerivatives::Fit,
@@ -458,6 +531,25 @@ impl SchemeParams {
                     "scheme.{name}: must be finite and >= 0 (in [0, inf)), got {v}"
                 ));
             }
+        }
+        if let Some(s) = self.mls_support {
+            if !(s == 0.0 || (s.is_finite() && s > 1.0 && s <= 2.0)) {
+                return Err(format!(
+                    "scheme.mls_support: must be 0 (the paper's stencil) or in (1, 2], got {s}"
+                ));
+            }
+            if s > 0.0 && self.mls_radius != 1.0 {
+                return Err(format!(
+                    "scheme.mls_support: sets the stencil radius itself; give it or scheme.mls_radius (here {}), not both",
+                    self.mls_radius
+                ));
+            }
+        }
+        let k = self.shift;
+        if !(k.is_finite() && (0.0..=SHIFT_MAX).contains(&k)) {
+            return Err(format!(
+                "scheme.shift: must be in [0, {SHIFT_MAX}] (0: off), got {k}"
+            ));
         }
         for (name, v) in [
             ("shock_ducros", self.shock_ducros),
@@ -565,6 +657,42 @@ impl SchemeParams {
         })
     }
 
+    /// The region detector's frame as the run uses it in `dim` dimensions:
+    /// `region_frame`, or when absent the preset's (`paper`
+    /// [`RegionFrame::Start`], `robust` [`ROBUST_REGION_FRAME`] for `dim ≥ 2`
+    /// and `start` in 1D).
+    pub fn effective_region_frame(&self, dim: usize) -> RegionFrame {
+        self.region_frame.unwrap_or(match self.preset {
+            Preset::Robust if dim >= 2 => ROBUST_REGION_FRAME,
+            _ => RegionFrame::Start,
+        })
+    }
+
+    /// The smooth stencil's radius as the run uses it ([`Self::mls_support`]),
+    /// `None` for the paper's stencil, of particles that move (`moving`) in
+    /// `dim` dimensions: the setting when given (0: none), else the preset's —
+    /// `robust` in 2D and 3D with `mls_radius` at its default: moving particles
+    /// [`ROBUST_MLS_SUPPORT_MOVING`] (degree 3: [`ROBUST_MLS_SUPPORT_MOVING_CUBIC`]),
+    /// fixed ones [`ROBUST_MLS_SUPPORT_FIXED`].
+    pub fn effective_mls_support(&self, moving: bool, dim: usize) -> Option<f64> {
+        match self.mls_support {
+            Some(s) => (s > 0.0).then_some(s),
+            None => (self.preset == Preset::Robust && dim >= 2 && self.mls_radius == 1.0)
+                .then_some(match (moving, self.degree) {
+                    (true, 3..) => ROBUST_MLS_SUPPORT_MOVING_CUBIC,
+                    (true, _) => ROBUST_MLS_SUPPORT_MOVING,
+                    (false, _) => ROBUST_MLS_SUPPORT_FIXED,
+                }),
+        }
+    }
+
+    /// The MLS stencil radius as the run uses it, in units of `h_i`: the
+    /// smooth stencil's ([`Self::effective_mls_support`]) or `mls_radius`.
+    pub fn effective_mls_radius(&self, moving: bool, dim: usize) -> f64 {
+        self.effective_mls_support(moving, dim)
+            .unwrap_or(self.mls_radius)
+    }
+
     /// The MOOD degree cascade: the setting, or `[degree, …, 1, 0]` when absent.
     pub fn cascade(&self) -> Vec<usize> {
         self.cascade
@@ -619,6 +747,83 @@ mod tests {
             text.contains("\"dmp_relax\":1.0") && text.contains("\"shock_smooth\":true"),
             "{text}"
         );
+    }
+
+    #[test]
+    fn the_moving_particle_settings_of_issue_27_follow_the_preset_unless_given() {
+        let of = |v: serde_json::Value| -> SchemeParams { serde_json::from_value(v).unwrap() };
+        let paper = of(json!({}));
+        let robust = of(json!({"preset": "robust"}));
+        // Region frame: paper `start`, robust `moving`; a value given wins.
+        assert_eq!(paper.effective_region_frame(2), RegionFrame::Start);
+        assert_eq!(robust.effective_region_frame(2), ROBUST_REGION_FRAME);
+        assert_eq!(robust.effective_region_frame(1), RegionFrame::Start);
+        assert_eq!(ROBUST_REGION_FRAME, RegionFrame::Moving);
+        let p = of(json!({"preset": "robust", "region_frame": "start"}));
+        assert_eq!(p.effective_region_frame(2), RegionFrame::Start);
+        let p = of(json!({"region_frame": "moving"}));
+        assert_eq!(p.effective_region_frame(1), RegionFrame::Moving);
+        // Smooth stencil: robust in 2D and 3D, unless a stencil is given.
+        assert_eq!(paper.effective_mls_support(true, 2), None);
+        assert_eq!(paper.effective_mls_radius(true, 2), 1.0);
+        assert_eq!(
+            robust.effective_mls_support(false, 2),
+            Some(ROBUST_MLS_SUPPORT_FIXED)
+        );
+        assert_eq!(robust.effective_mls_support(true, 1), None);
+        assert_eq!(robust.effective_mls_support(false, 1), None);
+        assert_eq!(
+            robust.effective_mls_support(true, 2),
+            Some(ROBUST_MLS_SUPPORT_MOVING)
+        );
+        let cubic = of(json!({"preset": "robust", "degree": 3}));
+        assert_eq!(
+            cubic.effective_mls_support(true, 2),
+            Some(ROBUST_MLS_SUPPORT_MOVING_CUBIC)
+        );
+        assert_eq!(
+            cubic.effective_mls_support(false, 2),
+            Some(ROBUST_MLS_SUPPORT_FIXED)
+        );
+        assert_eq!(
+            robust.effective_mls_radius(true, 2),
+            ROBUST_MLS_SUPPORT_MOVING
+        );
+        let p = of(json!({"preset": "robust", "mls_radius": 1.25}));
+        assert_eq!(p.effective_mls_support(true, 2), None);
+        assert_eq!(p.effective_mls_radius(true, 2), 1.25);
+        let p = of(json!({"preset": "robust", "mls_support": 0.0}));
+        p.validate().unwrap();
+        assert_eq!(p.effective_mls_support(true, 2), None);
+        let p = of(json!({"mls_support": 1.25}));
+        p.validate().unwrap();
+        assert_eq!(p.effective_mls_support(false, 1), Some(1.25));
+        assert_eq!(p.effective_mls_radius(false, 1), 1.25);
+        // Absent stays out of the stored scene (paper and robust hashes keep).
+        for p in [&paper, &robust] {
+            let text = serde_json::to_string(p).unwrap();
+            for key in ["region_frame", "mls_support", "shift"] {
+                assert!(!text.contains(key), "{key} in {text}");
+            }
+        }
+        // Ranges and the conflict, with the field's name.
+        for (bad, field) in [
+            (json!({"mls_support": 0.5}), "mls_support"),
+            (json!({"mls_support": 2.5}), "mls_support"),
+            (
+                json!({"mls_support": 1.5, "mls_radius": 1.25}),
+                "mls_support",
+            ),
+            (json!({"shift": -1.0}), "shift"),
+            (json!({"shift": 2.5}), "shift"),
+        ] {
+            let e = of(bad).validate().unwrap_err();
+            assert!(e.starts_with(&format!("scheme.{field}:")), "{e}");
+        }
+        let e = serde_json::from_value::<SchemeParams>(json!({"region_frame": "lagrangian"}))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("start") && e.contains("moving"), "{e}");
     }
 
     #[test]

@@ -18,7 +18,7 @@
 //! and the summary records it (no NaN is ever written as a result).
 
 use crate::solver::checkpoint::{self, Record};
-use crate::solver::particles::{MoodStats, Particles, Phases, Work};
+use crate::solver::particles::{MoodStats, Particles, Phases, Transport, Work};
 use crate::solver::physics::{Cons, IdealGas};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
@@ -69,6 +69,12 @@ pub trait Scheme<const D: usize> {
     /// MOOD statistics so far (empty for schemes without MOOD).
     fn mood_stats(&self) -> MoodStats {
         MoodStats::default()
+    }
+
+    /// Transport-velocity statistics so far (`None` unless the particles move
+    /// with a shifted velocity, `scheme.shift > 0`).
+    fn transport(&self) -> Option<Transport> {
+        None
     }
 
     /// Whether the scheme's particles must keep their order in 1D, so that the
@@ -442,6 +448,10 @@ pub struct RunSummary {
     pub min_rho: f64,
     /// Smallest pressure seen.
     pub min_p: f64,
+    /// How far the transport velocity departed from the fluid's (moving
+    /// particles with `scheme.shift > 0` only; absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transport: Option<Transport>,
 }
 
 /// A finished run: the last accepted particles and the summary.
@@ -929,6 +939,7 @@ fn finish<const D: usize, S: Scheme<D>>(
     st.summary.phases = scheme.phases();
     st.summary.drift = Drift::between(&st.totals0, &particles.totals());
     st.summary.mood = scheme.mood_stats();
+    st.summary.transport = scheme.transport();
     st.summary.steady = st.steady;
     Outcome::Finished(Box::new(RunResult {
         particles,

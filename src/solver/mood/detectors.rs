@@ -96,8 +96,10 @@ pub enum Detector {
     Pad,
     /// Region (Lagrangian motion only; SCHEME.md §4): the candidate position must
     /// lie in the convex hull of the stage-start positions of the particle and
-    /// its DMP neighbours 𝒱_i; otherwise the particle drops straight to the
-    /// parachute ([`Outcome::Region`]). No settings; inactive for fixed particles.
+    /// its DMP neighbours 𝒱_i (`scheme.region_frame = "start"`, the paper
+    /// preset's reading; `"moving"`: of 𝒱_i's candidate positions, see
+    /// [`RegionFrame`]); otherwise the particle drops straight to the
+    /// parachute ([`Outcome::Region`]). Inactive for fixed particles.
     Region,
     /// Discrete maximum principle (paper §3.2.2, eq. 16): each variable of
     /// `scheme.dmp_vars` of the candidate lies in `[m, M]`, `m = min` and
@@ -180,6 +182,24 @@ impl Outcome {
     }
 }
 
+/// Which positions the region detector (moving particles, SCHEME.md §4) spans
+/// its region with (`scheme.region_frame`; not in the paper's text, which says
+/// "the region spanned by 𝒱_i" without naming a time).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RegionFrame {
+    /// The stage-start positions of the particle and 𝒱_i: a particle that moves
+    /// farther than its neighbours' spacing in one step leaves the region even
+    /// when its neighbours moved with it (a uniform translation trips it).
+    Start,
+    /// The candidate positions of 𝒱_i and the particle's stage-start position
+    /// carried by the mean displacement of the moving members of 𝒱_i (the
+    /// neighbourhood's own frame):
+    /// the test trips when the particle overtakes its neighbours, not when the
+    /// neighbourhood moves as a whole. Reduces to `start` when 𝒱_i does not move.
+    Moving,
+}
+
 /// What a detector sees: the gas, the stage-start states and positions, the
 /// candidate particles and the DMP neighbour sets 𝒱_i.
 pub struct Candidate<'a, const D: usize> {
@@ -198,6 +218,8 @@ pub struct Candidate<'a, const D: usize> {
     pub dmp: &'a [usize],
     /// Particles move (the region detector applies).
     pub lagrangian: bool,
+    /// The positions the region detector spans its region with.
+    pub region_frame: RegionFrame,
     /// Variables of the DMP.
     pub dmp_vars: &'a [DmpVar],
     /// Plateau threshold ε_P.
@@ -305,10 +327,32 @@ impl DetectorChain {
                             heap.resize(set.len() + 1, Vect::<D>::zeros());
                             &mut heap
                         };
-                        for (q, &j) in pts.iter_mut().zip(set) {
-                            *q = c.start_pos[j];
+                        match c.region_frame {
+                            RegionFrame::Start => {
+                                for (q, &j) in pts.iter_mut().zip(set) {
+                                    *q = c.start_pos[j];
+                                }
+                                pts[set.len()] = c.start_pos[i];
+                            }
+                            RegionFrame::Moving => {
+                                // The neighbours where they go, and the
+                                // particle's start carried with the moving
+                                // ones (fixed ghosts do not move).
+                                let mut shift = Vect::<D>::zeros();
+                                let mut moving = 0usize;
+                                for (q, &j) in pts.iter_mut().zip(set) {
+                                    *q = c.cand.pos[j];
+                                    if !c.cand.fixed[j] {
+                                        shift += c.cand.pos[j] - c.start_pos[j];
+                                        moving += 1;
+                                    }
+                                }
+                                if moving > 0 {
+                                    shift /= moving as f64;
+                                }
+                                pts[set.len()] = c.start_pos[i] + shift;
+                            }
                         }
-                        pts[set.len()] = c.start_pos[i];
                         if !inside_hull(&c.cand.pos[i], pts) {
                             return Outcome::Region;
                         }
@@ -615,6 +659,70 @@ fn inside_hull<const D: usize>(x: &Vect<D>, pts: &[Vect<D>]) -> bool {
 mod tests {
     use super::*;
 
+    /// The region detector in its two frames on a 3 × 3 patch of unit spacing
+    /// (the centre's 𝒱 its four quadrant neighbours): a translation of the
+    /// whole patch by 1.5 spacings trips the `start` frame (the centre leaves
+    /// the hull of the neighbours' start positions) and not the `moving` one;
+    /// the centre overtaking its east neighbour trips both.
+    #[test]
+    fn the_moving_region_frame_ignores_a_translation_and_sees_an_overtaking() {
+        let gas = IdealGas::new(1.4).unwrap();
+        let pos: Vec<Vect<2>> = (0..9)
+            .map(|k| Vect::<2>::new((k % 3) as f64, (k / 3) as f64))
+            .collect();
+        // Particle 4 is the centre; 𝒱_4 = {0, 2, 6, 8} (NE, NW, SW, SE corners).
+        let dmp_start = [0, 0, 0, 0, 0, 4, 4, 4, 4, 4];
+        let dmp = [0, 2, 6, 8];
+        let start: Vec<Cons<2>> = vec![
+            Cons {
+                rho: 1.0,
+                mom: Vect::<2>::zeros(),
+                energy: 2.5,
+            };
+            9
+        ];
+        let examine = |frame: RegionFrame, moved: &[Vect<2>]| {
+            let cand = Particles::<2> {
+                pos: moved.to_vec(),
+                vol: vec![1.0; 9],
+                q: start.clone(),
+                fixed: vec![false; 9],
+            };
+            let c = Candidate {
+                gas: &gas,
+                start_u: &start,
+                start_pos: &pos,
+                cand: &cand,
+                dmp_start: &dmp_start,
+                dmp: &dmp,
+                lagrangian: true,
+                region_frame: frame,
+                dmp_vars: &[DmpVar::Rho],
+                plateau_rel: 0.0,
+                plateau_eps: 1e-15,
+                shock_jump: 0.1,
+                dmp_relax: 0.0,
+                dmp_floor: 0.0,
+                shock_smooth: false,
+                shock_ducros: 0.0,
+                relax_rotation: 0.0,
+            };
+            DetectorChain(vec![Detector::Region]).examine(&c, 4)
+        };
+        let shift = Vect::<2>::new(1.5, 0.25);
+        let translated: Vec<Vect<2>> = pos.iter().map(|x| x + shift).collect();
+        assert_eq!(examine(RegionFrame::Start, &translated), Outcome::Region);
+        assert_eq!(examine(RegionFrame::Moving, &translated), Outcome::Accepted);
+        // Only the centre moves, past its east neighbours' column.
+        let mut overtaking = pos.clone();
+        overtaking[4] = Vect::<2>::new(2.5, 1.0);
+        assert_eq!(examine(RegionFrame::Start, &overtaking), Outcome::Region);
+        assert_eq!(examine(RegionFrame::Moving, &overtaking), Outcome::Region);
+        // Nothing moves: both frames accept.
+        assert_eq!(examine(RegionFrame::Start, &pos), Outcome::Accepted);
+        assert_eq!(examine(RegionFrame::Moving, &pos), Outcome::Accepted);
+    }
+
     #[test]
     fn the_shock_sensor_flags_compressive_pressure_jumps_only() {
         use crate::solver::physics::Prim;
@@ -651,6 +759,7 @@ mod tests {
                 dmp_start: &dmp_start,
                 dmp: &dmp,
                 lagrangian: true,
+                region_frame: RegionFrame::Start,
                 dmp_vars: &[DmpVar::Rho],
                 plateau_rel: 0.0,
                 plateau_eps: 1e-15,
@@ -727,6 +836,7 @@ mod tests {
             dmp_start: &dmp_start,
             dmp: &dmp,
             lagrangian: false,
+            region_frame: RegionFrame::Start,
             dmp_vars: &[DmpVar::Rho],
             plateau_rel: 0.0,
             plateau_eps: 1e-15,
@@ -816,6 +926,7 @@ mod tests {
                 dmp_start: &dmp_start,
                 dmp: &dmp,
                 lagrangian: false,
+                region_frame: RegionFrame::Start,
                 dmp_vars: &[DmpVar::Rho],
                 plateau_rel: 0.0,
                 plateau_eps: 1e-15,

@@ -18,7 +18,7 @@
 
 use crate::solver::exec::Exec;
 use crate::solver::mood::detectors::{
-    Candidate, DetectorChain, DmpVar, MoodLoop, MoodStats, Outcome, admissible,
+    Candidate, DetectorChain, DmpVar, MoodLoop, MoodStats, Outcome, RegionFrame, admissible,
 };
 use crate::solver::neighbors::PairList;
 use crate::solver::particles::{Lap, Particles, Phases};
@@ -120,6 +120,8 @@ pub struct MoodParams {
     pub limited: bool,
     /// Particles move (the region detector applies).
     pub lagrangian: bool,
+    /// The positions the region detector spans its region with.
+    pub region_frame: RegionFrame,
 }
 
 impl MoodParams {
@@ -329,6 +331,7 @@ fn detect<const D: usize>(
         dmp_start: v.dmp_start,
         dmp: v.dmp,
         lagrangian: prm.lagrangian,
+        region_frame: prm.region_frame,
         dmp_vars: &prm.dmp_vars,
         plateau_eps: prm.plateau_eps,
         plateau_rel: prm.plateau_rel,

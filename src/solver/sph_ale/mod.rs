@@ -25,7 +25,7 @@ use crate::solver::flux::{FaceState, FluxKind};
 use crate::solver::kernel::{CubicSpline, Kernel};
 use crate::solver::mls::{self, MlsOperator, MlsSettings};
 use crate::solver::neighbors::{Pair, PairList, Verlet};
-use crate::solver::particles::{Lap, Motion, Particles, Phases, Work};
+use crate::solver::particles::{Lap, Motion, Particles, Phases, Transport, Work};
 use crate::solver::physics::{Cons, IdealGas, Vect};
 use crate::solver::settings::{DmpNeighbours, ReconVars, SchemeParams};
 use rayon::prelude::*;
@@ -204,7 +204,7 @@ fn stencils<const D: usize>(
                 });
             }
             let base = v.len();
-            let mut rr = radius * h[i] * (1.0 + 1e-9);
+            let mut rr = radius * h[i] * (1.0 + mls::STENCIL_EDGE_TOL);
             let mut extended = false;
             loop {
                 v.truncate(base);
@@ -298,6 +298,8 @@ pub struct SphAle<const D: usize> {
     pub work: Work,
     /// Wall time per phase so far.
     pub phases: Phases,
+    /// Transport-velocity statistics (moving particles with `scheme.shift > 0`).
+    pub transport: Transport,
     /// Where the loops run ([`SphAle::with_exec`]; sequential by default).
     exec: Exec,
 }
@@ -359,6 +361,9 @@ impl<const D: usize> SphAle<D> {
         let mls = MlsSettings {
             shape: params.mls_shape,
             rcond_min: params.mls_rcond,
+            truncation: params
+                .effective_mls_support(motion == Motion::Lagrangian, D)
+                .unwrap_or(0.0),
         };
         Ok(Self {
             gas,
@@ -373,6 +378,7 @@ impl<const D: usize> SphAle<D> {
             spare: None,
             bufs: StageBufs::default(),
             work: Work::default(),
+            transport: Transport::default(),
             phases: Phases::default(),
             exec: Exec::sequential(),
         })
@@ -435,7 +441,8 @@ impl<const D: usize> SphAle<D> {
                 &h,
                 &pairs,
                 verlet,
-                self.params.mls_radius,
+                self.params
+                    .effective_mls_radius(self.motion == Motion::Lagrangian, D),
                 dmax,
             )
         };
@@ -588,7 +595,7 @@ impl<const D: usize> SphAle<D> {
                     Ok(fit) => {
                         let a = fit.achieved;
                         if a > 0 {
-                            ops[a] = derivs.apply(offs, h[i], settings.shape, fit.operator).ok();
+                            ops[a] = derivs.apply(offs, h[i], &settings, fit.operator).ok();
                         }
                         a
                     }
@@ -653,6 +660,7 @@ impl<const D: usize> SphAle<D> {
                 vel.clear();
                 vel.extend(u.iter().map(|s| s.mom / s.rho));
                 let vel = &*vel;
+                let kappa = self.params.shift;
                 self.exec.map_into(&mut w, n, |i| {
                     if p.fixed[i] {
                         return Vect::<D>::zeros();
@@ -665,8 +673,22 @@ impl<const D: usize> SphAle<D> {
                         num += vel[j] * (p.vol[j] * geom.w[k]);
                         den += p.vol[j] * geom.w[k];
                     });
-                    num / den
-                })
+                    let ubar = num / den;
+                    if kappa > 0.0 {
+                        // Shifting (`scheme.shift`): away from crowding,
+                        // ∇C_i = g_i / (2 V_i).
+                        let grad_c = geom.g[i] * (0.5 / p.vol[i]);
+                        ubar - grad_c * (kappa * ubar.norm() * geom.h[i])
+                    } else {
+                        ubar
+                    }
+                });
+                if kappa > 0.0 {
+                    for i in (0..n).filter(|&i| !p.fixed[i]) {
+                        self.transport.add((w[i] - vel[i]).norm(), vel[i].norm());
+                    }
+                    self.transport.finish();
+                }
             }
         }
         let mut dvol = b.dvol;
@@ -955,7 +977,7 @@ impl<const D: usize> SphAle<D> {
         let missing: Vec<(usize, Option<MlsOperator<D>>)> = self.exec.map_slice(&todo, |&i| {
             let offs: Vec<Vect<D>> = geom.stencil(i).iter().map(|&j| pos[j] - pos[i]).collect();
             let op = mls::fit(&offs, geom.h[i], k, &settings)
-                .and_then(|op| derivs.apply(&offs, geom.h[i], settings.shape, op));
+                .and_then(|op| derivs.apply(&offs, geom.h[i], &settings, op));
             (i, op.ok())
         });
         for (i, op) in missing {

@@ -8,7 +8,7 @@ use super::{SphAle, StageStart};
 use crate::solver::checkpoint::{self, Record};
 use crate::solver::exec::Exec;
 use crate::solver::mood::{MoodParams, Operator, StageView, forward_euler};
-use crate::solver::particles::{Lap, MoodStats, Motion, Particles, Phases, Work};
+use crate::solver::particles::{Lap, MoodStats, Motion, Particles, Phases, Transport, Work};
 use crate::solver::physics::{Cons, IdealGas, Prim, Vect};
 use crate::solver::settings::{Fallback, SchemeParams};
 use crate::solver::time::Scheme;
@@ -178,6 +178,11 @@ impl<const D: usize> Scheme<D> for SphAleMood<D> {
         self.stats.clone()
     }
 
+    fn transport(&self) -> Option<Transport> {
+        (self.op.motion == Motion::Lagrangian && self.op.params.shift > 0.0)
+            .then_some(self.op.transport)
+    }
+
     /// The particles, work counters, MOOD statistics, phase timers and (fixed
     /// particles) the geometry cache ([`SphAle::save_cache`]).
     fn save(&self, y: &Particles<D>, rec: &mut Record) -> Result<(), String> {
@@ -186,6 +191,9 @@ impl<const D: usize> Scheme<D> for SphAleMood<D> {
         checkpoint::put_work(rec, "scheme.work", &self.op.work);
         rec.put_json("scheme.mood", &self.stats)?;
         rec.put_json("scheme.phases", &self.op.phases)?;
+        if let Some(t) = self.transport() {
+            rec.put_json("scheme.transport", &t)?;
+        }
         self.op.save_cache(rec);
         Ok(())
     }
@@ -200,6 +208,9 @@ impl<const D: usize> Scheme<D> for SphAleMood<D> {
         self.op.restore_cache(rec, &p)?;
         self.op.work = checkpoint::work(rec, "scheme.work")?;
         self.stats = rec.json("scheme.mood")?;
+        if self.transport().is_some() {
+            self.op.transport = rec.json("scheme.transport")?;
+        }
         Ok(p)
     }
 }
@@ -232,6 +243,7 @@ impl<const D: usize> Operator<D> for SphAle<D> {
             mood_loop: prm.mood_loop,
             limited: prm.effective_fallback() == Fallback::Limited,
             lagrangian: self.motion == Motion::Lagrangian,
+            region_frame: prm.effective_region_frame(D),
         }
     }
 

@@ -36,9 +36,19 @@ pub struct Args {
     /// Gate, quick, fresh, study file, output, lattices, overrides and the sweep options.
     #[command(flatten)]
     pub common: CommonArgs,
-    /// Only these case kinds (default: the study file's).
-    #[arg(long, value_delimiter = ',', value_parser = ["eulerian", "lagrangian"])]
+    /// Only these case kinds (default: the study file's): `eulerian`,
+    /// `lagrangian`, `perturbed-A` (Eulerian on the `perturbed` layout,
+    /// amplitude A spacings, seed 1).
+    #[arg(long, value_delimiter = ',', value_parser = parse_kind)]
     pub kinds: Option<Vec<String>>,
+}
+
+fn parse_kind(s: &str) -> Result<String, String> {
+    if valid_kind(s) {
+        Ok(s.to_string())
+    } else {
+        Err(format!("{KINDS_ALLOWED}, got `{s}`"))
+    }
 }
 
 /// Gate thresholds (in the study file).
@@ -99,11 +109,8 @@ impl StudyFile {
                 ),
             ));
         }
-        if f.kinds.is_empty() || f.kinds.iter().any(|k| k != "eulerian" && k != "lagrangian") {
-            return Err(check.error(
-                "kinds",
-                format!("each must be `eulerian` or `lagrangian`, got {:?}", f.kinds),
-            ));
+        if f.kinds.is_empty() || f.kinds.iter().any(|k| !valid_kind(k)) {
+            return Err(check.error("kinds", format!("{KINDS_ALLOWED}, got {:?}", f.kinds)));
         }
         if f.gates.degree > 3 {
             return Err(check.error(
@@ -437,12 +444,40 @@ pub(crate) fn case_slug(kind: &str, d: usize, mood: bool, robust: bool, n: usize
     )
 }
 
-/// The scene of a kind.
+/// What a kind may be, for error messages.
+pub(crate) const KINDS_ALLOWED: &str = "each must be `eulerian`, `lagrangian` or `perturbed-A` (Eulerian particles moved by the `perturbed` layout, amplitude A in (0, 0.5) spacings written without trailing zeros, seed 1)";
+
+/// The amplitude of a `perturbed-A` kind.
+fn perturbation(kind: &str) -> Option<f64> {
+    let a: f64 = kind.strip_prefix("perturbed-")?.parse().ok()?;
+    // One spelling per amplitude (`perturbed-0.1`, not `perturbed-0.10`), so
+    // that one amplitude is one set of case ids.
+    (a > 0.0 && a < 0.5 && format!("perturbed-{a}") == kind).then_some(a)
+}
+
+/// A kind the study can run.
+pub(crate) fn valid_kind(kind: &str) -> bool {
+    kind == "eulerian" || kind == "lagrangian" || perturbation(kind).is_some()
+}
+
+/// The scene of a kind (a `perturbed-A` kind is the Eulerian scene).
 fn scene_of<'a>(study: &'a StudyFile, kind: &str) -> &'a String {
-    if kind == "eulerian" {
-        &study.eulerian_scene
-    } else {
+    if kind == "lagrangian" {
         &study.lagrangian_scene
+    } else {
+        &study.eulerian_scene
+    }
+}
+
+/// The overrides a kind adds to its scene: the layout of a `perturbed-A` kind.
+fn kind_sets(kind: &str) -> Vec<String> {
+    match perturbation(kind) {
+        Some(a) => vec![
+            "particles.layout=\"perturbed\"".into(),
+            format!("particles.amplitude={a}"),
+            "particles.seed=1".into(),
+        ],
+        None => Vec::new(),
     }
 }
 
@@ -462,6 +497,7 @@ fn plan_cases(
         for (d, mood, robust) in series(study) {
             for &n in res {
                 let mut sets = vec![format!("scheme.degree={d}"), format!("scheme.mood={mood}")];
+                sets.extend(kind_sets(kind));
                 if robust {
                     sets.push("scheme.preset=\"robust\"".into());
                 }
@@ -593,11 +629,21 @@ pub fn gate(
     Some(out)
 }
 
-fn label(kind: &str) -> &'static str {
-    if kind == "eulerian" {
-        "Eulerian particles, vortex advected by (1, 1)"
-    } else {
-        "Lagrangian particles, vortex at rest"
+/// A kind's label in a figure title (shorter than [`label`]).
+fn figure_label(kind: &str) -> String {
+    match perturbation(kind) {
+        Some(a) => format!("Eulerian, perturbed up to {a} spacings"),
+        None => label(kind),
+    }
+}
+
+fn label(kind: &str) -> String {
+    match (kind, perturbation(kind)) {
+        ("eulerian", _) => "Eulerian particles, vortex advected by (1, 1)".into(),
+        (_, Some(a)) => format!(
+            "Eulerian particles perturbed by up to {a} spacings (seed 1), vortex advected by (1, 1)"
+        ),
+        _ => "Lagrangian particles, vortex at rest".into(),
     }
 }
 

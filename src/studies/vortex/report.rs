@@ -2,7 +2,7 @@
 //! figures, written from the measured rows. Presentation only: the numbers come
 //! from the study's module.
 
-use super::{Results, Row, case_slug, label};
+use super::{Results, Row, case_slug, figure_label, label};
 use crate::harness::analysis::{LsqOrder, fmt_opt};
 use crate::harness::compare::{CaseResult, Comparable, write_results_json};
 use crate::harness::convergence::{
@@ -137,7 +137,7 @@ fn figure(out: &Path, r: &Results, kind: &str, robust: bool) -> Result<(), Strin
         panel_height: 560,
         title: Some(format!(
             "Isentropic vortex, t = 2: {}{}; triangles: order p in h, slope -p/2 in N",
-            label(kind),
+            figure_label(kind),
             if robust { ", robust preset" } else { "" }
         )),
     };
@@ -273,7 +273,7 @@ fn markdown(r: &Results, gate: bool) -> String {
     m.push_str(&generated_by("vortex", &flags));
     let _ = writeln!(
         m,
-        "Shu's isentropic vortex (strength β = 5, γ = 1.4, background ρ = p = T = 1) on `[−5, 5]²`, lattices of n × n particles (n = {}), run to t = 2 and compared with the exact solution at t = 2. **Eulerian**: fixed particles, the vortex carried by the background velocity (1, 1) from the origin to (2, 2), a ghost frame 5 spacings thick holding the exact solution at each Runge–Kutta stage's time (`studies/scenes/vortex.json`). **Lagrangian**: particles moving with the flow, the vortex at rest, so the particles turn (2.6 rad at the centre, 1.6 rad at r = 1 by t = 2) and the lattice shears (`studies/scenes/vortex-lagrangian.json`). Errors: volume-weighted L1 and L2 of ρ − ρ_exact, and the L2 of the relative entropy deviation (eq. 17), over the moving particles. Orders: least squares of ln E against ln h, h ∝ N^(−1/2), with Student's 95 % interval; pairwise orders by eq. 18.\n",
+        "Shu's isentropic vortex (strength β = 5, γ = 1.4, background ρ = p = T = 1) on `[−5, 5]²`, lattices of n × n particles (n = {}), run to t = 2 and compared with the exact solution at t = 2. **Eulerian**: fixed particles, the vortex carried by the background velocity (1, 1) from the origin to (2, 2), a ghost frame 5 spacings thick holding the exact solution at each Runge–Kutta stage's time (`studies/scenes/vortex.json`). **Lagrangian**: particles moving with the flow, the vortex at rest, so the particles turn (2.6 rad at the centre, 1.6 rad at r = 1 by t = 2) and the lattice shears (`studies/scenes/vortex-lagrangian.json`). **Perturbed** (`perturbed-A`): the Eulerian case on disordered particles, each interior particle of the lattice moved by a uniform random offset of at most A spacings per axis (`particles.layout = \"perturbed\"`, seed 1; the ghost frame stays on the lattice). Robust rows: `scheme.preset = \"robust\"`, whose MLS stencil in 2D is the smooth one (`scheme.mls_support`: 1.25 hᵢ on fixed particles, 1.5 hᵢ on moving ones, 1.75 hᵢ for cubic on moving ones; docs/scenes.md). Errors: volume-weighted L1 and L2 of ρ − ρ_exact, and the L2 of the relative entropy deviation (eq. 17), over the moving particles. Orders: least squares of ln E against ln h, h ∝ N^(−1/2), with Student's 95 % interval; pairwise orders by eq. 18.\n",
         r.resolutions
             .iter()
             .map(|n| n.to_string())
