@@ -188,12 +188,47 @@ fn ringleb_disorder_is_a_sweep_with_its_own_store() {
         0,
     );
     let ids: Vec<String> = listed(&o).into_iter().map(|c| c.0).collect();
-    assert_eq!(ids.len(), 4, "{ids:?}");
+    // Two series (the default --presets paper,robust) of 2 lattices x (lattice + 1 layout).
+    assert_eq!(ids.len(), 8, "{ids:?}");
     assert_eq!(
         ids.iter().filter(|i| i.contains("-a0.25-s1-")).count(),
-        2,
+        4,
         "{ids:?}"
     );
+    let robust: Vec<&String> = ids
+        .iter()
+        .filter(|i| i.starts_with("ringleb-robust-"))
+        .collect();
+    assert_eq!(robust.len(), 4, "{ids:?}");
+    // --presets paper is the paper series alone, with the same ids.
+    let o = done(
+        "--disorder --presets paper --list-cases",
+        study(&args)
+            .args(["--presets", "paper", "--list-cases"])
+            .output()
+            .unwrap(),
+        0,
+    );
+    let paper: Vec<String> = listed(&o).into_iter().map(|c| c.0).collect();
+    assert_eq!(paper.len(), 4, "{paper:?}");
+    assert!(
+        paper
+            .iter()
+            .all(|i| ids.contains(i) && !i.contains("robust"))
+    );
+    // The preset is swept: a --set of it, an unknown or a repeated preset are refused.
+    for (extra, says) in [
+        (&["--set", "scheme.preset=robust"][..], "give --presets"),
+        (&["--presets", "paper,fast"][..], "--presets: each of"),
+        (&["--presets", "robust,robust"][..], "at most once"),
+    ] {
+        let o = study(&args).args(extra).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains(says),
+            "{extra:?}: {err}"
+        );
+    }
 
     let s = store.to_str().unwrap();
     done(
@@ -216,7 +251,43 @@ fn ringleb_disorder_is_a_sweep_with_its_own_store() {
     // The same stored cases: the same rows, timings included.
     let csv = |d: &Path| std::fs::read_to_string(d.join("results.csv")).unwrap();
     assert_eq!(csv(&a), csv(&b), "computed and reported results differ");
-    assert_eq!(csv(&a).lines().count(), 1 + 4);
+    assert_eq!(csv(&a).lines().count(), 1 + 8);
+    assert_eq!(
+        csv(&a).lines().filter(|l| l.starts_with("robust,")).count(),
+        4
+    );
+    // The robust series ran with the robust preset: its stored scenes say so,
+    // the paper series' do not.
+    let stored: Vec<(String, String)> = std::fs::read_dir(&store)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .map(|p| {
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            let v: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+            let scheme = &v["about"]["scene"]["scheme"];
+            // The lattice study's `reading` is not applied by --disorder.
+            assert!(
+                scheme["mls_derivatives"]
+                    .as_str()
+                    .is_none_or(|d| d == "fit")
+                    && scheme["mls_radius"].as_f64().is_none_or(|r| r == 1.0),
+                "{name}: {scheme}"
+            );
+            let preset = scheme["preset"].as_str().unwrap_or("paper").to_string();
+            (name, preset)
+        })
+        .collect();
+    assert_eq!(stored.len(), 8, "{stored:?}");
+    for (name, preset) in &stored {
+        let want = if name.starts_with("ringleb-robust-") {
+            "robust"
+        } else {
+            "paper"
+        };
+        assert_eq!(preset, want, "{name}");
+    }
 
     // The default store of --disorder is its own: $SPHMOOD_STORE/ringleb-disorder.
     let root_store = t.join("stores");
@@ -233,11 +304,55 @@ fn ringleb_disorder_is_a_sweep_with_its_own_store() {
         std::fs::read_to_string(root_store.join("ringleb-disorder/slurm/array.sbatch")).unwrap();
     let exec = array.lines().find(|l| l.starts_with("exec ")).unwrap();
     assert!(
-        array.contains("#SBATCH --array=0-3")
+        array.contains("#SBATCH --array=0-7")
             && exec.contains("--disorder")
             && exec.contains("ringleb-disorder"),
         "{array}"
     );
     assert!(!root_store.join("ringleb").exists());
+    let _ = std::fs::remove_dir_all(&t);
+}
+
+/// The lattice study applies the study file's `reading` to every case (the
+/// stored scenes carry it, and the report names it); `--disorder` does not.
+#[test]
+fn ringleb_lattice_study_runs_the_study_files_reading() {
+    let t = tmp("reading");
+    let (store, out) = (t.join("store"), t.join("out"));
+    let o = done(
+        "ringleb --resolutions 6,8",
+        study(&[
+            "ringleb",
+            "--resolutions",
+            "6,8",
+            "--store",
+            store.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap(),
+        0,
+    );
+    let _ = o;
+    let mut n = 0;
+    for e in std::fs::read_dir(&store).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_none_or(|x| x != "json") {
+            continue;
+        }
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+        let scheme = &v["about"]["scene"]["scheme"];
+        assert_eq!(scheme["mls_radius"], 1.25, "{}", p.display());
+        assert_eq!(scheme["mls_derivatives"], "shape", "{}", p.display());
+        n += 1;
+    }
+    assert_eq!(n, 2 * 4, "one case per lattice and degree");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains("`scheme.mls_radius=1.25`, `scheme.mls_derivatives=shape`"),
+        "{md}"
+    );
     let _ = std::fs::remove_dir_all(&t);
 }

@@ -135,8 +135,8 @@ pub fn code_hash(scene: &Scene) -> &'static str {
 }
 
 /// The finished case `id` of `scene` in `store`, if there is one (computed by this
-/// code, or by the solver hash `alt_code`: the second value is then true);
-/// never runs anything.
+/// code, or by one of the comma-separated solver hashes `alt_code`: the second
+/// value is then true); never runs anything.
 pub fn stored_case(
     store: &CaseStore,
     id: &str,
@@ -174,7 +174,13 @@ pub fn stored_case(
             explain_stale(stored_about.as_ref(), &now)
         }
     };
-    if let Some(alt) = alt_code {
+    // `--reuse-code` may name several earlier hashes, comma-separated.
+    for alt in alt_code
+        .into_iter()
+        .flat_map(|a| a.split(','))
+        .map(str::trim)
+        .filter(|a| !a.is_empty())
+    {
         let fp_alt = case_fingerprint(scene, alt, keep_profile)?;
         if let Some(c) = store.get::<StoredCase>(id, &fp_alt) {
             eprintln!("  {id}: reused from solver {alt} (--reuse-code)");

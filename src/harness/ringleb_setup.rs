@@ -36,7 +36,15 @@ pub struct Args {
     /// With --disorder: the lattices (per axis) unless --resolutions or --quick says otherwise.
     #[arg(long, value_delimiter = ',', default_value = DISORDER_RESOLUTIONS)]
     pub disorder_resolutions: Vec<usize>,
+    /// With --disorder: the presets run as series (`paper`, `robust`; `scheme.preset`),
+    /// each over every degree, amplitude, seed and lattice.
+    #[arg(long, value_delimiter = ',', default_value = DISORDER_PRESETS)]
+    pub presets: Vec<String>,
 }
+
+/// The series of `--disorder` unless `--presets` says otherwise: the default
+/// of `--presets`.
+pub const DISORDER_PRESETS: &str = "paper,robust";
 
 /// Gate thresholds (in the study file).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -72,6 +80,13 @@ pub struct StudyFile {
     pub error: String,
     /// Gate thresholds.
     pub gates: Gates,
+    /// The reading of Table 1's series: `scheme.*` overrides (`--set` syntax)
+    /// for what the paper leaves open — the MLS stencil radius and how the
+    /// derivatives of eq. 15 are taken — applied to every case of the lattice
+    /// study before the command line's `--set`s, not to the disorder study's.
+    /// Empty: the solver's defaults.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub reading: Vec<String>,
 }
 
 impl StudyFile {
@@ -102,6 +117,28 @@ impl StudyFile {
             "gates.linear_order_min",
             f.gates.linear_order_min,
         )?;
+        for (k, set) in f.reading.iter().enumerate() {
+            let field = format!("reading[{k}]");
+            let key = set.split('=').next().unwrap_or("");
+            if !set.contains('=') || !key.starts_with("scheme.") {
+                return Err(check.error(
+                    &field,
+                    format!("needs `scheme.<setting>=<value>`, got `{set}`"),
+                ));
+            }
+            if ["scheme.degree", "scheme.mood"].contains(&key) {
+                return Err(check.error(
+                    &field,
+                    format!("`{key}` is what the study sweeps (fields `degrees`, `mood`)"),
+                ));
+            }
+            crate::harness::named_scene(&f.scene, std::slice::from_ref(set))
+                .map_err(|e| check.error(&field, e))?;
+        }
+        if f.reading.len() > 1 {
+            crate::harness::named_scene(&f.scene, &f.reading)
+                .map_err(|e| check.error("reading", format!("the entries together: {e}")))?;
+        }
         Ok(f)
     }
 }
@@ -114,7 +151,98 @@ pub fn prepare(args: &Args) -> Result<StudyFile, String> {
     let mut swept = vec!["particles.n", "scheme.degree", "scheme.mood", "particles"];
     if args.disorder {
         swept.extend(["particles.layout", "particles.amplitude", "particles.seed"]);
+        if let Some(s) = c
+            .sets
+            .iter()
+            .find(|s| s.split('=').next() == Some("scheme.preset"))
+        {
+            return Err(format!(
+                "--set {s}: with --disorder the presets are series of the study; give --presets (allowed: paper, robust; default {DISORDER_PRESETS})"
+            ));
+        }
     }
     c.check_sets(&swept)?;
     Ok(study)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shipped study file with `reading` replaced by `reading`.
+    fn with_reading(name: &str, reading: serde_json::Value) -> Result<StudyFile, String> {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(root.join("studies/ringleb.json")).unwrap();
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v["reading"] = reading;
+        v["scene"] = root
+            .join("studies/scenes/ringleb.json")
+            .display()
+            .to_string()
+            .into();
+        let dir = std::env::temp_dir().join(format!("reading-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("ringleb.json");
+        std::fs::write(&path, v.to_string()).unwrap();
+        let r = StudyFile::load(&path);
+        let _ = std::fs::remove_dir_all(&dir);
+        r
+    }
+
+    #[test]
+    fn reading_entries_are_checked_naming_the_file_and_entry() {
+        let ok = with_reading("ok", serde_json::json!(["scheme.mls_radius=1.25"])).unwrap();
+        assert_eq!(ok.reading, ["scheme.mls_radius=1.25"]);
+        assert!(
+            with_reading("empty", serde_json::json!([]))
+                .unwrap()
+                .reading
+                .is_empty()
+        );
+        for (name, reading, says) in [
+            (
+                "bare",
+                serde_json::json!(["mls_radius=1.25"]),
+                "needs `scheme.<setting>=<value>`",
+            ),
+            (
+                "noeq",
+                serde_json::json!(["scheme.mls_radius"]),
+                "needs `scheme.<setting>=<value>`",
+            ),
+            (
+                "swept",
+                serde_json::json!(["scheme.cfl=0.5", "scheme.degree=2"]),
+                "what the study sweeps",
+            ),
+            (
+                "range",
+                serde_json::json!(["scheme.mls_radius=7"]),
+                "mls_radius",
+            ),
+            (
+                "unknown",
+                serde_json::json!(["scheme.no_such=1"]),
+                "no_such",
+            ),
+        ] {
+            let e = with_reading(name, reading).unwrap_err();
+            assert!(e.contains("ringleb.json: field `reading["), "{name}: {e}");
+            assert!(e.contains(says), "{name}: {e}");
+        }
+        // Entries valid one by one but not together.
+        let e = with_reading(
+            "pair",
+            serde_json::json!(["scheme.mls_support=1.5", "scheme.mls_radius=1.25"]),
+        )
+        .unwrap_err();
+        assert!(e.contains("field `reading`: the entries together"), "{e}");
+        // The entry index is the failing one's.
+        let e = with_reading(
+            "second",
+            serde_json::json!(["scheme.cfl=0.5", "scheme.degree=2"]),
+        )
+        .unwrap_err();
+        assert!(e.contains("`reading[1]`"), "{e}");
+    }
 }

@@ -659,6 +659,38 @@ fn inside_hull<const D: usize>(x: &Vect<D>, pts: &[Vect<D>]) -> bool {
 mod tests {
     use super::*;
 
+    /// A candidate of the given particles with the thresholds the tests
+    /// share (Eulerian, the start frame, the DMP on ρ, the absolute plateau
+    /// 1e-15, κ = 0.1, nothing relaxed); tests change fields with `..`.
+    fn candidate<'a, const D: usize>(
+        gas: &'a IdealGas,
+        start_u: &'a [Cons<D>],
+        start_pos: &'a [Vect<D>],
+        cand: &'a Particles<D>,
+        dmp_start: &'a [usize],
+        dmp: &'a [usize],
+    ) -> Candidate<'a, D> {
+        Candidate {
+            gas,
+            start_u,
+            start_pos,
+            cand,
+            dmp_start,
+            dmp,
+            lagrangian: false,
+            region_frame: RegionFrame::Start,
+            dmp_vars: &[DmpVar::Rho],
+            plateau_rel: 0.0,
+            plateau_eps: 1e-15,
+            shock_jump: 0.1,
+            dmp_relax: 0.0,
+            dmp_floor: 0.0,
+            shock_smooth: false,
+            shock_ducros: 0.0,
+            relax_rotation: 0.0,
+        }
+    }
+
     /// The region detector in its two frames on a 3 × 3 patch of unit spacing
     /// (the centre's 𝒱 its four quadrant neighbours): a translation of the
     /// whole patch by 1.5 spacings trips the `start` frame (the centre leaves
@@ -689,23 +721,9 @@ mod tests {
                 fixed: vec![false; 9],
             };
             let c = Candidate {
-                gas: &gas,
-                start_u: &start,
-                start_pos: &pos,
-                cand: &cand,
-                dmp_start: &dmp_start,
-                dmp: &dmp,
                 lagrangian: true,
                 region_frame: frame,
-                dmp_vars: &[DmpVar::Rho],
-                plateau_rel: 0.0,
-                plateau_eps: 1e-15,
-                shock_jump: 0.1,
-                dmp_relax: 0.0,
-                dmp_floor: 0.0,
-                shock_smooth: false,
-                shock_ducros: 0.0,
-                relax_rotation: 0.0,
+                ..candidate(&gas, &start, &pos, &cand, &dmp_start, &dmp)
             };
             DetectorChain(vec![Detector::Region]).examine(&c, 4)
         };
@@ -752,23 +770,8 @@ mod tests {
                 fixed: vec![false; 3],
             };
             let c = Candidate {
-                gas: &gas,
-                start_u: &start,
-                start_pos: &pos,
-                cand: &cand,
-                dmp_start: &dmp_start,
-                dmp: &dmp,
                 lagrangian: true,
-                region_frame: RegionFrame::Start,
-                dmp_vars: &[DmpVar::Rho],
-                plateau_rel: 0.0,
-                plateau_eps: 1e-15,
-                shock_jump: 0.1,
-                dmp_relax: 0.0,
-                dmp_floor: 0.0,
-                shock_smooth: false,
-                shock_ducros: 0.0,
-                relax_rotation: 0.0,
+                ..candidate(&gas, &start, &pos, &cand, &dmp_start, &dmp)
             };
             let chain = DetectorChain(vec![Detector::Shock]);
             (0..3).map(|i| chain.examine(&c, i)).collect::<Vec<_>>()
@@ -829,23 +832,9 @@ mod tests {
             fixed: vec![false; 3],
         };
         let c = Candidate {
-            gas: &gas,
-            start_u: &start_u,
-            start_pos: &pos,
-            cand: &cand,
-            dmp_start: &dmp_start,
-            dmp: &dmp,
-            lagrangian: false,
-            region_frame: RegionFrame::Start,
-            dmp_vars: &[DmpVar::Rho],
-            plateau_rel: 0.0,
-            plateau_eps: 1e-15,
-            shock_jump: 0.1,
             dmp_relax: relax,
             dmp_floor: floor,
-            shock_smooth: false,
-            shock_ducros: 0.0,
-            relax_rotation: 0.0,
+            ..candidate(&gas, &start_u, &pos, &cand, &dmp_start, &dmp)
         };
         DetectorChain(vec![Detector::Dmp]).examine(&c, 1)
     }
@@ -919,23 +908,8 @@ mod tests {
                 fixed: vec![false; n],
             };
             let c = Candidate {
-                gas: &gas,
-                start_u: &start,
-                start_pos: &pos,
-                cand: &cand,
-                dmp_start: &dmp_start,
-                dmp: &dmp,
-                lagrangian: false,
-                region_frame: RegionFrame::Start,
-                dmp_vars: &[DmpVar::Rho],
-                plateau_rel: 0.0,
-                plateau_eps: 1e-15,
-                shock_jump: 0.1,
-                dmp_relax: 0.0,
-                dmp_floor: 0.0,
                 shock_smooth,
-                shock_ducros: 0.0,
-                relax_rotation: 0.0,
+                ..candidate(&gas, &start, &pos, &cand, &dmp_start, &dmp)
             };
             DetectorChain(vec![Detector::Shock]).examine(&c, 6)
         };

@@ -159,10 +159,13 @@ pub fn run(args: &Args) -> Result<bool, String> {
                 n,
                 &format!("ringleb-d{d}-n{n}"),
                 &study.scene,
-                vec![
+                [
                     format!("scheme.degree={d}"),
                     format!("scheme.mood={}", study.mood),
-                ],
+                ]
+                .into_iter()
+                .chain(study.reading.iter().cloned())
+                .collect(),
                 &c.sets,
             )?;
         }

@@ -144,6 +144,19 @@ fn lsq_text(o: &Option<LsqOrder>) -> String {
     convergence::lsq_text(o, 3, "(2 points: no interval)")
 }
 
+/// The paragraph naming the study file's `reading` (the settings the paper
+/// leaves open, applied to every case), or the solver's defaults.
+fn reading_line(reading: &[String]) -> String {
+    if reading.is_empty() {
+        return "Stencil reading: the solver's defaults (MLS stencil of radius 1 hᵢ, eq. 15's derivatives from the fit's coefficients); the study file's `reading` is empty.\n\n".into();
+    }
+    let list: Vec<String> = reading.iter().map(|s| format!("`{s}`")).collect();
+    format!(
+        "Stencil reading (`studies/ringleb.json`, field `reading`, applied to every case before any `--set`): {}. The paper gives neither the MLS stencil radius nor how the derivatives of eq. 15 are taken; this is the reading of those two that reproduces its Table 1 best over every degree with one radius (docs/studies.md § Table 1 at the best reading of the paper). The solver's defaults, which every other study and `study run ringleb` use, are a radius of 1 hᵢ and the fit's coefficients.\n\n",
+        list.join(", ")
+    )
+}
+
 /// The markdown of `report.md`: Table 1 beside the paper's, the orders, the
 /// claims and the provenance.
 pub(super) fn markdown(r: &Results) -> String {
@@ -179,6 +192,7 @@ pub(super) fn markdown(r: &Results) -> String {
         m,
         "Eulerian particles on uniform lattices of `[−1.15, −0.75] × [0.15, 0.55]`, a fixed ghost layer filled from the exact hodograph solution, initial state exact, marched to a steady state (rule: `studies/scenes/ringleb.json`). Error: L2 norm of the relative entropy deviation (eq. 17); order: eq. 18. SPH-MOOD-MLS rows use MOOD with the cascade down to the parachute.\n"
     );
+    m.push_str(&reading_line(&r.study.reading));
     m.push_str(&overrides_line(&r.sets));
     let _ = writeln!(m, "## Table 1: ours beside the paper's\n");
     let _ = writeln!(
@@ -263,7 +277,7 @@ pub(super) fn markdown(r: &Results) -> String {
     if let Some((h, ids)) = &r.reused_from_code {
         let _ = writeln!(
             m,
-            "- {} cases were computed by the solver with source hash {h} and reused here (`--reuse-code`): {}",
+            "- {} cases were computed by an earlier solver (source hash, or one of the comma-separated hashes: {h}) and reused here (`--reuse-code`): {}",
             ids.len(),
             ids.join(", ")
         );

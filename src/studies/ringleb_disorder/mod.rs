@@ -26,12 +26,26 @@ use serde::{Deserialize, Serialize};
 /// step 18 and, unguarded, was still rising at the time cap t = 100 after
 /// 9 182 steps); the lattice runs of degrees 1–3 and the disordered ones of
 /// degrees 1–2 (32², amplitude 0.25, seed 1) finish unchanged with it. Not
-/// applied to the lattice cases, which keep the lattice study's ids.
+/// applied to the lattice cases (amplitude 0), which run the scene as the
+/// lattice study's `study run ringleb` does.
 pub const DIVERGE: f64 = 100.0;
+
+/// The series name of rows written before the study had series.
+fn paper() -> String {
+    "paper".into()
+}
+
+/// The series of results written before the study had series.
+fn paper_only() -> Vec<String> {
+    vec![paper()]
+}
 
 /// One case: `amplitude = 0` is the lattice.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Row {
+    /// Series: the preset (`scheme.preset`) the case ran with.
+    #[serde(default = "paper")]
+    pub preset: String,
     /// Degree.
     pub degree: usize,
     /// Offset amplitude in spacings (0: the lattice).
@@ -48,9 +62,12 @@ pub struct Row {
     pub case: StoredCase,
 }
 
-/// Statistics over the seeds of one (degree, amplitude, N).
+/// Statistics over the seeds of one (preset, degree, amplitude, N).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Spread {
+    /// Series (preset).
+    #[serde(default = "paper")]
+    pub preset: String,
     /// Degree.
     pub degree: usize,
     /// Amplitude.
@@ -67,13 +84,16 @@ pub struct Spread {
     pub min: Option<f64>,
     /// Largest error.
     pub max: Option<f64>,
-    /// The lattice's error at this N.
+    /// The lattice's error at this N (same preset).
     pub lattice: Option<f64>,
 }
 
-/// Least-squares order of one (degree, amplitude) over seeds and N.
+/// Least-squares order of one (preset, degree, amplitude) over seeds and N.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct OrderFit {
+    /// Series (preset).
+    #[serde(default = "paper")]
+    pub preset: String,
     /// Degree.
     pub degree: usize,
     /// Amplitude (0: the lattice).
@@ -93,6 +113,10 @@ pub struct Results {
     pub amplitudes: Vec<f64>,
     /// Seeds.
     pub seeds: Vec<u64>,
+    /// The series (presets), in the order run (results written before the
+    /// study had series: the paper's alone).
+    #[serde(default = "paper_only")]
+    pub presets: Vec<String>,
     /// Overrides applied to every case.
     pub sets: Vec<String>,
     /// Every case.
@@ -105,6 +129,10 @@ pub struct Results {
     pub total_wall_s: f64,
     /// Solver source hash.
     pub solver_hash: String,
+    /// Cases reused from the solver hash given with `--reuse-code` (the hash
+    /// and their ids), when any were.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reused_from_code: Option<(String, Vec<String>)>,
     /// Provenance.
     pub provenance: Provenance,
 }
@@ -123,6 +151,86 @@ pub fn spread(v: &[f64]) -> (Option<f64>, Option<f64>, Option<f64>, Option<f64>)
     let min = v.iter().copied().fold(f64::INFINITY, f64::min);
     let max = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     (Some(mean), std, Some(min), Some(max))
+}
+
+/// The case slug: `ringleb-d<degree>-n<n>` on the lattice,
+/// `…-a<amplitude>-s<seed>` on disordered particles, `ringleb-<preset>-…` for
+/// a series other than `paper`.
+pub fn case_slug(preset: &str, d: usize, n: usize, a: f64, seed: u64) -> String {
+    let series = if preset == "paper" {
+        String::new()
+    } else {
+        format!("{preset}-")
+    };
+    if a > 0.0 {
+        format!("ringleb-{series}d{d}-n{n}-a{a}-s{seed}")
+    } else {
+        format!("ringleb-{series}d{d}-n{n}")
+    }
+}
+
+/// The spreads over the seeds per (preset, degree, amplitude, N) and the
+/// least-squares orders per (preset, degree, amplitude; 0 is the lattice)
+/// over every (seed, N) point of `rows`.
+fn statistics(
+    rows: &[Row],
+    presets: &[String],
+    degrees: &[usize],
+    amps: &[f64],
+    res: &[usize],
+) -> (Vec<Spread>, Vec<OrderFit>) {
+    let mut spreads = Vec::new();
+    let mut fits = Vec::new();
+    for preset in presets {
+        for &d in degrees {
+            let ours = |r: &&Row| r.preset == *preset && r.degree == d;
+            let lattice_at = |n: usize| {
+                rows.iter()
+                    .filter(ours)
+                    .find(|r| r.amplitude == 0.0 && r.n == n)
+                    .and_then(|r| r.entropy_l2)
+            };
+            for a in std::iter::once(0.0).chain(amps.iter().copied()) {
+                let mine: Vec<&Row> = rows
+                    .iter()
+                    .filter(ours)
+                    .filter(|r| r.amplitude == a)
+                    .collect();
+                let pts: Vec<(usize, Option<f64>)> =
+                    mine.iter().map(|r| (r.n, r.entropy_l2)).collect();
+                fits.push(OrderFit {
+                    preset: preset.clone(),
+                    degree: d,
+                    amplitude: a,
+                    order: series_order(&pts),
+                });
+                if a == 0.0 {
+                    continue;
+                }
+                for &n in res {
+                    let v: Vec<f64> = mine
+                        .iter()
+                        .filter(|r| r.n_axis == n)
+                        .filter_map(|r| r.entropy_l2)
+                        .collect();
+                    let (mean, std, min, max) = spread(&v);
+                    spreads.push(Spread {
+                        preset: preset.clone(),
+                        degree: d,
+                        amplitude: a,
+                        n: n * n,
+                        count: v.len(),
+                        mean,
+                        std,
+                        min,
+                        max,
+                        lattice: lattice_at(n * n),
+                    });
+                }
+            }
+        }
+    }
+    (spreads, fits)
 }
 
 /// Runs the disorder study (`study ringleb --disorder`).
@@ -154,6 +262,16 @@ pub fn run(args: &Args) -> Result<bool, String> {
     if args.seeds.is_empty() {
         return Err("--seeds: needs at least one seed".into());
     }
+    let presets = &args.presets;
+    let allowed = ["paper", "robust"];
+    if presets.is_empty()
+        || presets.iter().any(|p| !allowed.contains(&p.as_str()))
+        || (1..presets.len()).any(|k| presets[..k].contains(&presets[k]))
+    {
+        return Err(format!(
+            "--presets: each of {allowed:?}, at most once, got {presets:?}"
+        ));
+    }
     let c = &args.common;
     let res = c.lattices(&study.quick_resolutions, &args.disorder_resolutions)?;
     let out = c.out_dir("ringleb-disorder", None);
@@ -164,31 +282,38 @@ pub fn run(args: &Args) -> Result<bool, String> {
         }
     }
     let mut plan = Plan::default();
-    for &d in &study.degrees {
-        for &(a, seed) in &configs {
-            for &n in &res {
-                let mut sets = vec![
-                    format!("scheme.degree={d}"),
-                    format!("scheme.mood={}", study.mood),
-                ];
-                let slug = if a > 0.0 {
-                    sets.push("particles.layout=perturbed".into());
-                    sets.push(format!("particles.amplitude={a}"));
-                    sets.push(format!("particles.seed={seed}"));
-                    sets.push(format!("time.steady.diverge={DIVERGE:e}"));
-                    format!("ringleb-d{d}-n{n}-a{a}-s{seed}")
-                } else {
-                    format!("ringleb-d{d}-n{n}")
-                };
-                plan.push((d, a, seed), n, &slug, &study.scene, sets, &c.sets)?;
+    for (k, preset) in presets.iter().enumerate() {
+        for &d in &study.degrees {
+            for &(a, seed) in &configs {
+                for &n in &res {
+                    // The paper series is the scene as it is (its cases keep
+                    // the ids they had before the study had series).
+                    let mut sets = vec![
+                        format!("scheme.degree={d}"),
+                        format!("scheme.mood={}", study.mood),
+                    ];
+                    if preset != "paper" {
+                        sets.push(format!("scheme.preset={preset}"));
+                    }
+                    let slug = case_slug(preset, d, n, a, seed);
+                    if a > 0.0 {
+                        sets.push("particles.layout=perturbed".into());
+                        sets.push(format!("particles.amplitude={a}"));
+                        sets.push(format!("particles.seed={seed}"));
+                        sets.push(format!("time.steady.diverge={DIVERGE:e}"));
+                    }
+                    plan.push((k, d, a, seed), n, &slug, &study.scene, sets, &c.sets)?;
+                }
             }
         }
     }
     // Its own store (and Slurm scripts), apart from the lattice study's.
     let sweep = c.sweep.with_store_of("ringleb-disorder");
     let Some(Ran {
-        points, missing, ..
-    }) = plan.drive("ringleb", &sweep, c.fresh, None)?
+        points,
+        reused,
+        missing,
+    }) = plan.drive("ringleb", &sweep, c.fresh, args.reuse_code.as_deref())?
     else {
         return Ok(true);
     };
@@ -196,8 +321,9 @@ pub fn run(args: &Args) -> Result<bool, String> {
     let rows: Vec<Row> = points
         .into_iter()
         .map(|p| {
-            let (degree, amplitude, seed) = p.key;
+            let (k, degree, amplitude, seed) = p.key;
             Row {
+                preset: presets[k].clone(),
                 degree,
                 amplitude,
                 seed,
@@ -208,60 +334,24 @@ pub fn run(args: &Args) -> Result<bool, String> {
             }
         })
         .collect();
-    let mut spreads = Vec::new();
-    let mut fits = Vec::new();
-    for &d in &study.degrees {
-        let lattice_at = |n: usize| {
-            rows.iter()
-                .find(|r| r.degree == d && r.amplitude == 0.0 && r.n == n)
-                .and_then(|r| r.entropy_l2)
-        };
-        for a in std::iter::once(0.0).chain(amps.iter().copied()) {
-            let mine: Vec<&Row> = rows
-                .iter()
-                .filter(|r| r.degree == d && r.amplitude == a)
-                .collect();
-            let pts: Vec<(usize, Option<f64>)> = mine.iter().map(|r| (r.n, r.entropy_l2)).collect();
-            fits.push(OrderFit {
-                degree: d,
-                amplitude: a,
-                order: series_order(&pts),
-            });
-            if a == 0.0 {
-                continue;
-            }
-            for &n in &res {
-                let v: Vec<f64> = mine
-                    .iter()
-                    .filter(|r| r.n_axis == n)
-                    .filter_map(|r| r.entropy_l2)
-                    .collect();
-                let (mean, std, min, max) = spread(&v);
-                spreads.push(Spread {
-                    degree: d,
-                    amplitude: a,
-                    n: n * n,
-                    count: v.len(),
-                    mean,
-                    std,
-                    min,
-                    max,
-                    lattice: lattice_at(n * n),
-                });
-            }
-        }
-    }
+    let (spreads, fits) = statistics(&rows, presets, &study.degrees, amps, &res);
     let results = Results {
         study: study.clone(),
         resolutions: res,
         amplitudes: amps.clone(),
         seeds: args.seeds.clone(),
+        presets: presets.clone(),
         sets: c.sets.clone(),
         total_wall_s: rows.iter().map(|r| r.case.summary.wall_s).sum(),
         rows,
         spreads,
         fits,
         solver_hash: crate::harness::SOLVER_HASH.to_string(),
+        reused_from_code: args
+            .reuse_code
+            .clone()
+            .filter(|_| !reused.is_empty())
+            .map(|h| (h, reused.clone())),
         provenance: Provenance::collect(rayon::current_num_threads()),
     };
     let note = missing_note("ringleb", &missing);
