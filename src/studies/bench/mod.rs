@@ -63,8 +63,9 @@
 //! The work counters do not depend on the load: they are checked to be
 //! identical across repeats and thread counts.
 
+pub mod pysph;
 mod report;
-use report::{markdown, opt};
+use report::{markdown, opt, pysph_markdown};
 
 use crate::harness::analysis::median;
 use crate::harness::provenance::{Provenance, load_average};
@@ -93,10 +94,12 @@ pub const PAPER_GENERATORS: usize = 74_651;
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Case kinds (comma-separated): sod (1D, 640 | 80 Lagrangian), lattice
-    /// (2D Eulerian and Lagrangian lattices), blast (BWP1, peak memory).
-    #[arg(long, value_name = "K,...", value_delimiter = ',', default_value = "sod,lattice,blast", value_parser = parse_kind)]
+    /// (2D Eulerian and Lagrangian lattices), blast (BWP1, peak memory), pysph
+    /// (Sod beside PySPH's gsph and magma2 on one thread; skipped, saying why,
+    /// without a Python that has PySPH: $SPHMOOD_PYSPH_PYTHON, else python3).
+    #[arg(long, value_name = "K,...", value_delimiter = ',', default_value = "sod,lattice,blast,pysph", value_parser = parse_kind)]
     cases: Vec<Kind>,
-    /// Quick run: lattice sizes 10⁴ only, one repeat, no blast case.
+    /// Quick run: lattice sizes 10⁴ only, one repeat, no blast or pysph case.
     #[arg(long)]
     quick: bool,
     /// Lattice particle counts N (comma-separated); each is run on a ⌈√N⌉² lattice. Range 16..=10000000.
@@ -203,6 +206,8 @@ pub enum Kind {
     Lattice,
     /// BWP1 at `--blast-generators`, one step: peak memory.
     Blast,
+    /// Sod beside PySPH ([`pysph`]).
+    Pysph,
 }
 
 fn parse_kind(s: &str) -> Result<Kind, String> {
@@ -210,7 +215,10 @@ fn parse_kind(s: &str) -> Result<Kind, String> {
         "sod" => Ok(Kind::Sod),
         "lattice" => Ok(Kind::Lattice),
         "blast" => Ok(Kind::Blast),
-        _ => Err(format!("expected `sod`, `lattice` or `blast`, got `{s}`")),
+        "pysph" => Ok(Kind::Pysph),
+        _ => Err(format!(
+            "expected `sod`, `lattice`, `blast` or `pysph`, got `{s}`"
+        )),
     }
 }
 
@@ -639,6 +647,9 @@ struct Report {
     /// Total wall time of the benchmark, seconds.
     total_wall_s: f64,
     measurements: Vec<Measurement>,
+    /// The `pysph` case, when asked for (and not `--quick`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pysph: Option<pysph::Section>,
     provenance: Provenance,
 }
 
@@ -763,6 +774,8 @@ fn plan(cli: &Args) -> Vec<(Config, Vec<usize>)> {
                     out.push((Config::Blast, vec![cli.threads_list[0]]));
                 }
             }
+            // Run after the others, by `pysph::section`.
+            Kind::Pysph => {}
         }
     }
     out
@@ -772,6 +785,9 @@ fn plan(cli: &Args) -> Vec<(Config, Vec<usize>)> {
 /// directory; the report also goes to stdout.
 pub fn run(cli: &Args) -> Result<(), String> {
     let dir = cli.out.clone().unwrap_or_else(default_dir);
+    if cli.cases.contains(&Kind::Pysph) && !cli.quick {
+        pysph::check_sets(&cli.sets)?;
+    }
     // Refuse an unwritable report directory before spending minutes measuring.
     std::fs::create_dir_all(&dir).map_err(|e| format!("--out {}: {e}", dir.display()))?;
     let load = load_average();
@@ -812,14 +828,30 @@ pub fn run(cli: &Args) -> Result<(), String> {
             ms.push(x);
         }
     }
+    let py = if cli.cases.contains(&Kind::Pysph) && !cli.quick {
+        let work = std::env::temp_dir().join(format!("sphmood-bench-pysph-{}", std::process::id()));
+        std::fs::create_dir_all(&work).map_err(|e| format!("{}: {e}", work.display()))?;
+        let s = pysph::section(repeats, &cli.sets, &work);
+        let _ = std::fs::remove_dir_all(&work);
+        let s = s.map_err(|e| format!("pysph: {e}"))?;
+        if let Some(why) = &s.skipped {
+            eprintln!("bench: pysph skipped: {why}");
+        }
+        Some(s)
+    } else {
+        None
+    };
     let prov = Provenance::collect(*cli.threads_list.iter().max().unwrap_or(&1));
     let total = start.elapsed().as_secs_f64();
     let load_end = load_average();
     let mut md = markdown(cli, &ms, &prov, load, load_end);
+    if let Some(s) = &py {
+        md.push_str(&pysph_markdown(s));
+    }
     if cli.quick {
         let _ = writeln!(
             md,
-            "\n`--quick`: lattice sizes ≤ 10⁴, one repeat, no blast case (peak memory at the paper's resolution not measured)."
+            "\n`--quick`: lattice sizes ≤ 10⁴, one repeat, no blast case (peak memory at the paper's resolution not measured), no pysph case."
         );
     }
     let _ = writeln!(md, "\nTotal wall time: {total:.1} s.\n");
@@ -833,6 +865,7 @@ pub fn run(cli: &Args) -> Result<(), String> {
         load_average_end: load_end,
         total_wall_s: total,
         measurements: ms,
+        pysph: py,
         provenance: prov,
     };
     let text = serde_json::to_string_pretty(&rep)

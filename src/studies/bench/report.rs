@@ -1,6 +1,7 @@
 //! The benchmark's report text: report.md, its tables written from the
 //! measurements. Presentation only: the numbers come from the study's module.
 
+use super::pysph::Section;
 use super::{Args, Field, Measurement};
 use crate::harness::provenance::Provenance;
 use std::fmt::Write as _;
@@ -156,4 +157,80 @@ fn case_text(field: Field) -> &'static str {
             "`[0,1]²` lattice of ⌈√N⌉² particles, free edges, uniform `(ρ,u,v,p) = (1, 0.5, 0.25, 1)`"
         }
     }
+}
+
+/// The section of the `pysph` case: our Sod runs beside PySPH's, or why the
+/// case was skipped.
+pub(super) fn pysph_markdown(s: &Section) -> String {
+    let mut m = String::from("\n## Beside PySPH (case `pysph`)\n\n");
+    if let Some(why) = &s.skipped {
+        let _ = writeln!(m, "Skipped: {why}.");
+        return m;
+    }
+    let load = |l: Option<f64>| l.map(|x| format!("{x:.2}")).unwrap_or_else(|| "?".into());
+    let _ = writeln!(
+        m,
+        "Sod on PySPH's own layout (640 | 80 equal-mass particles on [−0.5, 0] | [0, 0.5], to t = 0.2), one thread, `{}` (PySPH {}): PySPH's example `gas_dynamics.sod_shocktube` with its default settings per scheme, run by `studies/pysph/sod_bench.py` through the external-solver contract; ours the `sod` case's scene. CPU per particle-step of the run loop (PySPH: its own `solver.solve()`, set-up and compilation excluded), median of {} repeat(s); L1 ρ against the exact solution, the harness's measure for both. 1-minute load {} before, {} after.\n",
+        s.python,
+        s.version.as_deref().unwrap_or("?"),
+        s.rows.first().map(|r| r.run_cpu_s.len()).unwrap_or(0),
+        load(s.load_1min[0]),
+        load(s.load_1min[1])
+    );
+    if !s.sets.is_empty() {
+        let _ = writeln!(
+            m,
+            "Overrides of our runs (`--set`): {}.\n",
+            s.sets
+                .iter()
+                .map(|x| format!("`{x}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let _ = writeln!(
+        m,
+        "| code | scheme | particles | steps | CPU µs / particle-step | CPU s to t = 0.2 | L1 ρ |"
+    );
+    let _ = writeln!(m, "|---|---|---|---|---|---|---|");
+    for r in &s.rows {
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {} | {:.3} | {:.3} | {} |",
+            r.code,
+            r.scheme,
+            r.particles,
+            r.steps,
+            r.cpu_us_per_particle_step,
+            1e-6 * r.cpu_us_per_particle_step * (r.particles as u64 * r.steps) as f64,
+            r.l1_rho
+                .map(|x| format!("{x:.3e}"))
+                .unwrap_or_else(|| "n/a".into())
+        );
+    }
+    let find = |code: bool, name: &str| {
+        s.rows
+            .iter()
+            .find(|r| (r.code == "sphmood") == code && r.scheme == name)
+            .map(|r| r.cpu_us_per_particle_step)
+    };
+    let mut pairs = Vec::new();
+    for (ours, theirs) in [
+        ("base (degree 0)", "gsph"),
+        ("cubic MOOD, paper chain", "magma2"),
+        ("cubic MOOD, robust preset", "magma2"),
+    ] {
+        if let (Some(a), Some(b)) = (find(true, ours), find(false, theirs)) {
+            let how = if a <= b {
+                format!("{:.1}× cheaper", b / a)
+            } else {
+                format!("{:.1}× dearer", a / b)
+            };
+            pairs.push(format!("{ours} / PySPH {theirs}: {:.3} ({how})", a / b));
+        }
+    }
+    if !pairs.is_empty() {
+        let _ = writeln!(m, "\nCost ratios per particle-step: {}.", pairs.join("; "));
+    }
+    m
 }
