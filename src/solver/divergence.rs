@@ -41,10 +41,35 @@
 //! a singular `K_i` gives `B_i = I`), before `g_i`, the volume rate and the
 //! fluxes use them, so conservation and the constant state are kept. On a
 //! lattice `B_i = I/0.9991`: a steady solution does not move.
+//!
+//! **Moment-consistent pair vectors** (`"moments"`, issue 27; an experiment,
+//! docs/studies.md § pair quadrature beyond the first moment). On a disordered
+//! cloud the normalisation above makes the first moment exact but leaves the
+//! second and third moments of the pair sums wrong by `O(h)` and `O(h²)`, which
+//! caps the order at two whatever the reconstruction. This value keeps the
+//! midpoint flux (no Richardson term) and replaces every pair vector
+//! `a_ij = A_ij n_ij` by `a_ij + δ_ij`, the smallest correction (in the norm
+//! `Σ |δ_ij|² / A_ij²`) for which, at every moving particle `i` and for every
+//! component `c` and monomial `α` with `1 ≤ |α| ≤ m` (`m` the scheme's degree, at
+//! least 1),
+//!
+//! ```text
+//! (1/V_i) Σ_j a_ij^c (r_ij − r_i)^α = δ_{α,e_c},   r_ij = (r_i + r_j)/2,
+//! ```
+//!
+//! so `(1/V_i) Σ_j a_ij·(F(r_ij) − F(r_i)) = ∇·F(r_i)` for every flux `F` whose
+//! components are polynomials of degree `≤ m`. The correction is antisymmetric
+//! (`δ_ji = −δ_ij`: the scheme stays conservative and keeps constant states); it
+//! solves `(C W Cᵀ) λ = t − C a⁰`, `δ = W Cᵀ λ`, by conjugate gradients with a
+//! block-Jacobi preconditioner (one `M × M` block per particle, `M` monomials;
+//! the same matrix for every component), sequentially so the result does not
+//! depend on the number of threads. It is computed with the geometry: once for
+//! fixed (Eulerian) particles, every stage for moving ones.
 
-use crate::solver::neighbors::Pair;
+use crate::solver::mls;
+use crate::solver::neighbors::{Pair, PairList};
 use crate::solver::physics::{Cons, IdealGas, Vect};
-use nalgebra::SMatrix;
+use nalgebra::{DMatrix, DVector, SMatrix};
 use serde::{Deserialize, Serialize};
 
 /// Which flux a pair carries in the SPH-ALE sum (`scheme.divergence`).
@@ -59,6 +84,13 @@ pub enum Divergence {
     /// [`Self::Richardson`] with the pair vectors normalised by the first
     /// moment of the pair sums ([`normalise`]).
     RichardsonNormalised,
+    /// The midpoint flux with moment-consistent pair vectors
+    /// ([`moment_consistent`], module docs).
+    Moments,
+    /// [`Self::Richardson`] with pair vectors that make the Richardson
+    /// quadrature's first and second moments exact ([`moment_consistent`],
+    /// module docs).
+    RichardsonMoments,
 }
 
 impl Divergence {
@@ -77,6 +109,12 @@ impl Divergence {
         *self == Self::RichardsonNormalised
     }
 
+    /// Whether the pair vectors are made moment-consistent
+    /// ([`moment_consistent`]).
+    pub fn fits_moments(&self) -> bool {
+        matches!(self, Self::Moments | Self::RichardsonMoments)
+    }
+
     #[allow(clippy::too_many_arguments)]
     #[inline]
     pub fn correction<const D: usize>(
@@ -90,7 +128,7 @@ impl Divergence {
         w: &Vect<D>,
         n: &Vect<D>,
     ) -> Option<Cons<D>> {
-        if self == Self::Midpoint || k == 0 {
+        if matches!(self, Self::Midpoint | Self::Moments) || k == 0 {
             return None;
         }
         let mid = gas.flux_moving(left, w, n) + gas.flux_moving(right, w, n);
@@ -149,6 +187,210 @@ pub fn normalise<const D: usize>(
             n[pk] = v / len;
         }
     }
+}
+
+/// What [`moment_consistent`] reached: the largest constraint residual
+/// `|(1/V_i) Σ_j a_ij^c ((r_ij − r_i)/h_i)^α h_i − δ_{α,e_c}|` over moving
+/// particles, components and monomials, and the conjugate-gradient iterations
+/// (summed over components).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MomentFit {
+    /// Largest residual after the correction.
+    pub residual: f64,
+    /// The same before it (the moment error of the kernel pair sums).
+    pub residual_before: f64,
+    /// Conjugate-gradient iterations.
+    pub iterations: usize,
+}
+
+/// Replaces every pair vector `A_ij n_ij` by the moment-consistent one of the
+/// module docs (`"moments"`): exact pair-sum divergences of polynomial fluxes of
+/// degree `≤ m` at every particle that is not `fixed`. `h` scales the monomials
+/// (`((r_ij − r_i)/h_i)^α`), which leaves the minimiser unchanged. A pair whose
+/// corrected vector is zero or not finite keeps its vector.
+#[allow(clippy::too_many_arguments)]
+pub fn moment_consistent<const D: usize>(
+    pairs: &PairList,
+    pos: &[Vect<D>],
+    vol: &[f64],
+    h: &[f64],
+    fixed: &[bool],
+    m: usize,
+    richardson: bool,
+    a: &mut [f64],
+    n: &mut [Vect<D>],
+) -> MomentFit {
+    // The Richardson quadrature weighs a degree-k moment by 4/3 − 2^k/6 against
+    // the midpoint's: its third moments vanish on any cloud.
+    let m = if richardson {
+        m.clamp(1, 2)
+    } else {
+        m.clamp(1, mls::MAX_DEGREE)
+    };
+    let factor = |k: usize| {
+        if richardson {
+            4.0 / 3.0 - f64::from(1u32 << k) / 6.0
+        } else {
+            1.0
+        }
+    };
+    let nb = mls::basis_len(D, m) - 1;
+    let np = pairs.pairs.len();
+    let npart = pos.len();
+    let degree_of = |k: usize| (1..=m).find(|&d| k < mls::basis_len(D, d)).unwrap_or(m);
+    // Per pair, the coefficients of δ_k^c in the rows of its i end, then its j end.
+    let mut coef = vec![0.0; np * 2 * nb];
+    let mut t = [0.0; mls::MAX_BASIS_LEN];
+    for (k, pr) in pairs.pairs.iter().enumerate() {
+        let d = pos[pr.j] - pos[pr.i];
+        for (end, p, s) in [(0usize, pr.i, 1.0f64), (1, pr.j, -1.0)] {
+            if fixed[p] {
+                continue;
+            }
+            mls::basis_values::<D>(&(d * (0.5 / h[p])), nb + 1, &mut t);
+            let scale = h[p] / vol[p];
+            let out = &mut coef[(2 * k + end) * nb..(2 * k + end + 1) * nb];
+            for (b, o) in out.iter_mut().enumerate() {
+                let deg = degree_of(b + 1);
+                let sign = if (deg + 1) % 2 == 0 { 1.0 } else { s };
+                *o = scale * sign * factor(deg) * t[b + 1];
+            }
+        }
+    }
+    let w: Vec<f64> = a.iter().map(|x| x * x).collect();
+    // S λ = C W Cᵀ λ (rows nb per particle; fixed particles' rows stay zero).
+    let apply = |lam: &[f64], out: &mut [f64]| {
+        out.iter_mut().for_each(|x| *x = 0.0);
+        for (k, pr) in pairs.pairs.iter().enumerate() {
+            let ci = &coef[2 * k * nb..(2 * k + 1) * nb];
+            let cj = &coef[(2 * k + 1) * nb..(2 * k + 2) * nb];
+            let (li, lj) = (&lam[pr.i * nb..][..nb], &lam[pr.j * nb..][..nb]);
+            let y = w[k]
+                * (ci.iter().zip(li).map(|(c, l)| c * l).sum::<f64>()
+                    + cj.iter().zip(lj).map(|(c, l)| c * l).sum::<f64>());
+            for (o, c) in out[pr.i * nb..][..nb].iter_mut().zip(ci) {
+                *o += c * y;
+            }
+            for (o, c) in out[pr.j * nb..][..nb].iter_mut().zip(cj) {
+                *o += c * y;
+            }
+        }
+    };
+    // Block-Jacobi preconditioner: the inverse of each particle's diagonal block.
+    let mut blocks = vec![DMatrix::<f64>::zeros(nb, nb); npart];
+    for (k, pr) in pairs.pairs.iter().enumerate() {
+        for (end, p) in [(0usize, pr.i), (1, pr.j)] {
+            let c = DVector::from_column_slice(&coef[(2 * k + end) * nb..(2 * k + end + 1) * nb]);
+            blocks[p] += &c * c.transpose() * w[k];
+        }
+    }
+    // Inverse blocks, row-major, `nb × nb` per particle (zero for fixed ones).
+    let mut pre = vec![0.0; npart * nb * nb];
+    for (p, b) in blocks.into_iter().enumerate() {
+        if fixed[p] {
+            continue;
+        }
+        if let Some(inv) = b
+            .cholesky()
+            .map(|c| c.inverse())
+            .filter(|inv| inv.iter().all(|x| x.is_finite()))
+        {
+            for r in 0..nb {
+                for c in 0..nb {
+                    pre[(p * nb + r) * nb + c] = inv[(r, c)];
+                }
+            }
+        }
+    }
+    let precondition = |r: &[f64], z: &mut [f64]| {
+        for (row, zv) in z.iter_mut().enumerate() {
+            let p = row / nb;
+            let blk = &pre[row * nb..(row + 1) * nb];
+            *zv = blk
+                .iter()
+                .zip(&r[p * nb..(p + 1) * nb])
+                .map(|(a, b)| a * b)
+                .sum();
+        }
+    };
+    // Constraint residual t − C a for component c (zero rows for fixed particles).
+    let residual_of = |acomp: &[f64], c: usize, out: &mut [f64]| {
+        out.iter_mut().for_each(|x| *x = 0.0);
+        let target = mls::basis_index::<D>(std::array::from_fn(|q| usize::from(q == c)))
+            .expect("degree-1 monomial")
+            - 1;
+        for p in (0..npart).filter(|&p| !fixed[p]) {
+            out[p * nb + target] = 1.0;
+        }
+        for (k, pr) in pairs.pairs.iter().enumerate() {
+            for (end, p) in [(0usize, pr.i), (1, pr.j)] {
+                let cp = &coef[(2 * k + end) * nb..(2 * k + end + 1) * nb];
+                for (o, cv) in out[p * nb..(p + 1) * nb].iter_mut().zip(cp) {
+                    *o -= cv * acomp[k];
+                }
+            }
+        }
+    };
+    let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
+    let max_abs = |x: &[f64]| x.iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
+    let rows = npart * nb;
+    let mut fit = MomentFit::default();
+    let mut newv: Vec<Vect<D>> = (0..np).map(|k| n[k] * a[k]).collect();
+    let (mut r, mut z, mut q, mut sd) = (
+        vec![0.0; rows],
+        vec![0.0; rows],
+        vec![0.0; rows],
+        vec![0.0; rows],
+    );
+    for c in 0..D {
+        let acomp: Vec<f64> = newv.iter().map(|v| v[c]).collect();
+        residual_of(&acomp, c, &mut r);
+        fit.residual_before = fit.residual_before.max(max_abs(&r));
+        let mut lam = vec![0.0; rows];
+        precondition(&r, &mut z);
+        sd.copy_from_slice(&z);
+        let mut rz = dot(&r, &z);
+        let tol = 1e-13;
+        for _ in 0..5000 {
+            if max_abs(&r) <= tol || rz <= 0.0 {
+                break;
+            }
+            fit.iterations += 1;
+            apply(&sd, &mut q);
+            let alpha = rz / dot(&sd, &q);
+            if !alpha.is_finite() {
+                break;
+            }
+            lam.iter_mut().zip(&sd).for_each(|(l, s)| *l += alpha * s);
+            r.iter_mut().zip(&q).for_each(|(x, qv)| *x -= alpha * qv);
+            precondition(&r, &mut z);
+            let rz_new = dot(&r, &z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            sd.iter_mut()
+                .zip(&z)
+                .for_each(|(s, zv)| *s = zv + beta * *s);
+        }
+        for (k, pr) in pairs.pairs.iter().enumerate() {
+            let ci = &coef[2 * k * nb..(2 * k + 1) * nb];
+            let cj = &coef[(2 * k + 1) * nb..(2 * k + 2) * nb];
+            let (li, lj) = (&lam[pr.i * nb..][..nb], &lam[pr.j * nb..][..nb]);
+            newv[k][c] += w[k]
+                * (ci.iter().zip(li).map(|(cv, l)| cv * l).sum::<f64>()
+                    + cj.iter().zip(lj).map(|(cv, l)| cv * l).sum::<f64>());
+        }
+        let acomp: Vec<f64> = newv.iter().map(|v| v[c]).collect();
+        residual_of(&acomp, c, &mut r);
+        fit.residual = fit.residual.max(max_abs(&r));
+    }
+    for (k, v) in newv.iter().enumerate() {
+        let len = v.norm();
+        if len > 0.0 && len.is_finite() {
+            a[k] = len;
+            n[k] = v / len;
+        }
+    }
+    fit
 }
 
 #[cfg(test)]
@@ -260,5 +502,131 @@ mod tests {
         assert!(rich.correction(&g, 0, &l, &r, &a, &b, &w, &n).is_none());
         let mid = Divergence::Midpoint;
         assert!(mid.correction(&g, 3, &l, &r, &a, &b, &w, &n).is_none());
+    }
+
+    /// On a disordered cloud the corrected pair vectors give the exact
+    /// divergence of a cubic flux at every particle that is not fixed (a wrong
+    /// sign at the `j` end, a wrong scaling or a missing monomial fails), the
+    /// kernel's vectors do not, and degree 1 is exact for linear fluxes only.
+    #[test]
+    fn moment_consistent_vectors_give_exact_polynomial_divergences() {
+        use crate::solver::kernel::{CubicSpline, Kernel};
+        let k = CubicSpline;
+        let (m, dx) = (12, 0.1);
+        let mut seed = 11u64;
+        let mut rnd = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut pos = Vec::new();
+        let mut fixed = Vec::new();
+        for i in 0..m {
+            for j in 0..m {
+                pos.push(Vect::<2>::new(
+                    (i as f64 + 0.35 * rnd()) * dx,
+                    (j as f64 + 0.35 * rnd()) * dx,
+                ));
+                fixed.push(i < 2 || j < 2 || i >= m - 2 || j >= m - 2);
+            }
+        }
+        let vol: Vec<f64> = (0..pos.len())
+            .map(|_| dx * dx * (1.0 + 0.1 * rnd()))
+            .collect();
+        let h = vec![2.0 * dx; pos.len()];
+        let (mut pairs, mut a0, mut n0) = (Vec::new(), Vec::new(), Vec::new());
+        for i in 0..pos.len() {
+            for j in i + 1..pos.len() {
+                let d = pos[j] - pos[i];
+                let r = d.norm();
+                if r < 2.0 * h[i] {
+                    pairs.push(Pair { i, j });
+                    a0.push(2.0 * vol[i] * vol[j] * -k.d_dr(r, h[i], 2));
+                    n0.push(d / r);
+                }
+            }
+        }
+        let list = PairList {
+            pairs,
+            start: Vec::new(),
+            of: Vec::new(),
+            lower: Vec::new(),
+        };
+        let cubic = |x: &Vect<2>| {
+            Vect::<2>::new(
+                0.2 + x[0] - 0.5 * x[1] * x[1] + 0.7 * x[0] * x[0] * x[1] - 0.3 * x[0].powi(3),
+                -0.1 + 0.4 * x[0] * x[1] + 0.9 * x[1].powi(3) - 0.6 * x[0] * x[1] * x[1],
+            )
+        };
+        let div_cubic = |x: &Vect<2>| {
+            1.0 + 1.4 * x[0] * x[1] - 0.9 * x[0] * x[0] + 0.4 * x[0] + 2.7 * x[1] * x[1]
+                - 1.2 * x[0] * x[1]
+        };
+        let linear =
+            |x: &Vect<2>| Vect::<2>::new(0.3 + 1.7 * x[0] - 0.2 * x[1], 0.5 * x[0] - 0.8 * x[1]);
+        let div_linear = |_: &Vect<2>| 1.7 - 0.8;
+        // Largest error of the pair-sum divergence over the particles not fixed.
+        // `rich`: the Richardson quadrature (4/3)(F(r_ij) − F_i) − (1/6)(F_j − F_i).
+        let worst_q = |rich: bool,
+                       a: &[f64],
+                       n: &[Vect<2>],
+                       f: &dyn Fn(&Vect<2>) -> Vect<2>,
+                       df: &dyn Fn(&Vect<2>) -> f64| {
+            let (wm, wp) = if rich {
+                (4.0 / 3.0, -1.0 / 6.0)
+            } else {
+                (1.0, 0.0)
+            };
+            let mut div = vec![0.0; pos.len()];
+            for (pk, pr) in list.pairs.iter().enumerate() {
+                let mid = f(&((pos[pr.i] + pos[pr.j]) * 0.5));
+                let (fi, fj) = (f(&pos[pr.i]), f(&pos[pr.j]));
+                let v = n[pk] * a[pk];
+                div[pr.i] += v.dot(&((mid - fi) * wm + (fj - fi) * wp)) / vol[pr.i];
+                div[pr.j] -= v.dot(&((mid - fj) * wm + (fi - fj) * wp)) / vol[pr.j];
+            }
+            (0..pos.len())
+                .filter(|&p| !fixed[p])
+                .map(|p| (div[p] - df(&pos[p])).abs())
+                .fold(0.0f64, f64::max)
+        };
+        let worst = |a: &[f64],
+                     n: &[Vect<2>],
+                     f: &dyn Fn(&Vect<2>) -> Vect<2>,
+                     df: &dyn Fn(&Vect<2>) -> f64| worst_q(false, a, n, f, df);
+        assert!(worst(&a0, &n0, &cubic, &div_cubic) > 1e-2);
+        let (mut a, mut n) = (a0.clone(), n0.clone());
+        let fit = moment_consistent(&list, &pos, &vol, &h, &fixed, 3, false, &mut a, &mut n);
+        assert!(fit.residual < 1e-11, "{fit:?}");
+        assert!(fit.residual_before > 1e-2, "{fit:?}");
+        assert!(fit.iterations > 0);
+        let e = worst(&a, &n, &cubic, &div_cubic);
+        assert!(e < 1e-9, "{e}");
+        // Degree 1: linear fluxes exact, cubic ones not.
+        let (mut a1, mut n1) = (a0.clone(), n0.clone());
+        let fit1 = moment_consistent(&list, &pos, &vol, &h, &fixed, 1, false, &mut a1, &mut n1);
+        assert!(fit1.residual < 1e-11, "{fit1:?}");
+        assert!(worst(&a1, &n1, &linear, &div_linear) < 1e-10);
+        assert!(worst(&a1, &n1, &cubic, &div_cubic) > 1e-3);
+        // The correction is small against the vectors it corrects.
+        // Zero third moments need pairs of negative weight: some corrected
+        // vectors point from j to i (why the midpoint form fails at degree 3).
+        let against = |a: &[f64], n: &[Vect<2>]| {
+            (0..a.len())
+                .filter(|&k| a[k] * n[k].dot(&(pos[list.pairs[k].j] - pos[list.pairs[k].i])) < 0.0)
+                .count()
+        };
+        assert!(against(&a, &n) > 0);
+        // The Richardson form: degree 2 fitted, cubic fluxes exact, no pair
+        // turned against its direction here, and the kernel's vectors miss.
+        assert!(worst_q(true, &a0, &n0, &cubic, &div_cubic) > 1e-2);
+        let (mut ar, mut nr) = (a0.clone(), n0.clone());
+        let fitr = moment_consistent(&list, &pos, &vol, &h, &fixed, 3, true, &mut ar, &mut nr);
+        assert!(fitr.residual < 1e-11, "{fitr:?}");
+        let e = worst_q(true, &ar, &nr, &cubic, &div_cubic);
+        assert!(e < 1e-9, "{e}");
+        assert!(worst_q(false, &ar, &nr, &cubic, &div_cubic) > 1e-3);
+        assert_eq!(against(&ar, &nr), 0);
     }
 }

@@ -77,6 +77,12 @@ pub trait Scheme<const D: usize> {
         None
     }
 
+    /// The moment-consistent pair vectors' residuals (`None` unless the scheme
+    /// uses them, [`crate::solver::divergence::moment_consistent`]).
+    fn moment_fit(&self) -> Option<crate::solver::divergence::MomentFit> {
+        None
+    }
+
     /// Whether the scheme's particles must keep their order in 1D, so that the
     /// time loop's `time.order_check` applies (default true). SPH-ALE needs it:
     /// a pair's normal `n_ij` and the volume equation (SCHEME.md §2) assume the
@@ -452,6 +458,10 @@ pub struct RunSummary {
     /// particles with `scheme.shift > 0` only; absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub transport: Option<Transport>,
+    /// What the moment-consistent pair vectors reached (`scheme.divergence =
+    /// "moments"` only; absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub moment_fit: Option<crate::solver::divergence::MomentFit>,
 }
 
 /// A finished run: the last accepted particles and the summary.
@@ -940,6 +950,7 @@ fn finish<const D: usize, S: Scheme<D>>(
     st.summary.drift = Drift::between(&st.totals0, &particles.totals());
     st.summary.mood = scheme.mood_stats();
     st.summary.transport = scheme.transport();
+    st.summary.moment_fit = scheme.moment_fit();
     st.summary.steady = st.steady;
     Outcome::Finished(Box::new(RunResult {
         particles,

@@ -300,6 +300,9 @@ pub struct SphAle<const D: usize> {
     pub phases: Phases,
     /// Transport-velocity statistics (moving particles with `scheme.shift > 0`).
     pub transport: Transport,
+    /// What the moment-consistent pair vectors reached (`scheme.divergence =
+    /// "moments"`, the last geometry built; default otherwise).
+    pub moment_fit: divergence::MomentFit,
     /// Where the loops run ([`SphAle::with_exec`]; sequential by default).
     exec: Exec,
 }
@@ -379,6 +382,7 @@ impl<const D: usize> SphAle<D> {
             bufs: StageBufs::default(),
             work: Work::default(),
             transport: Transport::default(),
+            moment_fit: divergence::MomentFit::default(),
             phases: Phases::default(),
             exec: Exec::sequential(),
         })
@@ -418,9 +422,16 @@ impl<const D: usize> SphAle<D> {
         self.phases.neighbours += clock.lap();
         let (mut a, mut nn, w) = pair_geometry(&self.exec, p, &h, &pairs, &mut sp);
         self.work.geometry_evaluations += pairs.pairs.len() as u64;
-        if self.params.effective_divergence().normalises() {
+        let div = self.params.effective_divergence();
+        if div.normalises() {
             let (pos, vol) = (&p.pos, &p.vol);
             divergence::normalise(&pairs.pairs, pos, vol, &p.fixed, &mut a, &mut nn);
+        } else if div.fits_moments() {
+            let (pos, vol) = (&p.pos, &p.vol);
+            let (m, rich) = (dmax.max(1), div == Divergence::RichardsonMoments);
+            self.moment_fit = divergence::moment_consistent(
+                &pairs, pos, vol, &h, &p.fixed, m, rich, &mut a, &mut nn,
+            );
         }
         let mut g = std::mem::take(&mut sp.g);
         self.exec.map_into(&mut g, n, |i| {

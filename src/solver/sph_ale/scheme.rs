@@ -183,6 +183,14 @@ impl<const D: usize> Scheme<D> for SphAleMood<D> {
             .then_some(self.op.transport)
     }
 
+    fn moment_fit(&self) -> Option<crate::solver::divergence::MomentFit> {
+        self.op
+            .params
+            .effective_divergence()
+            .fits_moments()
+            .then_some(self.op.moment_fit)
+    }
+
     /// The particles, work counters, MOOD statistics, phase timers and (fixed
     /// particles) the geometry cache ([`SphAle::save_cache`]).
     fn save(&self, y: &Particles<D>, rec: &mut Record) -> Result<(), String> {
