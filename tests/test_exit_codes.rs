@@ -150,6 +150,24 @@ fn bad_input_exits_2_and_writes_nothing() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("--out"));
     let o = study(&["no-such-command"]);
     assert_eq!(o.status.code(), Some(2));
+    // Options that only the disorder study reads are refused on the lattice study.
+    let dir = out_dir("bad-presets");
+    let o = study(&[
+        "ringleb",
+        "--presets",
+        "robust",
+        "--seeds",
+        "4",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--seeds, --presets: only with --disorder"),
+        "{err}"
+    );
+    assert!(!Path::new(&dir).exists());
 }
 
 #[test]

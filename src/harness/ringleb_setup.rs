@@ -46,6 +46,38 @@ pub struct Args {
 /// of `--presets`.
 pub const DISORDER_PRESETS: &str = "paper,robust";
 
+/// Refuses the options that only `--disorder` reads (`--amplitudes`, `--seeds`,
+/// `--degrees`, `--disorder-resolutions`, `--presets`) when they differ from
+/// their defaults on a lattice study, instead of ignoring them.
+pub fn refuse_disorder_options(args: &Args) -> Result<(), String> {
+    let list = |s: &str| s.split(',').map(str::to_string).collect::<Vec<_>>();
+    let words = |v: &[usize]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+    let mut given = Vec::new();
+    if args.amplitudes != [0.1, 0.25] {
+        given.push("--amplitudes");
+    }
+    if args.seeds != [1, 2, 3] {
+        given.push("--seeds");
+    }
+    if args.degrees.is_some() {
+        given.push("--degrees");
+    }
+    if words(&args.disorder_resolutions) != list(DISORDER_RESOLUTIONS) {
+        given.push("--disorder-resolutions");
+    }
+    if args.presets != list(DISORDER_PRESETS) {
+        given.push("--presets");
+    }
+    if given.is_empty() {
+        Ok(())
+    } else {
+        Err(format!(
+            "{}: only with --disorder (the lattice study runs the study file's degrees with the scene's preset; use --resolutions for its lattices and --set scheme.preset=… for another preset)",
+            given.join(", ")
+        ))
+    }
+}
+
 /// Gate thresholds (in the study file).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]

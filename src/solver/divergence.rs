@@ -65,6 +65,18 @@
 //! the same matrix for every component), sequentially so the result does not
 //! depend on the number of threads. It is computed with the geometry: once for
 //! fixed (Eulerian) particles, every stage for moving ones.
+//!
+//! At degree 3 this fails: zero third moments need pairs of negative weight, so
+//! some corrected vectors point from `j` to `i` and the Riemann flux's
+//! dissipation acts against the pair (cubic disordered Ringleb diverges).
+//! **`"richardson-moments"`** keeps the Richardson flux instead, whose
+//! quadrature `(4/3)(F(r_ij) − F_i) − (1/6)(F_j − F_i)` weighs a degree-`k`
+//! moment by `4/3 − 2^k/6` against the midpoint's: the third moments vanish on
+//! any cloud, so fitting the first and second (rows scaled by that factor)
+//! makes the pair sums exact for cubic fluxes, with no vector turned. At a
+//! particle whose kernel support is cut by a free edge (Shepard sum
+//! `V_i W_ii + Σ_j V_j W_ij < 0.8`, ghosts counted) only the first moments are
+//! fitted (docs/studies.md § moment-consistent pair vectors).
 
 use crate::solver::mls;
 use crate::solver::neighbors::{Pair, PairList};
@@ -201,13 +213,23 @@ pub struct MomentFit {
     pub residual_before: f64,
     /// Conjugate-gradient iterations.
     pub iterations: usize,
+    /// Passes over the pair list the fit made (its machine-independent cost:
+    /// the caller counts `pair_sweeps × pairs` geometry evaluations).
+    #[serde(default)]
+    pub pair_sweeps: u64,
 }
 
 /// Replaces every pair vector `A_ij n_ij` by the moment-consistent one of the
 /// module docs (`"moments"`): exact pair-sum divergences of polynomial fluxes of
 /// degree `≤ m` at every particle that is not `fixed`. `h` scales the monomials
-/// (`((r_ij − r_i)/h_i)^α`), which leaves the minimiser unchanged. A pair whose
-/// corrected vector is zero or not finite keeps its vector.
+/// (`((r_ij − r_i)/h_i)^α`), which leaves the minimiser unchanged. With
+/// `richardson` the moments are those of the Richardson quadrature
+/// (`"richardson-moments"`: degrees 1 and 2 fitted, the third vanish). Where
+/// `full[i]` is false (a kernel support cut by a free edge) only the first
+/// moments are fitted: higher ones there need vectors turned against their
+/// pairs, and a uniform state on a cloud with a free edge then blows up within
+/// ten steps (measured). A pair whose corrected vector is zero or not finite
+/// keeps its vector.
 #[allow(clippy::too_many_arguments)]
 pub fn moment_consistent<const D: usize>(
     pairs: &PairList,
@@ -215,172 +237,31 @@ pub fn moment_consistent<const D: usize>(
     vol: &[f64],
     h: &[f64],
     fixed: &[bool],
+    full: &[bool],
     m: usize,
     richardson: bool,
     a: &mut [f64],
     n: &mut [Vect<D>],
 ) -> MomentFit {
-    // The Richardson quadrature weighs a degree-k moment by 4/3 − 2^k/6 against
-    // the midpoint's: its third moments vanish on any cloud.
-    let m = if richardson {
-        m.clamp(1, 2)
-    } else {
-        m.clamp(1, mls::MAX_DEGREE)
+    let sys = MomentSystem::new(&pairs.pairs, pos, vol, h, fixed, full, m, richardson, a);
+    // Coefficients, preconditioner blocks, and per component two residuals and
+    // the update; one more per iteration.
+    let mut fit = MomentFit {
+        pair_sweeps: 2 + 3 * D as u64,
+        ..MomentFit::default()
     };
-    let factor = |k: usize| {
-        if richardson {
-            4.0 / 3.0 - f64::from(1u32 << k) / 6.0
-        } else {
-            1.0
-        }
-    };
-    let nb = mls::basis_len(D, m) - 1;
-    let np = pairs.pairs.len();
-    let npart = pos.len();
-    let degree_of = |k: usize| (1..=m).find(|&d| k < mls::basis_len(D, d)).unwrap_or(m);
-    // Per pair, the coefficients of δ_k^c in the rows of its i end, then its j end.
-    let mut coef = vec![0.0; np * 2 * nb];
-    let mut t = [0.0; mls::MAX_BASIS_LEN];
-    for (k, pr) in pairs.pairs.iter().enumerate() {
-        let d = pos[pr.j] - pos[pr.i];
-        for (end, p, s) in [(0usize, pr.i, 1.0f64), (1, pr.j, -1.0)] {
-            if fixed[p] {
-                continue;
-            }
-            mls::basis_values::<D>(&(d * (0.5 / h[p])), nb + 1, &mut t);
-            let scale = h[p] / vol[p];
-            let out = &mut coef[(2 * k + end) * nb..(2 * k + end + 1) * nb];
-            for (b, o) in out.iter_mut().enumerate() {
-                let deg = degree_of(b + 1);
-                let sign = if (deg + 1) % 2 == 0 { 1.0 } else { s };
-                *o = scale * sign * factor(deg) * t[b + 1];
-            }
-        }
-    }
-    let w: Vec<f64> = a.iter().map(|x| x * x).collect();
-    // S λ = C W Cᵀ λ (rows nb per particle; fixed particles' rows stay zero).
-    let apply = |lam: &[f64], out: &mut [f64]| {
-        out.iter_mut().for_each(|x| *x = 0.0);
-        for (k, pr) in pairs.pairs.iter().enumerate() {
-            let ci = &coef[2 * k * nb..(2 * k + 1) * nb];
-            let cj = &coef[(2 * k + 1) * nb..(2 * k + 2) * nb];
-            let (li, lj) = (&lam[pr.i * nb..][..nb], &lam[pr.j * nb..][..nb]);
-            let y = w[k]
-                * (ci.iter().zip(li).map(|(c, l)| c * l).sum::<f64>()
-                    + cj.iter().zip(lj).map(|(c, l)| c * l).sum::<f64>());
-            for (o, c) in out[pr.i * nb..][..nb].iter_mut().zip(ci) {
-                *o += c * y;
-            }
-            for (o, c) in out[pr.j * nb..][..nb].iter_mut().zip(cj) {
-                *o += c * y;
-            }
-        }
-    };
-    // Block-Jacobi preconditioner: the inverse of each particle's diagonal block.
-    let mut blocks = vec![DMatrix::<f64>::zeros(nb, nb); npart];
-    for (k, pr) in pairs.pairs.iter().enumerate() {
-        for (end, p) in [(0usize, pr.i), (1, pr.j)] {
-            let c = DVector::from_column_slice(&coef[(2 * k + end) * nb..(2 * k + end + 1) * nb]);
-            blocks[p] += &c * c.transpose() * w[k];
-        }
-    }
-    // Inverse blocks, row-major, `nb × nb` per particle (zero for fixed ones).
-    let mut pre = vec![0.0; npart * nb * nb];
-    for (p, b) in blocks.into_iter().enumerate() {
-        if fixed[p] {
-            continue;
-        }
-        if let Some(inv) = b
-            .cholesky()
-            .map(|c| c.inverse())
-            .filter(|inv| inv.iter().all(|x| x.is_finite()))
-        {
-            for r in 0..nb {
-                for c in 0..nb {
-                    pre[(p * nb + r) * nb + c] = inv[(r, c)];
-                }
-            }
-        }
-    }
-    let precondition = |r: &[f64], z: &mut [f64]| {
-        for (row, zv) in z.iter_mut().enumerate() {
-            let p = row / nb;
-            let blk = &pre[row * nb..(row + 1) * nb];
-            *zv = blk
-                .iter()
-                .zip(&r[p * nb..(p + 1) * nb])
-                .map(|(a, b)| a * b)
-                .sum();
-        }
-    };
-    // Constraint residual t − C a for component c (zero rows for fixed particles).
-    let residual_of = |acomp: &[f64], c: usize, out: &mut [f64]| {
-        out.iter_mut().for_each(|x| *x = 0.0);
-        let target = mls::basis_index::<D>(std::array::from_fn(|q| usize::from(q == c)))
-            .expect("degree-1 monomial")
-            - 1;
-        for p in (0..npart).filter(|&p| !fixed[p]) {
-            out[p * nb + target] = 1.0;
-        }
-        for (k, pr) in pairs.pairs.iter().enumerate() {
-            for (end, p) in [(0usize, pr.i), (1, pr.j)] {
-                let cp = &coef[(2 * k + end) * nb..(2 * k + end + 1) * nb];
-                for (o, cv) in out[p * nb..(p + 1) * nb].iter_mut().zip(cp) {
-                    *o -= cv * acomp[k];
-                }
-            }
-        }
-    };
-    let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
-    let max_abs = |x: &[f64]| x.iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
-    let rows = npart * nb;
-    let mut fit = MomentFit::default();
-    let mut newv: Vec<Vect<D>> = (0..np).map(|k| n[k] * a[k]).collect();
-    let (mut r, mut z, mut q, mut sd) = (
-        vec![0.0; rows],
-        vec![0.0; rows],
-        vec![0.0; rows],
-        vec![0.0; rows],
-    );
+    let mut newv: Vec<Vect<D>> = (0..a.len()).map(|k| n[k] * a[k]).collect();
+    let mut r = vec![0.0; sys.rows()];
     for c in 0..D {
         let acomp: Vec<f64> = newv.iter().map(|v| v[c]).collect();
-        residual_of(&acomp, c, &mut r);
+        sys.residual::<D>(&acomp, c, &mut r);
         fit.residual_before = fit.residual_before.max(max_abs(&r));
-        let mut lam = vec![0.0; rows];
-        precondition(&r, &mut z);
-        sd.copy_from_slice(&z);
-        let mut rz = dot(&r, &z);
-        let tol = 1e-13;
-        for _ in 0..5000 {
-            if max_abs(&r) <= tol || rz <= 0.0 {
-                break;
-            }
-            fit.iterations += 1;
-            apply(&sd, &mut q);
-            let alpha = rz / dot(&sd, &q);
-            if !alpha.is_finite() {
-                break;
-            }
-            lam.iter_mut().zip(&sd).for_each(|(l, s)| *l += alpha * s);
-            r.iter_mut().zip(&q).for_each(|(x, qv)| *x -= alpha * qv);
-            precondition(&r, &mut z);
-            let rz_new = dot(&r, &z);
-            let beta = rz_new / rz;
-            rz = rz_new;
-            sd.iter_mut()
-                .zip(&z)
-                .for_each(|(s, zv)| *s = zv + beta * *s);
-        }
-        for (k, pr) in pairs.pairs.iter().enumerate() {
-            let ci = &coef[2 * k * nb..(2 * k + 1) * nb];
-            let cj = &coef[(2 * k + 1) * nb..(2 * k + 2) * nb];
-            let (li, lj) = (&lam[pr.i * nb..][..nb], &lam[pr.j * nb..][..nb]);
-            newv[k][c] += w[k]
-                * (ci.iter().zip(li).map(|(cv, l)| cv * l).sum::<f64>()
-                    + cj.iter().zip(lj).map(|(cv, l)| cv * l).sum::<f64>());
+        let lam = sys.solve(&mut r, &mut fit);
+        for (k, v) in newv.iter_mut().enumerate() {
+            v[c] += sys.correction(&lam, k);
         }
         let acomp: Vec<f64> = newv.iter().map(|v| v[c]).collect();
-        residual_of(&acomp, c, &mut r);
+        sys.residual::<D>(&acomp, c, &mut r);
         fit.residual = fit.residual.max(max_abs(&r));
     }
     for (k, v) in newv.iter().enumerate() {
@@ -391,6 +272,228 @@ pub fn moment_consistent<const D: usize>(
         }
     }
     fit
+}
+
+fn dot(x: &[f64], y: &[f64]) -> f64 {
+    x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>()
+}
+
+fn max_abs(x: &[f64]) -> f64 {
+    x.iter().fold(0.0f64, |acc, v| acc.max(v.abs()))
+}
+
+/// The constraints of [`moment_consistent`] for one component: `nb` rows per
+/// particle (the monomials of degree 1 to `m`), the pair coefficients `C`, the
+/// weights `W = A²` and the block-Jacobi preconditioner of `C W Cᵀ`.
+struct MomentSystem<'a> {
+    pairs: &'a [Pair],
+    fixed: &'a [bool],
+    nb: usize,
+    /// Per pair, the coefficients of its `i` end's rows, then its `j` end's.
+    coef: Vec<f64>,
+    w: Vec<f64>,
+    /// Inverse diagonal blocks, row-major, `nb × nb` per particle (zero for
+    /// fixed particles).
+    pre: Vec<f64>,
+}
+
+impl<'a> MomentSystem<'a> {
+    #[allow(clippy::too_many_arguments)]
+    fn new<const D: usize>(
+        pairs: &'a [Pair],
+        pos: &[Vect<D>],
+        vol: &[f64],
+        h: &[f64],
+        fixed: &'a [bool],
+        full: &[bool],
+        m: usize,
+        richardson: bool,
+        a: &[f64],
+    ) -> Self {
+        // The Richardson quadrature weighs a degree-k moment by 4/3 − 2^k/6
+        // against the midpoint's: its third moments vanish on any cloud.
+        let m = if richardson {
+            m.clamp(1, 2)
+        } else {
+            m.clamp(1, mls::MAX_DEGREE)
+        };
+        let factor = |k: usize| {
+            if richardson {
+                4.0 / 3.0 - f64::from(1u32 << k) / 6.0
+            } else {
+                1.0
+            }
+        };
+        let nb = mls::basis_len(D, m) - 1;
+        let degree_of = |k: usize| (1..=m).find(|&d| k < mls::basis_len(D, d)).unwrap_or(m);
+        let mut coef = vec![0.0; pairs.len() * 2 * nb];
+        let mut t = [0.0; mls::MAX_BASIS_LEN];
+        for (k, pr) in pairs.iter().enumerate() {
+            let d = pos[pr.j] - pos[pr.i];
+            for (end, p, s) in [(0usize, pr.i, 1.0f64), (1, pr.j, -1.0)] {
+                if fixed[p] {
+                    continue;
+                }
+                mls::basis_values::<D>(&(d * (0.5 / h[p])), nb + 1, &mut t);
+                let scale = h[p] / vol[p];
+                let out = &mut coef[(2 * k + end) * nb..(2 * k + end + 1) * nb];
+                for (b, o) in out.iter_mut().enumerate() {
+                    let deg = degree_of(b + 1);
+                    let sign = if (deg + 1) % 2 == 0 { 1.0 } else { s };
+                    *o = if deg > 1 && !full[p] {
+                        0.0
+                    } else {
+                        scale * sign * factor(deg) * t[b + 1]
+                    };
+                }
+            }
+        }
+        let mut sys = MomentSystem {
+            pairs,
+            fixed,
+            nb,
+            coef,
+            w: a.iter().map(|x| x * x).collect(),
+            pre: Vec::new(),
+        };
+        sys.pre = sys.preconditioner(pos.len());
+        sys
+    }
+
+    fn rows(&self) -> usize {
+        self.fixed.len() * self.nb
+    }
+
+    fn end(&self, k: usize, end: usize) -> &[f64] {
+        &self.coef[(2 * k + end) * self.nb..(2 * k + end + 1) * self.nb]
+    }
+
+    /// The inverse of each particle's diagonal block of `C W Cᵀ`.
+    fn preconditioner(&self, npart: usize) -> Vec<f64> {
+        let nb = self.nb;
+        let mut blocks = vec![DMatrix::<f64>::zeros(nb, nb); npart];
+        for (k, pr) in self.pairs.iter().enumerate() {
+            for (end, p) in [(0usize, pr.i), (1, pr.j)] {
+                let c = DVector::from_column_slice(self.end(k, end));
+                blocks[p] += &c * c.transpose() * self.w[k];
+            }
+        }
+        // Rows left out (first moments only, `full[p]` false) have no
+        // coefficients: a unit diagonal keeps the block invertible; their
+        // residual stays zero.
+        for b in &mut blocks {
+            for r in 0..nb {
+                if b[(r, r)] == 0.0 {
+                    b[(r, r)] = 1.0;
+                }
+            }
+        }
+        let mut pre = vec![0.0; npart * nb * nb];
+        for (p, b) in blocks.into_iter().enumerate() {
+            if self.fixed[p] {
+                continue;
+            }
+            if let Some(inv) = b
+                .cholesky()
+                .map(|c| c.inverse())
+                .filter(|inv| inv.iter().all(|x| x.is_finite()))
+            {
+                for r in 0..nb {
+                    for c in 0..nb {
+                        pre[(p * nb + r) * nb + c] = inv[(r, c)];
+                    }
+                }
+            }
+        }
+        pre
+    }
+
+    /// The pair's `W Cᵀ λ`: the correction of its vector's component.
+    fn correction(&self, lam: &[f64], k: usize) -> f64 {
+        let (nb, pr) = (self.nb, self.pairs[k]);
+        let (li, lj) = (&lam[pr.i * nb..][..nb], &lam[pr.j * nb..][..nb]);
+        self.w[k] * (dot(self.end(k, 0), li) + dot(self.end(k, 1), lj))
+    }
+
+    /// `out = C W Cᵀ λ` (fixed particles' rows stay zero).
+    fn apply(&self, lam: &[f64], out: &mut [f64]) {
+        let nb = self.nb;
+        out.iter_mut().for_each(|x| *x = 0.0);
+        for (k, pr) in self.pairs.iter().enumerate() {
+            let y = self.correction(lam, k);
+            for (o, c) in out[pr.i * nb..][..nb].iter_mut().zip(self.end(k, 0)) {
+                *o += c * y;
+            }
+            for (o, c) in out[pr.j * nb..][..nb].iter_mut().zip(self.end(k, 1)) {
+                *o += c * y;
+            }
+        }
+    }
+
+    fn precondition(&self, r: &[f64], z: &mut [f64]) {
+        let nb = self.nb;
+        for (row, zv) in z.iter_mut().enumerate() {
+            let p = row / nb;
+            *zv = dot(
+                &self.pre[row * nb..(row + 1) * nb],
+                &r[p * nb..(p + 1) * nb],
+            );
+        }
+    }
+
+    /// The constraint residual `t − C a` of component `c` (zero rows for fixed
+    /// particles).
+    fn residual<const D: usize>(&self, acomp: &[f64], c: usize, out: &mut [f64]) {
+        let nb = self.nb;
+        out.iter_mut().for_each(|x| *x = 0.0);
+        let target = mls::basis_index::<D>(std::array::from_fn(|q| usize::from(q == c)))
+            .expect("degree-1 monomial")
+            - 1;
+        for p in (0..self.fixed.len()).filter(|&p| !self.fixed[p]) {
+            out[p * nb + target] = 1.0;
+        }
+        for (k, pr) in self.pairs.iter().enumerate() {
+            for (end, p) in [(0usize, pr.i), (1, pr.j)] {
+                for (o, cv) in out[p * nb..(p + 1) * nb].iter_mut().zip(self.end(k, end)) {
+                    *o -= cv * acomp[k];
+                }
+            }
+        }
+    }
+
+    /// Preconditioned conjugate gradients on `C W Cᵀ λ = r` (`r` the initial
+    /// residual, overwritten), to a largest residual of 1e−13 or 5 000
+    /// iterations; returns `λ`.
+    fn solve(&self, r: &mut [f64], fit: &mut MomentFit) -> Vec<f64> {
+        let rows = r.len();
+        let (mut z, mut q, mut sd) = (vec![0.0; rows], vec![0.0; rows], vec![0.0; rows]);
+        let mut lam = vec![0.0; rows];
+        self.precondition(r, &mut z);
+        sd.copy_from_slice(&z);
+        let mut rz = dot(r, &z);
+        for _ in 0..5000 {
+            if max_abs(r) <= 1e-13 || rz <= 0.0 {
+                break;
+            }
+            fit.iterations += 1;
+            fit.pair_sweeps += 1;
+            self.apply(&sd, &mut q);
+            let alpha = rz / dot(&sd, &q);
+            if !alpha.is_finite() {
+                break;
+            }
+            lam.iter_mut().zip(&sd).for_each(|(l, s)| *l += alpha * s);
+            r.iter_mut().zip(&q).for_each(|(x, qv)| *x -= alpha * qv);
+            self.precondition(r, &mut z);
+            let rz_new = dot(r, &z);
+            let beta = rz_new / rz;
+            rz = rz_new;
+            sd.iter_mut()
+                .zip(&z)
+                .for_each(|(s, zv)| *s = zv + beta * *s);
+        }
+        lam
+    }
 }
 
 #[cfg(test)]
@@ -535,6 +638,7 @@ mod tests {
             .map(|_| dx * dx * (1.0 + 0.1 * rnd()))
             .collect();
         let h = vec![2.0 * dx; pos.len()];
+        let full = vec![true; pos.len()];
         let (mut pairs, mut a0, mut n0) = (Vec::new(), Vec::new(), Vec::new());
         for i in 0..pos.len() {
             for j in i + 1..pos.len() {
@@ -597,7 +701,9 @@ mod tests {
                      df: &dyn Fn(&Vect<2>) -> f64| worst_q(false, a, n, f, df);
         assert!(worst(&a0, &n0, &cubic, &div_cubic) > 1e-2);
         let (mut a, mut n) = (a0.clone(), n0.clone());
-        let fit = moment_consistent(&list, &pos, &vol, &h, &fixed, 3, false, &mut a, &mut n);
+        let fit = moment_consistent(
+            &list, &pos, &vol, &h, &fixed, &full, 3, false, &mut a, &mut n,
+        );
         assert!(fit.residual < 1e-11, "{fit:?}");
         assert!(fit.residual_before > 1e-2, "{fit:?}");
         assert!(fit.iterations > 0);
@@ -605,7 +711,9 @@ mod tests {
         assert!(e < 1e-9, "{e}");
         // Degree 1: linear fluxes exact, cubic ones not.
         let (mut a1, mut n1) = (a0.clone(), n0.clone());
-        let fit1 = moment_consistent(&list, &pos, &vol, &h, &fixed, 1, false, &mut a1, &mut n1);
+        let fit1 = moment_consistent(
+            &list, &pos, &vol, &h, &fixed, &full, 1, false, &mut a1, &mut n1,
+        );
         assert!(fit1.residual < 1e-11, "{fit1:?}");
         assert!(worst(&a1, &n1, &linear, &div_linear) < 1e-10);
         assert!(worst(&a1, &n1, &cubic, &div_cubic) > 1e-3);
@@ -622,7 +730,9 @@ mod tests {
         // turned against its direction here, and the kernel's vectors miss.
         assert!(worst_q(true, &a0, &n0, &cubic, &div_cubic) > 1e-2);
         let (mut ar, mut nr) = (a0.clone(), n0.clone());
-        let fitr = moment_consistent(&list, &pos, &vol, &h, &fixed, 3, true, &mut ar, &mut nr);
+        let fitr = moment_consistent(
+            &list, &pos, &vol, &h, &fixed, &full, 3, true, &mut ar, &mut nr,
+        );
         assert!(fitr.residual < 1e-11, "{fitr:?}");
         let e = worst_q(true, &ar, &nr, &cubic, &div_cubic);
         assert!(e < 1e-9, "{e}");

@@ -74,7 +74,9 @@ pub struct Work {
     pub flux_evaluations: u64,
     /// Stencil-point evaluations in MLS fits and coefficient sums.
     pub stencil_evaluations: u64,
-    /// Pair-geometry evaluations (kernel gradients) when building a geometry.
+    /// Pair-geometry evaluations (kernel gradients) when building a geometry,
+    /// and one per pair and pass of the moment-consistent fit
+    /// (`scheme.divergence = "moments"`, `"richardson-moments"`).
     pub geometry_evaluations: u64,
     /// Cell searches that (re)built the neighbour candidate lists (once for
     /// fixed particles; for moving ones whenever a particle drifted past half

@@ -429,9 +429,21 @@ impl<const D: usize> SphAle<D> {
         } else if div.fits_moments() {
             let (pos, vol) = (&p.pos, &p.vol);
             let (m, rich) = (dmax.max(1), div == Divergence::RichardsonMoments);
+            // A complete kernel support (Shepard sum ≥ 0.9, ghosts counted):
+            // the higher moments are fitted there only.
+            let mut shepard: Vec<f64> = (0..n)
+                .map(|i| vol[i] * CubicSpline.value(0.0, h[i], D))
+                .collect();
+            for (k, pr) in pairs.pairs.iter().enumerate() {
+                shepard[pr.i] += vol[pr.j] * w[k];
+                shepard[pr.j] += vol[pr.i] * w[k];
+            }
+            let full: Vec<bool> = shepard.iter().map(|&s| s >= 0.8).collect();
             self.moment_fit = divergence::moment_consistent(
-                &pairs, pos, vol, &h, &p.fixed, m, rich, &mut a, &mut nn,
+                &pairs, pos, vol, &h, &p.fixed, &full, m, rich, &mut a, &mut nn,
             );
+            self.work.geometry_evaluations +=
+                self.moment_fit.pair_sweeps * pairs.pairs.len() as u64;
         }
         let mut g = std::mem::take(&mut sp.g);
         self.exec.map_into(&mut g, n, |i| {

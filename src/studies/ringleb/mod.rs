@@ -146,6 +146,7 @@ pub fn run(args: &Args) -> Result<bool, String> {
     if args.disorder {
         return Err("--disorder: the disorder study is `studies::ringleb_disorder::run`".into());
     }
+    ringleb_setup::refuse_disorder_options(args)?;
     let c = &args.common;
     let study = ringleb_setup::prepare(args)?;
     let ext = c.external_solver()?;
