@@ -15,8 +15,8 @@
 //! - two processes running the same sweep into one store at once: both exit 0,
 //!   each case stored once and whole, the report equal to a one-process run's.
 //!
-//! The sweep is Ringleb at lattices 8², 12² and degrees 0, 1 (8 cases: each
-//! degree with and without MOOD).
+//! The sweep is Ringleb at lattices 8², 12² and the study file's degrees 0–3
+//! (8 cases).
 
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -54,8 +54,6 @@ fn sweep(store: &Path, out: &Path, extra: &[&str]) -> Command {
         "ringleb",
         "--resolutions",
         "8,12",
-        "--degrees",
-        "0,1",
     ]);
     c.arg("--store")
         .arg(store)
