@@ -154,7 +154,7 @@ fn figure(out: &Path, r: &Results) -> Result<(), String> {
 }
 
 /// What each series is (a paragraph of the report).
-fn series_text(presets: &[String]) -> String {
+fn series_text(presets: &[String], sets: &[String]) -> String {
     let mut t = String::from("Series:");
     for p in presets {
         t.push_str(match p.as_str() {
@@ -165,7 +165,18 @@ fn series_text(presets: &[String]) -> String {
         });
     }
     t.pop();
-    t.push_str(". The lattice is run by each series with its own settings.\n");
+    t.push_str(". The lattice is run by each series with its own settings.");
+    if !sets.is_empty() {
+        let _ = write!(
+            t,
+            " Every case also takes the overrides {} (`--set`), which replace what the series' description above says of the same settings.",
+            sets.iter()
+                .map(|s| format!("`{s}`"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    t.push('\n');
     t
 }
 
@@ -227,7 +238,7 @@ fn markdown(r: &Results, args: &Args) -> String {
         r.amplitudes,
         r.seeds
     );
-    let _ = writeln!(m, "{}", series_text(&r.presets));
+    let _ = writeln!(m, "{}", series_text(&r.presets, &r.sets));
     let _ = writeln!(
         m,
         "![L2 entropy error against N](fig-disorder.png)\n\n(`fig-disorder.svg`, `fig-disorder.pdf`: vector versions. A row of panels per series. Circles on a line: the lattice; crosses: each seed; dashed: the mean over seeds; triangle: the nominal order d + 1 in h.)\n"
