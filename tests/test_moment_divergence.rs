@@ -1,57 +1,13 @@
 //! `scheme.divergence = "richardson-moments"` (src/solver/divergence.rs, issue 27;
-//! docs/studies.md, § moment-consistent pair vectors): (1) a uniform state on a
-//! disordered cloud with a free edge stays uniform, on fixed and on moving
-//! particles; (2) on disordered Ringleb (amplitude 0.1, seed 1) the cubic
-//! scheme converges at order above three, where the normalised pair sums of the
-//! `robust` preset stay near order two with errors hundreds of times larger.
+//! docs/studies.md, § moment-consistent pair vectors): on disordered Ringleb
+//! (amplitude 0.1, seed 1) the cubic scheme converges at order above three,
+//! where the normalised pair sums of the `robust` preset stay near order two
+//! with errors hundreds of times larger. That a uniform state on a disordered
+//! cloud with a free edge stays uniform with it is checked beside the other
+//! pair fluxes, in tests/test_richardson_divergence.rs.
 
-use serde_json::json;
-use sphmood::harness::run::{RunOptions, run};
+use sphmood::harness::run::RunOptions;
 use sphmood::harness::{named_scene, run_case};
-use sphmood::scene::Scene;
-use sphmood::scene::setup::build;
-use sphmood::solver::physics::IdealGas;
-
-/// A uniform state stays uniform to round-off: the corrected pair vectors keep
-/// the flux-difference form's constant-state property, Eulerian (geometry once)
-/// and Lagrangian (geometry every stage).
-#[test]
-fn moment_vectors_keep_a_uniform_state_uniform() {
-    for (degree, motion) in [(2, "eulerian"), (1, "lagrangian"), (3, "lagrangian")] {
-        let s = Scene::from_value(json!({
-            "name": "uniform-perturbed-moments",
-            "dimension": 2,
-            "particles": {"layout": "perturbed", "min": [0.0, 0.0], "max": [1.0, 1.0], "n": 16, "amplitude": 0.3, "seed": 7},
-            "initial": {"type": "uniform", "state": [1.3, 0.4, -0.25, 2.0]},
-            "motion": motion,
-            "scheme": {"degree": degree, "divergence": "richardson-moments"},
-            "time": {"t_end": 10.0, "max_steps": 40}
-        }))
-        .unwrap();
-        let r = run(&s, build::<2>(&s, None).unwrap(), &RunOptions::default()).unwrap();
-        assert!(
-            r.summary.failure.is_none(),
-            "{motion} degree {degree}: {:?}",
-            r.summary.failure
-        );
-        let fit = r.summary.moment_fit.expect("the fit is reported");
-        assert!(
-            fit.residual < 1e-11 && fit.residual_before > 1e-3,
-            "{fit:?}"
-        );
-        let gas = IdealGas::default();
-        let mut dev: f64 = 0.0;
-        for i in 0..r.particles.len() {
-            let w = gas.to_prim(&r.particles.u(i));
-            dev = dev
-                .max((w.rho - 1.3).abs())
-                .max((w.vel[0] - 0.4).abs())
-                .max((w.vel[1] + 0.25).abs())
-                .max((w.p - 2.0).abs());
-        }
-        assert!(dev < 1e-12, "{motion} degree {degree}: deviation {dev:e}");
-    }
-}
 
 /// L2 entropy error of cubic robust Ringleb on the perturbed layout
 /// (amplitude 0.1, seed 1), as `study ringleb --disorder` runs it.

@@ -210,18 +210,37 @@ fn uniform_scene(degree: usize, motion: &str) -> Scene {
 }
 
 /// A uniform state on a disordered cloud with a free edge stays uniform to
-/// round-off with the option on (fixed and moving particles).
+/// round-off with the option on (fixed and moving particles). With
+/// `"richardson-moments"` (tests/test_moment_divergence.rs) this also checks
+/// the cut of the higher moments at the free edge (fitted everywhere, the
+/// state leaves uniformity within ten steps), and that the fit is reported.
 #[test]
 fn richardson_keeps_a_uniform_state_uniform() {
     for (degree, motion, div) in [
         (3, "lagrangian", "richardson"),
         (2, "eulerian", "richardson"),
         (3, "lagrangian", "richardson-normalised"),
+        (3, "lagrangian", "richardson-moments"),
+        (2, "eulerian", "richardson-moments"),
+        (1, "lagrangian", "richardson-moments"),
     ] {
         let mut s = uniform_scene(degree, motion);
         s.scheme.divergence = serde_json::from_value(json!(div)).unwrap();
         let r = run(&s, build::<2>(&s, None).unwrap(), &RunOptions::default()).unwrap();
-        assert!(r.summary.failure.is_none(), "{:?}", r.summary.failure);
+        assert!(
+            r.summary.failure.is_none(),
+            "{motion} degree {degree} {div}: {:?}",
+            r.summary.failure
+        );
+        if div == "richardson-moments" {
+            let fit = r.summary.moment_fit.expect("the fit is reported");
+            assert!(
+                fit.residual < 1e-11 && fit.residual_before > 1e-3,
+                "{fit:?}"
+            );
+        } else {
+            assert!(r.summary.moment_fit.is_none());
+        }
         let gas = IdealGas::default();
         let mut dev: f64 = 0.0;
         for i in 0..r.particles.len() {

@@ -384,6 +384,16 @@ pub fn set_flags(sets: &[String]) -> String {
         .collect()
 }
 
+/// Settings for report text: each in backquotes, comma-separated
+/// (`` `a=1`, `b=2` ``).
+pub fn code_list(items: &[String]) -> String {
+    items
+        .iter()
+        .map(|s| format!("`{s}`"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// ` --out DIR` when `--out` was given, quoted for the shell where needed.
 pub fn out_flag(out: Option<&str>) -> String {
     out.map(|d| format!(" --out {}", shell_quote(d)))

@@ -501,6 +501,16 @@ mod tests {
     use super::*;
     use crate::solver::physics::Prim;
 
+    /// A seeded generator of uniform numbers in `[−0.5, 0.5)` (an LCG).
+    fn uniform_offsets(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }
+    }
+
     fn state(rho: f64, u: f64, v: f64, p: f64) -> Cons<2> {
         IdealGas::default().to_cons(&Prim {
             rho,
@@ -533,13 +543,7 @@ mod tests {
         use crate::solver::kernel::{CubicSpline, Kernel};
         let k = CubicSpline;
         let (m, dx) = (12, 0.1);
-        let mut seed = 5u64;
-        let mut rnd = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = uniform_offsets(5);
         for amp in [0.0, 0.35] {
             let mut pos = Vec::new();
             for i in 0..m {
@@ -616,13 +620,7 @@ mod tests {
         use crate::solver::kernel::{CubicSpline, Kernel};
         let k = CubicSpline;
         let (m, dx) = (12, 0.1);
-        let mut seed = 11u64;
-        let mut rnd = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = uniform_offsets(11);
         let mut pos = Vec::new();
         let mut fixed = Vec::new();
         for i in 0..m {

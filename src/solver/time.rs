@@ -459,7 +459,7 @@ pub struct RunSummary {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub transport: Option<Transport>,
     /// What the moment-consistent pair vectors reached (`scheme.divergence =
-    /// "moments"` only; absent otherwise).
+    /// "moments"` or `"richardson-moments"` only; absent otherwise).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub moment_fit: Option<crate::solver::divergence::MomentFit>,
 }

@@ -301,7 +301,8 @@ pub struct SphAle<const D: usize> {
     /// Transport-velocity statistics (moving particles with `scheme.shift > 0`).
     pub transport: Transport,
     /// What the moment-consistent pair vectors reached (`scheme.divergence =
-    /// "moments"`, the last geometry built; default otherwise).
+    /// "moments"` or `"richardson-moments"`, the last geometry built; default
+    /// otherwise).
     pub moment_fit: divergence::MomentFit,
     /// Where the loops run ([`SphAle::with_exec`]; sequential by default).
     exec: Exec,
@@ -429,7 +430,8 @@ impl<const D: usize> SphAle<D> {
         } else if div.fits_moments() {
             let (pos, vol) = (&p.pos, &p.vol);
             let (m, rich) = (dmax.max(1), div == Divergence::RichardsonMoments);
-            // A complete kernel support (Shepard sum ≥ 0.9, ghosts counted):
+            // A complete kernel support (Shepard sum ≥ 0.8, ghosts counted;
+            // docs/studies.md § moment-consistent pair vectors, free edges):
             // the higher moments are fitted there only.
             let mut shepard: Vec<f64> = (0..n)
                 .map(|i| vol[i] * CubicSpline.value(0.0, h[i], D))

@@ -67,11 +67,7 @@ pub(super) fn markdown(
         let _ = writeln!(
             m,
             "Scheme overrides of every case (`--set`): {}.\n",
-            cli.sets
-                .iter()
-                .map(|s| format!("`{s}`"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            crate::harness::convergence::code_list(&cli.sets)
         );
     }
     let _ = writeln!(
@@ -181,11 +177,7 @@ pub(super) fn pysph_markdown(s: &Section) -> String {
         let _ = writeln!(
             m,
             "Overrides of our runs (`--set`): {}.\n",
-            s.sets
-                .iter()
-                .map(|x| format!("`{x}`"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            crate::harness::convergence::code_list(&s.sets)
         );
     }
     let _ = writeln!(

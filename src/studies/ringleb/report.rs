@@ -150,10 +150,9 @@ fn reading_line(reading: &[String]) -> String {
     if reading.is_empty() {
         return "Stencil reading: the solver's defaults (MLS stencil of radius 1 hᵢ, eq. 15's derivatives from the fit's coefficients); the study file's `reading` is empty.\n\n".into();
     }
-    let list: Vec<String> = reading.iter().map(|s| format!("`{s}`")).collect();
     format!(
         "Stencil reading (`studies/ringleb.json`, field `reading`, applied to every case before any `--set`): {}. The paper gives neither the MLS stencil radius nor how the derivatives of eq. 15 are taken; this is the reading of those two that reproduces its Table 1 best over every degree with one radius (docs/studies.md § Table 1 at the best reading of the paper). The solver's defaults, which every other study and `study run ringleb` use, are a radius of 1 hᵢ and the fit's coefficients.\n\n",
-        list.join(", ")
+        convergence::code_list(reading)
     )
 }
 

@@ -170,10 +170,7 @@ fn series_text(presets: &[String], sets: &[String]) -> String {
         let _ = write!(
             t,
             " Every case also takes the overrides {} (`--set`), which replace what the series' description above says of the same settings.",
-            sets.iter()
-                .map(|s| format!("`{s}`"))
-                .collect::<Vec<_>>()
-                .join(", ")
+            convergence::code_list(sets)
         );
     }
     t.push('\n');
