@@ -46,7 +46,10 @@ pub enum Preset {
     /// [`Divergence::RichardsonNormalised`] (the renormalised kernel gradient,
     /// [`crate::solver::divergence::normalise`]), without which a Lagrangian
     /// run on disordered particles can tear apart at a rarefaction
-    /// (docs/studies.md, § Sod on disordered particles); and the thresholds of
+    /// (docs/studies.md, § Sod on disordered particles) — on fixed particles
+    /// in 2D and 3D [`Divergence::RichardsonMoments`], which keeps the
+    /// lattice's orders on disordered ones
+    /// ([`SchemeParams::effective_divergence`]); and the thresholds of
     /// issue 26 left absent take the robust values
     /// ([`SchemeParams::effective_tuning`]): the DMP relaxed where rotation
     /// dominates, the shock sensor gated to compression-dominated particles,
@@ -309,7 +312,7 @@ pub struct SchemeParams {
     pub dmp_vars: Vec<DmpVar>,
     /// Named configuration (default `paper`; `robust` adds
     /// [`ROBUST_DMP_VARS`] to the DMP and the shock sensor to the chain, and
-    /// normalises the pair sums, [`SchemeParams::effective_divergence`]). Omitted from the stored scene when default.
+    /// normalises or fits the pair sums, [`SchemeParams::effective_divergence`]). Omitted from the stored scene when default.
     #[serde(skip_serializing_if = "Preset::is_default")]
     pub preset: Preset,
     /// Plateau threshold ε_P of the plateau detector, an **absolute** difference
@@ -606,14 +609,22 @@ impl SchemeParams {
         v
     }
 
-    /// The pair quadrature the SPH-ALE sum uses: `divergence`, except that the
-    /// `robust` preset replaces the default `midpoint` by
-    /// [`Divergence::RichardsonNormalised`] (the other values are kept as given).
-    pub fn effective_divergence(&self) -> Divergence {
-        if self.preset == Preset::Robust && self.divergence == Divergence::Midpoint {
-            Divergence::RichardsonNormalised
-        } else {
-            self.divergence
+    /// The pair quadrature the SPH-ALE sum uses for particles that move
+    /// (`moving`) in `dim` dimensions: `divergence`, except that the `robust`
+    /// preset replaces the default `midpoint` — for fixed particles in 2D and
+    /// 3D by [`Divergence::RichardsonMoments`] (pair vectors fitted once to the
+    /// Richardson quadrature's first and second moments, exact divergences of
+    /// quadratic fluxes on any cloud; docs/studies.md § moment-consistent pair
+    /// vectors), otherwise by [`Divergence::RichardsonNormalised`] (the fit is
+    /// redone every stage when particles move, 12–26× the cost, and 1D scenes
+    /// have no disorder it would mend). Other values are kept as given.
+    pub fn effective_divergence(&self, moving: bool, dim: usize) -> Divergence {
+        match (self.preset, self.divergence) {
+            (Preset::Robust, Divergence::Midpoint) if !moving && dim >= 2 => {
+                Divergence::RichardsonMoments
+            }
+            (Preset::Robust, Divergence::Midpoint) => Divergence::RichardsonNormalised,
+            (_, d) => d,
         }
     }
 
@@ -954,18 +965,43 @@ mod tests {
     #[test]
     fn the_robust_preset_normalises_the_pair_sums_unless_told_otherwise() {
         let p: SchemeParams = serde_json::from_value(json!({"preset": "robust"})).unwrap();
-        assert_eq!(p.effective_divergence(), Divergence::RichardsonNormalised);
+        // Moving particles, and 1D: normalised; fixed particles in 2D/3D: fitted.
+        assert_eq!(
+            p.effective_divergence(true, 2),
+            Divergence::RichardsonNormalised
+        );
+        assert_eq!(
+            p.effective_divergence(true, 1),
+            Divergence::RichardsonNormalised
+        );
+        assert_eq!(
+            p.effective_divergence(false, 1),
+            Divergence::RichardsonNormalised
+        );
+        assert_eq!(
+            p.effective_divergence(false, 2),
+            Divergence::RichardsonMoments
+        );
+        assert_eq!(
+            p.effective_divergence(false, 3),
+            Divergence::RichardsonMoments
+        );
         let p: SchemeParams =
             serde_json::from_value(json!({"preset": "robust", "divergence": "richardson"}))
                 .unwrap();
-        assert_eq!(p.effective_divergence(), Divergence::Richardson);
-        assert_eq!(
-            SchemeParams::default().effective_divergence(),
-            Divergence::Midpoint
-        );
+        for (moving, dim) in [(true, 2), (false, 2), (false, 1)] {
+            assert_eq!(p.effective_divergence(moving, dim), Divergence::Richardson);
+            assert_eq!(
+                SchemeParams::default().effective_divergence(moving, dim),
+                Divergence::Midpoint
+            );
+        }
         let p: SchemeParams =
             serde_json::from_value(json!({"divergence": "richardson-normalised"})).unwrap();
-        assert_eq!(p.effective_divergence(), Divergence::RichardsonNormalised);
+        assert_eq!(
+            p.effective_divergence(false, 2),
+            Divergence::RichardsonNormalised
+        );
         // The preset's stored form is unchanged: no `divergence` field.
         let s = serde_json::to_string(
             &serde_json::from_value::<SchemeParams>(json!({"preset": "robust"})).unwrap(),

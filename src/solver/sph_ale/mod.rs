@@ -423,7 +423,9 @@ impl<const D: usize> SphAle<D> {
         self.phases.neighbours += clock.lap();
         let (mut a, mut nn, w) = pair_geometry(&self.exec, p, &h, &pairs, &mut sp);
         self.work.geometry_evaluations += pairs.pairs.len() as u64;
-        let div = self.params.effective_divergence();
+        let div = self
+            .params
+            .effective_divergence(self.motion == Motion::Lagrangian, D);
         if div.normalises() {
             let (pos, vol) = (&p.pos, &p.vol);
             divergence::normalise(&pairs.pairs, pos, vol, &p.fixed, &mut a, &mut nn);
@@ -1187,7 +1189,9 @@ impl<const D: usize> SphAle<D> {
         let pass = PairPass {
             faces: Faces::new(s_ref, self.gas, self.params.reconstruct),
             fk: self.params.flux,
-            div: self.params.effective_divergence(),
+            div: self
+                .params
+                .effective_divergence(self.motion == Motion::Lagrangian, D),
             ppd,
             lim,
             w: &s_ref.w,

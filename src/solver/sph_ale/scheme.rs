@@ -186,7 +186,7 @@ impl<const D: usize> Scheme<D> for SphAleMood<D> {
     fn moment_fit(&self) -> Option<crate::solver::divergence::MomentFit> {
         self.op
             .params
-            .effective_divergence()
+            .effective_divergence(self.op.motion == Motion::Lagrangian, D)
             .fits_moments()
             .then_some(self.op.moment_fit)
     }
