@@ -159,7 +159,7 @@ fn series_text(presets: &[String], sets: &[String]) -> String {
     for p in presets {
         t.push_str(match p.as_str() {
             "paper" => " `paper`, the scene as it is: the paper's detector chain and pair sums (eq. 3) with the solver's default MLS stencil (radius 1 hᵢ, eq. 14's weights, eq. 15's derivatives from the fit's coefficients; not the Table 1 reading of `studies/ringleb.json`, field `reading`, so that this series measures the stencil on which issue 27 found cubic to diverge off the lattice);",
-            "robust" => " `robust` (`scheme.preset = \"robust\"`, docs/studies.md § the presets): on fixed 2D particles the smooth MLS stencil of 1.25 hᵢ (`mls_support`, weights truncated at the stencil radius), the normalised Richardson pair sums, its gated detector chain with the limited fallback;",
+            "robust" => " `robust` (`scheme.preset = \"robust\"`, docs/studies.md § the presets): on fixed 2D particles the smooth MLS stencil of 1.25 hᵢ (`mls_support`, weights truncated at the stencil radius), the Richardson pair sums with pair vectors fitted to their first and second moments (`divergence = \"richardson-moments\"`, exact for quadratic fluxes on any cloud; docs/studies.md § moment-consistent pair vectors), its gated detector chain with the limited fallback;",
             // `run` accepts only the two presets above.
             _ => " (a preset this report does not describe);",
         });
