@@ -158,13 +158,15 @@ fn bad_input_exits_2_and_writes_nothing() {
         "robust",
         "--seeds",
         "4",
+        "--amplitudes",
+        "0.1,0.3",
         "--out",
         dir.to_str().unwrap(),
     ]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
-        err.contains("--seeds, --presets: only with --disorder"),
+        err.contains("--amplitudes, --seeds, --presets: only with --disorder"),
         "{err}"
     );
     assert!(!Path::new(&dir).exists());

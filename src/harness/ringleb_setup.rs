@@ -25,10 +25,10 @@ pub struct Args {
     #[arg(long)]
     pub disorder: bool,
     /// With --disorder: offset amplitudes in spacings, each in (0, 0.5).
-    #[arg(long, value_delimiter = ',', default_value = "0.1,0.25")]
+    #[arg(long, value_delimiter = ',', default_value = DISORDER_AMPLITUDES)]
     pub amplitudes: Vec<f64>,
     /// With --disorder: seeds of the offsets.
-    #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
+    #[arg(long, value_delimiter = ',', default_value = DISORDER_SEEDS)]
     pub seeds: Vec<u64>,
     /// With --disorder: only these degrees (default: the study file's).
     #[arg(long, value_delimiter = ',')]
@@ -46,26 +46,34 @@ pub struct Args {
 /// of `--presets`.
 pub const DISORDER_PRESETS: &str = "paper,robust";
 
+/// The default of `--amplitudes` (spacings).
+pub const DISORDER_AMPLITUDES: &str = "0.1,0.25";
+
+/// The default of `--seeds`.
+pub const DISORDER_SEEDS: &str = "1,2,3";
+
 /// Refuses the options that only `--disorder` reads (`--amplitudes`, `--seeds`,
 /// `--degrees`, `--disorder-resolutions`, `--presets`) when they differ from
 /// their defaults on a lattice study, instead of ignoring them.
 pub fn refuse_disorder_options(args: &Args) -> Result<(), String> {
-    let list = |s: &str| s.split(',').map(str::to_string).collect::<Vec<_>>();
-    let words = |v: &[usize]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+    // A list differs from clap's default when its printed items do.
+    fn differs<T: ToString>(v: &[T], default: &str) -> bool {
+        !v.iter().map(T::to_string).eq(default.split(',').map(str::to_string))
+    }
     let mut given = Vec::new();
-    if args.amplitudes != [0.1, 0.25] {
+    if differs(&args.amplitudes, DISORDER_AMPLITUDES) {
         given.push("--amplitudes");
     }
-    if args.seeds != [1, 2, 3] {
+    if differs(&args.seeds, DISORDER_SEEDS) {
         given.push("--seeds");
     }
     if args.degrees.is_some() {
         given.push("--degrees");
     }
-    if words(&args.disorder_resolutions) != list(DISORDER_RESOLUTIONS) {
+    if differs(&args.disorder_resolutions, DISORDER_RESOLUTIONS) {
         given.push("--disorder-resolutions");
     }
-    if args.presets != list(DISORDER_PRESETS) {
+    if differs(&args.presets, DISORDER_PRESETS) {
         given.push("--presets");
     }
     if given.is_empty() {
