@@ -58,7 +58,9 @@ pub const DISORDER_SEEDS: &str = "1,2,3";
 pub fn refuse_disorder_options(args: &Args) -> Result<(), String> {
     // A list differs from clap's default when its printed items do.
     fn differs<T: ToString>(v: &[T], default: &str) -> bool {
-        !v.iter().map(T::to_string).eq(default.split(',').map(str::to_string))
+        !v.iter()
+            .map(T::to_string)
+            .eq(default.split(',').map(str::to_string))
     }
     let mut given = Vec::new();
     if differs(&args.amplitudes, DISORDER_AMPLITUDES) {
