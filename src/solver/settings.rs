@@ -614,10 +614,11 @@ impl SchemeParams {
     /// preset replaces the default `midpoint` — for fixed particles in 2D and
     /// 3D by [`Divergence::RichardsonMoments`] (pair vectors fitted once to the
     /// Richardson quadrature's first and second moments, exact divergences of
-    /// quadratic fluxes on any cloud; docs/studies.md § moment-consistent pair
+    /// cubic fluxes on any cloud; docs/studies.md § moment-consistent pair
     /// vectors), otherwise by [`Divergence::RichardsonNormalised`] (the fit is
-    /// redone every stage when particles move, 12–26× the cost, and 1D scenes
-    /// have no disorder it would mend). Other values are kept as given.
+    /// redone every stage when particles move, 12–26× the cost for no gain
+    /// measured on the Lagrangian vortex; 1D was not measured). Other values
+    /// are kept as given.
     pub fn effective_divergence(&self, moving: bool, dim: usize) -> Divergence {
         match (self.preset, self.divergence) {
             (Preset::Robust, Divergence::Midpoint) if !moving && dim >= 2 => {
