@@ -967,26 +967,15 @@ mod tests {
     fn the_robust_preset_normalises_the_pair_sums_unless_told_otherwise() {
         let p: SchemeParams = serde_json::from_value(json!({"preset": "robust"})).unwrap();
         // Moving particles, and 1D: normalised; fixed particles in 2D/3D: fitted.
-        assert_eq!(
-            p.effective_divergence(true, 2),
-            Divergence::RichardsonNormalised
-        );
-        assert_eq!(
-            p.effective_divergence(true, 1),
-            Divergence::RichardsonNormalised
-        );
-        assert_eq!(
-            p.effective_divergence(false, 1),
-            Divergence::RichardsonNormalised
-        );
-        assert_eq!(
-            p.effective_divergence(false, 2),
-            Divergence::RichardsonMoments
-        );
-        assert_eq!(
-            p.effective_divergence(false, 3),
-            Divergence::RichardsonMoments
-        );
+        for (moving, dim, want) in [
+            (true, 2, Divergence::RichardsonNormalised),
+            (true, 1, Divergence::RichardsonNormalised),
+            (false, 1, Divergence::RichardsonNormalised),
+            (false, 2, Divergence::RichardsonMoments),
+            (false, 3, Divergence::RichardsonMoments),
+        ] {
+            assert_eq!(p.effective_divergence(moving, dim), want, "{moving} {dim}D");
+        }
         let p: SchemeParams =
             serde_json::from_value(json!({"preset": "robust", "divergence": "richardson"}))
                 .unwrap();
