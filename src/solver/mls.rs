@@ -289,7 +289,11 @@ const fn exponent_table(dim: usize) -> [[u8; MAX_DIM]; MAX_BASIS_LEN] {
     table
 }
 
-static EXPONENTS: [[[u8; MAX_DIM]; MAX_BASIS_LEN]; MAX_DIM + 1] = [
+static EXPONENTS: [[[u8; MAX_DIM]; MAX_BASIS_LEN]; MAX_DIM + 1] = EXPONENT_TABLES;
+
+/// [`EXPONENTS`] as a constant, so that [`basis_values`] of a known length
+/// compiles to the products themselves.
+const EXPONENT_TABLES: [[[u8; MAX_DIM]; MAX_BASIS_LEN]; MAX_DIM + 1] = [
     exponent_table(0),
     exponent_table(1),
     exponent_table(2),
@@ -373,6 +377,23 @@ pub fn derivative_factor<const D: usize>(alpha: [usize; D], h: f64) -> f64 {
 #[inline]
 pub fn basis_values<const D: usize>(x: &SVector<f64, D>, m: usize, out: &mut [f64; MAX_BASIS_LEN]) {
     debug_assert!((1..=MAX_DIM).contains(&D) && m <= MAX_BASIS_LEN);
+    // The basis lengths of 1–3 dimensions at degrees 0–3, unrolled (the
+    // products and their order are the loop's, so the values are the same bits).
+    match m {
+        1 => basis_fixed::<D, 1>(x, out),
+        2 => basis_fixed::<D, 2>(x, out),
+        3 => basis_fixed::<D, 3>(x, out),
+        4 => basis_fixed::<D, 4>(x, out),
+        6 => basis_fixed::<D, 6>(x, out),
+        10 => basis_fixed::<D, 10>(x, out),
+        20 => basis_fixed::<D, 20>(x, out),
+        _ => basis_loop::<D>(x, m, out),
+    }
+}
+
+/// The powers `x_a^e`, `e = 0..=3`, of each axis (`1` beyond `D`).
+#[inline(always)]
+fn axis_powers<const D: usize>(x: &SVector<f64, D>) -> [[f64; MAX_DEGREE + 1]; MAX_DIM] {
     let mut powers = [[1.0f64; MAX_DEGREE + 1]; MAX_DIM];
     for (a, pw) in powers.iter_mut().enumerate().take(D) {
         let xa = x[a];
@@ -380,6 +401,26 @@ pub fn basis_values<const D: usize>(x: &SVector<f64, D>, m: usize, out: &mut [f6
         pw[2] = xa * xa;
         pw[3] = xa * xa * xa;
     }
+    powers
+}
+
+/// [`basis_values`] of the first `M` monomials, `M` known at compile time.
+#[inline(always)]
+pub fn basis_fixed<const D: usize, const M: usize>(
+    x: &SVector<f64, D>,
+    out: &mut [f64; MAX_BASIS_LEN],
+) {
+    let powers = axis_powers(x);
+    let table = &EXPONENT_TABLES[D];
+    for k in 0..M {
+        let e = table[k];
+        out[k] = powers[0][e[0] as usize] * powers[1][e[1] as usize] * powers[2][e[2] as usize];
+    }
+}
+
+/// [`basis_values`] of any length `m ≤ MAX_BASIS_LEN`.
+fn basis_loop<const D: usize>(x: &SVector<f64, D>, m: usize, out: &mut [f64; MAX_BASIS_LEN]) {
+    let powers = axis_powers(x);
     let table = &EXPONENTS[D];
     for (value, e) in out.iter_mut().zip(table.iter()).take(m) {
         *value = powers[0][usize::from(e[0])]
@@ -1098,6 +1139,40 @@ mod tests {
 
     /// Relative tolerance of the polynomial-exactness tests (issue 4).
     const EXACT_TOL: f64 = 1e-9;
+
+    /// The unrolled basis of every length (1–3 dimensions, degrees 0–3) is
+    /// the loop's, bit for bit, and the loop's values are the monomials.
+    fn unrolled_basis_is_the_loops<const D: usize>(rng: &mut ChaCha8Rng) {
+        for degree in 0..=MAX_DEGREE {
+            let m = basis_len(D, degree);
+            for _ in 0..50 {
+                let x = SVector::<f64, D>::from_fn(|_, _| rng.random_range(-1.5..1.5));
+                let (mut a, mut b) = ([f64::NAN; MAX_BASIS_LEN], [f64::NAN; MAX_BASIS_LEN]);
+                basis_values::<D>(&x, m, &mut a);
+                basis_loop::<D>(&x, m, &mut b);
+                for (k, alpha) in multi_indices::<D>(degree).unwrap().iter().enumerate() {
+                    assert_eq!(a[k].to_bits(), b[k].to_bits(), "D {D}, m {m}, k {k}");
+                    let exact: f64 = (0..D).map(|c| x[c].powi(alpha[c] as i32)).product();
+                    assert!(
+                        (a[k] - exact).abs() <= 1e-14 * (1.0 + exact.abs()),
+                        "D {D}, k {k}"
+                    );
+                }
+                assert!(
+                    a[m..].iter().all(|v| v.is_nan()),
+                    "D {D}: wrote past m = {m}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn unrolled_basis_values_equal_the_loop_bitwise() {
+        let mut rng = ChaCha8Rng::seed_from_u64(29);
+        unrolled_basis_is_the_loops::<1>(&mut rng);
+        unrolled_basis_is_the_loops::<2>(&mut rng);
+        unrolled_basis_is_the_loops::<3>(&mut rng);
+    }
 
     /// Offsets, in units of the spacing Δ, of the lattice points within
     /// `radius` (in units of Δ, relative tolerance 1e−9 so that points exactly

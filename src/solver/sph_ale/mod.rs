@@ -45,7 +45,9 @@ pub struct Geometry<const D: usize> {
     /// `g_i = Σ_j A_ij n_ij`, the defect of the geometric weights (zero on a
     /// symmetric interior stencil).
     pub g: Vec<Vect<D>>,
-    /// Kernel values `W_ij` per pair (for the Shepard velocity, eq. 5).
+    /// Kernel values `W_ij` per pair (for the Shepard velocity, eq. 5, of
+    /// moving particles; empty for fixed ones, which need them only while
+    /// the geometry is built).
     pub w: Vec<f64>,
     /// Smoothing lengths.
     pub h: Vec<f64>,
@@ -68,17 +70,6 @@ pub struct Geometry<const D: usize> {
     pub capped: usize,
     /// Number of particles whose stencil was widened to reach enough points.
     pub extended: usize,
-    /// Fixed (Eulerian) particles with `d_max ≥ 1`: the reconstruction monomials
-    /// at every pair's midpoint (stride `2 (M − 1)`, `M` the basis length of
-    /// `d_max`): `p_k((r_j − r_i)/(2 h_i))` then `p_k((r_i − r_j)/(2 h_j))` for
-    /// `k = 1..M`, at the positions `mono_pos`. Empty for moving particles.
-    pub mono: Vec<f64>,
-    /// The positions `mono` was computed at. The SSP-RK3 combination of fixed
-    /// positions (`x/3 + 2x/3`) can move a particle by an ulp between steps,
-    /// and the reconstruction uses the stage's positions, so the pairs of such
-    /// a particle are recomputed ([`SphAle::start_stage`]); within a step the
-    /// positions do not change.
-    pub mono_pos: Vec<Vect<D>>,
     /// The particles whose coefficients of each degree a flux pass over all
     /// pairs at the degrees `cap` needs, and which degrees any needs
     /// (filled by the first such pass, [`SphAle::compute_fluxes`]).
@@ -102,24 +93,6 @@ struct FitReuse<const D: usize> {
 
 /// Per degree, the particles a flux pass needs coefficients of, and whether any.
 type NeedMarks = (Vec<Vec<bool>>, [bool; mls::MAX_DEGREE + 1]);
-
-/// The midpoint monomials of pair `pk` at positions `pos` into `out`
-/// (`2 (M − 1)` values, [`Geometry::mono`]): exactly what
-/// `SphAle::reconstruct` evaluates.
-fn pair_monomials<const D: usize>(
-    pos: &[Vect<D>],
-    h: &[f64],
-    pr: Pair,
-    mm: usize,
-    out: &mut [f64],
-) {
-    let half = (pos[pr.j] - pos[pr.i]) * 0.5;
-    let mut t = [0.0; mls::MAX_BASIS_LEN];
-    mls::basis_values::<D>(&(half / h[pr.i]), mm, &mut t);
-    out[..mm - 1].copy_from_slice(&t[1..mm]);
-    mls::basis_values::<D>(&(-half / h[pr.j]), mm, &mut t);
-    out[mm - 1..2 * (mm - 1)].copy_from_slice(&t[1..mm]);
-}
 
 /// Geometry step 2: `A_ij = 2 V_i V_j |∇W_ij|`, `n_ij` and `W_ij` per pair
 /// (eq. 3–5), written in place into `sp`'s buffers (on the pool when large).
@@ -225,30 +198,6 @@ fn stencils<const D: usize>(
         .filter(|(e, f)| **e && !**f)
         .count();
     (stencil, st_start, extended)
-}
-
-/// Geometry step 7 (fixed particles, `d_max ≥ 1`): the midpoint monomials of
-/// every pair ([`Geometry::mono`]), once: the same values `reconstruct` would
-/// compute at each flux evaluation.
-fn midpoint_monomials<const D: usize>(
-    exec: &Exec,
-    p: &Particles<D>,
-    h: &[f64],
-    pairs: &PairList,
-    dmax: usize,
-) -> Vec<f64> {
-    let mm = mls::basis_len(D, dmax);
-    let stride = 2 * (mm - 1);
-    let mut flat = vec![0.0; pairs.pairs.len() * stride];
-    let fill = |(pk, out): (usize, &mut [f64])| {
-        pair_monomials(&p.pos, h, pairs.pairs[pk], mm, out);
-    };
-    if exec.parallel(pairs.pairs.len()) {
-        exec.install(|| flat.par_chunks_mut(stride).enumerate().for_each(fill));
-    } else {
-        flat.chunks_mut(stride).enumerate().for_each(fill);
-    }
-    flat
 }
 
 impl<const D: usize> Geometry<D> {
@@ -410,8 +359,10 @@ impl<const D: usize> SphAle<D> {
     /// steps: (1) the neighbour search, (2) the pair geometry `A_ij`, `n_ij`,
     /// `W_ij`, (3) the normalisation of the pair sums and `g_i`, (4) the MLS
     /// stencils, (5) the DMP sets, (6) the MLS fits (reusing the previous
-    /// stage's where nothing changed) and (7) the midpoint monomials of fixed
-    /// particles. At `d_max = 0` there are no fits and MOOD is idle: steps 4–7
+    /// stage's where nothing changed). The reconstruction's monomials at the
+    /// pair midpoints are evaluated in the flux pass, not stored (at 10⁶
+    /// particles a cubic cache would take 3 GiB). At `d_max = 0` there are no
+    /// fits and MOOD is idle: steps 4–6
     /// leave their arrays empty (no allocation per particle).
     pub fn build_geometry(&mut self, p: &Particles<D>) -> Geometry<D> {
         let mut clock = Lap::start();
@@ -486,18 +437,11 @@ impl<const D: usize> SphAle<D> {
         self.phases.geometry += clock.lap();
         let (ops, cap, capped) = self.fits(p, &h, &stencil_of, &mut sp);
         self.phases.mls_fits += clock.lap();
-        let mono = if self.motion == Motion::Eulerian && dmax > 0 {
-            let flat = midpoint_monomials(&self.exec, p, &h, &pairs, dmax);
-            self.phases.geometry += clock.lap();
-            flat
-        } else {
-            Vec::new()
-        };
-        let mono_pos = if mono.is_empty() {
-            Vec::new()
-        } else {
-            p.pos.clone()
-        };
+        if self.motion == Motion::Eulerian {
+            // Fixed particles build their geometry once: the candidate lists
+            // (a quarter of the memory at degree 0) are not needed again.
+            self.verlet = None;
+        }
         let fit_pos = if self.motion == Motion::Lagrangian && dmax > 0 {
             p.pos.clone()
         } else {
@@ -508,7 +452,11 @@ impl<const D: usize> SphAle<D> {
             a,
             n: nn,
             g,
-            w,
+            w: if self.motion == Motion::Eulerian {
+                Vec::new()
+            } else {
+                w
+            },
             h,
             st_start,
             stencil,
@@ -518,8 +466,6 @@ impl<const D: usize> SphAle<D> {
             cap,
             capped,
             extended,
-            mono,
-            mono_pos,
             need_cap: None,
             fit_pos,
         }
@@ -652,10 +598,7 @@ impl<const D: usize> SphAle<D> {
     /// the degree-independent parts of the right-hand side.
     pub fn start_stage(&mut self, p: &Particles<D>) -> StageStart<D> {
         let geom = match (self.motion, self.cached.take()) {
-            (Motion::Eulerian, Some(mut g)) => {
-                self.refresh_monomials(&mut g, p);
-                g
-            }
+            (Motion::Eulerian, Some(g)) => g,
             (Motion::Eulerian, None) => {
                 self.cache_source = Some((p.pos.clone(), p.vol.clone()));
                 self.build_geometry(p)
@@ -772,39 +715,6 @@ impl<const D: usize> SphAle<D> {
             lim_slopes: Vec::new(),
             have_lim: Vec::new(),
         }
-    }
-
-    /// Recomputes the cached midpoint monomials of the pairs with an end whose
-    /// position differs (bitwise) from the one they were computed at.
-    fn refresh_monomials(&mut self, g: &mut Geometry<D>, p: &Particles<D>) {
-        if g.mono.is_empty() {
-            return;
-        }
-        let mut clock = Lap::start();
-        let bits = |v: &Vect<D>| -> [u64; D] { std::array::from_fn(|c| v[c].to_bits()) };
-        let moved: Vec<bool> = (0..p.len())
-            .map(|i| bits(&p.pos[i]) != bits(&g.mono_pos[i]))
-            .collect();
-        if moved.iter().any(|&m| m) {
-            let mm = mls::basis_len(D, self.params.degree);
-            let stride = 2 * (mm - 1);
-            let (pairs, h) = (&g.pairs, &g.h);
-            let fill = |(pk, out): (usize, &mut [f64])| {
-                let pr = pairs.pairs[pk];
-                if moved[pr.i] || moved[pr.j] {
-                    pair_monomials(&p.pos, h, pr, mm, out);
-                }
-            };
-            if self.exec.parallel(pairs.pairs.len()) {
-                let mono = &mut g.mono;
-                self.exec
-                    .install(|| mono.par_chunks_mut(stride).enumerate().for_each(fill));
-            } else {
-                g.mono.chunks_mut(stride).enumerate().for_each(fill);
-            }
-            g.mono_pos.copy_from_slice(&p.pos);
-        }
-        self.phases.geometry += clock.lap();
     }
 
     /// Returns the geometry to the cache when particles are fixed; keeps the
@@ -1181,11 +1091,6 @@ impl<const D: usize> SphAle<D> {
             }
         }
         let s_ref = &*s;
-        let stride = if s_ref.geom.mono.is_empty() {
-            0
-        } else {
-            2 * (mls::basis_len(D, self.params.degree) - 1)
-        };
         let pass = PairPass {
             faces: Faces::new(s_ref, self.gas, self.params.reconstruct),
             fk: self.params.flux,
@@ -1199,18 +1104,13 @@ impl<const D: usize> SphAle<D> {
             pos: &p.pos,
             h: &s_ref.geom.h,
         };
-        let (all, normals, mono) = (&s_ref.geom.pairs.pairs, &s_ref.geom.n, &s_ref.geom.mono);
-        let one = |pk: usize| {
-            let t = (stride > 0).then(|| mono[pk * stride..(pk + 1) * stride].split_at(stride / 2));
-            pass.flux(all[pk], &normals[pk], t)
-        };
+        let (all, normals) = (&s_ref.geom.pairs.pairs, &s_ref.geom.n);
+        let one = |pk: usize| pass.flux(all[pk], &normals[pk]);
         match pairs {
-            None if stride > 0 && !self.exec.parallel(npairs) => {
-                // Fixed particles on one thread: stream through the pairs,
-                // their normals and cached monomials in step.
-                let rows = all.iter().zip(normals).zip(mono.chunks_exact(stride));
-                for (f, ((pr, nk), t)) in flux.iter_mut().zip(rows) {
-                    *f = pass.flux(*pr, nk, Some(t.split_at(stride / 2)));
+            None if !self.exec.parallel(npairs) => {
+                // One thread: stream through the pairs and their normals in step.
+                for (f, (pr, nk)) in flux.iter_mut().zip(all.iter().zip(normals)) {
+                    *f = pass.flux(*pr, nk);
                 }
                 self.work.flux_evaluations += npairs as u64;
             }
@@ -1330,27 +1230,6 @@ impl<'a, const D: usize> Faces<'a, D> {
         ))
     }
 
-    /// The face state of particle `i` with degree `k` and the monomials
-    /// `t[l − 1] = p_l(δ/h_i)`, `l = 1..M`, given (the cached [`Geometry::mono`]
-    /// of fixed particles): [`Faces::at`] without evaluating them. `None`
-    /// stands for the unreconstructed [`Faces::face`]`[i]`.
-    #[inline(always)]
-    fn with(&self, i: usize, k: usize, t: &[f64]) -> Option<FaceState<D>> {
-        if k == 0 || !self.have[k][i] {
-            return None;
-        }
-        let m = self.m[k];
-        let x = taylor_sum(
-            self.x[i],
-            &self.coef[k][i * m + 1..(i + 1) * m],
-            &t[..m - 1],
-        );
-        Some(FaceState::new(
-            &self.gas,
-            to_cons(&self.gas, self.recon, &x),
-        ))
-    }
-
     /// The face state of particle `i` with degree `k` at offset `δ`: the
     /// reconstructed variables `X_i + Σ_{l≥1} c_l p_l(δ/h_i)` (eq. 10 extended
     /// to the cubic term), or `None` for `X_i` ([`Faces::face`]) at degree 0 and
@@ -1361,9 +1240,11 @@ impl<'a, const D: usize> Faces<'a, D> {
             return None;
         }
         let m = self.m[k];
-        let mut t = [0.0; mls::MAX_BASIS_LEN];
-        mls::basis_values::<D>(&(delta / h), m, &mut t);
-        let x = taylor_sum(self.x[i], &self.coef[k][i * m + 1..(i + 1) * m], &t[1..m]);
+        let x = taylor_at(
+            self.x[i],
+            &self.coef[k][i * m + 1..(i + 1) * m],
+            &(delta / h),
+        );
         Some(FaceState::new(
             &self.gas,
             to_cons(&self.gas, self.recon, &x),
@@ -1391,33 +1272,28 @@ struct PairPass<'a, const D: usize> {
 
 impl<const D: usize> PairPass<'_, D> {
     /// The flux `G_ij` of pair `pr` with normal `n_ij` at face degree
-    /// `k = min(PPD_i, PPD_j)` (eq. 8 with the states of eq. 10), given the
-    /// pair's cached midpoint monomials of both sides (fixed particles) or
-    /// evaluating them.
+    /// `k = min(PPD_i, PPD_j)` (eq. 8 with the states of eq. 10), the
+    /// reconstruction's monomials evaluated at the pair's midpoint.
     #[inline(always)]
-    fn flux(&self, pr: Pair, nk: &Vect<D>, mono: Option<(&[f64], &[f64])>) -> Cons<D> {
+    fn flux(&self, pr: Pair, nk: &Vect<D>) -> Cons<D> {
         let f = &self.faces;
         let k = self.ppd[pr.i].min(self.ppd[pr.j]);
         let limited = k == 1 && !self.lim.is_empty() && (self.lim[pr.i] || self.lim[pr.j]);
-        let (l, r) = match mono {
-            Some((tl, tr)) if limited => (f.limited(pr.i, tl), f.limited(pr.j, tr)),
-            None if limited => {
-                let half = (self.pos[pr.j] - self.pos[pr.i]) * 0.5;
-                let (tl, tr) = (half / self.h[pr.i], -half / self.h[pr.j]);
-                (
-                    f.limited(pr.i, tl.as_slice()),
-                    f.limited(pr.j, tr.as_slice()),
-                )
-            }
-            Some((tl, tr)) => (f.with(pr.i, k, tl), f.with(pr.j, k, tr)),
-            None if k == 0 => (None, None),
-            None => {
-                let half = (self.pos[pr.j] - self.pos[pr.i]) * 0.5;
-                (
-                    f.at(pr.i, k, &half, self.h[pr.i]),
-                    f.at(pr.j, k, &(-half), self.h[pr.j]),
-                )
-            }
+        let (l, r) = if limited {
+            let half = (self.pos[pr.j] - self.pos[pr.i]) * 0.5;
+            let (tl, tr) = (half / self.h[pr.i], -half / self.h[pr.j]);
+            (
+                f.limited(pr.i, tl.as_slice()),
+                f.limited(pr.j, tr.as_slice()),
+            )
+        } else if k == 0 {
+            (None, None)
+        } else {
+            let half = (self.pos[pr.j] - self.pos[pr.i]) * 0.5;
+            (
+                f.at(pr.i, k, &half, self.h[pr.i]),
+                f.at(pr.j, k, &(-half), self.h[pr.j]),
+            )
         };
         let l = l.as_ref().unwrap_or(&f.face[pr.i]);
         let r = r.as_ref().unwrap_or(&f.face[pr.j]);
@@ -1448,37 +1324,47 @@ fn to_cons<const D: usize>(gas: &IdealGas, recon: ReconVars, x: &Cons<D>) -> Con
     }
 }
 
-/// `x + Σ_l c_l t_l`, summed in order `l = 0, 1, …` (the Taylor sum of
-/// eq. 10 over the monomials beyond the constant). Dispatches on the length
-/// to a loop of fixed length, so that the common basis sizes (1D, 2D and 3D,
-/// degrees 1–3) run unrolled; the arithmetic is the same for every length.
+/// `X_i + Σ_{l≥1} c_l p_l(u)` (eq. 10 extended to the cubic term) with the
+/// monomials `p_l` of the scaled offset `u = δ/h` evaluated here: the values of
+/// [`mls::basis_values`] and their sum in basis order, bit for bit, with the
+/// basis length known at compile time for every length of 1–3 dimensions.
 #[inline(always)]
-fn taylor_sum<const D: usize>(x: Cons<D>, c: &[Cons<D>], t: &[f64]) -> Cons<D> {
+fn taylor_at<const D: usize>(x: Cons<D>, c: &[Cons<D>], u: &Vect<D>) -> Cons<D> {
     match c.len() {
-        1 => taylor_fixed::<D, 1>(x, c, t),
-        2 => taylor_fixed::<D, 2>(x, c, t),
-        3 => taylor_fixed::<D, 3>(x, c, t),
-        5 => taylor_fixed::<D, 5>(x, c, t),
-        9 => taylor_fixed::<D, 9>(x, c, t),
-        19 => taylor_fixed::<D, 19>(x, c, t),
-        _ => taylor_loop(x, c, t),
+        1 => taylor_at_fixed::<D, 1, 2>(x, c, u),
+        2 => taylor_at_fixed::<D, 2, 3>(x, c, u),
+        3 => taylor_at_fixed::<D, 3, 4>(x, c, u),
+        5 => taylor_at_fixed::<D, 5, 6>(x, c, u),
+        9 => taylor_at_fixed::<D, 9, 10>(x, c, u),
+        19 => taylor_at_fixed::<D, 19, 20>(x, c, u),
+        _ => {
+            let mut t = [0.0; mls::MAX_BASIS_LEN];
+            mls::basis_values::<D>(u, c.len() + 1, &mut t);
+            taylor_loop(x, c, &t[1..])
+        }
     }
 }
 
-/// [`taylor_sum`] for `c.len() = L`.
+/// [`taylor_at`] for `L = M − 1` coefficients.
 #[inline(always)]
-fn taylor_fixed<const D: usize, const L: usize>(x: Cons<D>, c: &[Cons<D>], t: &[f64]) -> Cons<D> {
-    let (Some(c), Some(t)) = (c.first_chunk::<L>(), t.first_chunk::<L>()) else {
-        return taylor_loop(x, c, t);
+fn taylor_at_fixed<const D: usize, const L: usize, const M: usize>(
+    x: Cons<D>,
+    c: &[Cons<D>],
+    u: &Vect<D>,
+) -> Cons<D> {
+    let mut t = [0.0; mls::MAX_BASIS_LEN];
+    mls::basis_fixed::<D, M>(u, &mut t);
+    let Some(c) = c.first_chunk::<L>() else {
+        return taylor_loop(x, c, &t[1..]);
     };
     let mut v = x;
     for l in 0..L {
-        v += c[l] * t[l];
+        v += c[l] * t[l + 1];
     }
     v
 }
 
-/// [`taylor_sum`] for any length (`t` at least as long as `c`).
+/// The sum `x + Σ_l c_l t_l` for any length (`t` at least as long as `c`).
 fn taylor_loop<const D: usize>(x: Cons<D>, c: &[Cons<D>], t: &[f64]) -> Cons<D> {
     let mut v = x;
     for (ck, tk) in c.iter().zip(t) {
@@ -1629,62 +1515,6 @@ mod tests {
         // in the fourth. Quadrants of the axes: 2 is in NW, 1 and 3 in NE (3 nearer).
         assert_eq!(r, vec![1, 3]);
         assert_eq!(q, vec![2, 3]);
-    }
-
-    /// Fixed particles: the cached midpoint monomials follow a position that
-    /// moved by an ulp (as the SSP-RK3 combination can move one), so the
-    /// reconstruction sees the stage's positions, as without the cache.
-    #[test]
-    fn cached_midpoint_monomials_follow_moved_positions() {
-        let n = 8;
-        let mut p = Particles::<2> {
-            pos: Vec::new(),
-            vol: Vec::new(),
-            q: Vec::new(),
-            fixed: Vec::new(),
-        };
-        for i in 0..n {
-            for j in 0..n {
-                p.pos.push(Vect::<2>::new(
-                    (i as f64 + 0.5) / 7.0,
-                    (j as f64 + 0.5) / 7.0,
-                ));
-                p.vol.push(1.0 / 49.0);
-                p.q.push(Cons {
-                    rho: 1.0 / 49.0,
-                    mom: Vect::<2>::zeros(),
-                    energy: 2.5 / 49.0,
-                });
-                p.fixed.push(false);
-            }
-        }
-        let params = SchemeParams {
-            degree: 2,
-            ..Default::default()
-        };
-        let mut op = SphAle::<2>::new(IdealGas::default(), params, Motion::Eulerian).unwrap();
-        let s = op.start_stage(&p);
-        let mm = mls::basis_len(2, 2);
-        let stride = 2 * (mm - 1);
-        assert_eq!(s.geom.mono.len(), s.geom.pairs.pairs.len() * stride);
-        let before = s.geom.mono.clone();
-        op.end_stage(s);
-        let k = 27;
-        p.pos[k][0] = f64::from_bits(p.pos[k][0].to_bits() + 1);
-        let s = op.start_stage(&p);
-        let mut out = vec![0.0; stride];
-        let mut changed = 0;
-        for (pk, pr) in s.geom.pairs.pairs.iter().enumerate() {
-            pair_monomials(&p.pos, &s.geom.h, *pr, mm, &mut out);
-            let got = &s.geom.mono[pk * stride..(pk + 1) * stride];
-            assert_eq!(got, &out[..], "pair {pk}");
-            if got != &before[pk * stride..(pk + 1) * stride] {
-                changed += 1;
-                assert!(pr.i == k || pr.j == k);
-            }
-        }
-        assert!(changed > 0);
-        assert_eq!(s.geom.mono_pos, p.pos);
     }
 
     /// Moving particles: a stage reuses the previous stage's fit of every

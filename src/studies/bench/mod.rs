@@ -3,9 +3,9 @@
 //! with the studies' provenance).
 //!
 //! ```text
-//! cargo run --release --bin study -- bench [--cases sod,lattice,blast --quick
-//!     --sizes 10000,100000 --steps N --repeats R --threads-list 1,2 --degree 0,3
-//!     --motion eulerian,lagrangian --field wave --blast-generators G
+//! cargo run --release --bin study -- bench [--cases sod,lattice,blast,large,pysph --quick
+//!     --sizes 10000,100000 --steps N --repeats R --threads-list 1,2 --degree 0,1,3
+//!     --motion eulerian,lagrangian --field wave --blast-generators G --large-size N
 //!     --set scheme.KEY=VALUE … --out DIR]
 //! ```
 //!
@@ -38,9 +38,16 @@
 //!   its purpose is the peak memory, which set-up (the Delaunay triangulation)
 //!   and the first step (pairs, stencils, MLS operators of every particle)
 //!   reach; later steps rebuild the same structures at about the same size.
+//! - `large`: the `lattice` case, Eulerian, at `--large-size` particles (default
+//!   10⁶, a 1000² lattice), degrees 1 and 3, one warm-up and one timed step, one
+//!   repeat, on the first thread count: whether the cost is O(N) (CPU per
+//!   particle-step against the 10⁴ Eulerian lattice of the same degree in the same
+//!   run, bound 1.3×) and the peak memory (bound 4 GiB), both with their verdict in
+//!   the report (issue 29).
 //!
 //! **Measurement.** Per configuration `repeats` times, from the same state and a
-//! clone of the same solver: wall time (monotonic clock) and CPU time (user +
+//! clone of the same solver (the last repeat takes the solver itself, so the
+//! peak memory of a one-repeat case is that of one solver, as in a run): wall time (monotonic clock) and CPU time (user +
 //! system of the whole process, all threads, `getrusage(RUSAGE_SELF)`) of the
 //! timed steps. Reported: medians per particle-step (moving particles × steps),
 //! CPU nanoseconds per neighbour evaluation (the machine-independent [`Work`]
@@ -87,6 +94,10 @@ use std::time::Instant;
 const MAX_SIZE: usize = 10_000_000;
 /// Largest accepted thread count.
 const MAX_THREADS: usize = 1024;
+/// Default particle count of the `large` case.
+pub const LARGE_SIZE: usize = 1_000_000;
+/// Degrees of the `large` case.
+pub const LARGE_DEGREES: [usize; 2] = [1, 3];
 /// The paper's generator count of the blast particle sets (§4.3).
 pub const PAPER_GENERATORS: usize = 74_651;
 
@@ -94,12 +105,14 @@ pub const PAPER_GENERATORS: usize = 74_651;
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Case kinds (comma-separated): sod (1D, 640 | 80 Lagrangian), lattice
-    /// (2D Eulerian and Lagrangian lattices), blast (BWP1, peak memory), pysph
+    /// (2D Eulerian and Lagrangian lattices), blast (BWP1, peak memory), large
+    /// (the Eulerian lattice at --large-size, degrees 1 and 3, one repeat on
+    /// the first thread count: cost against the 10⁴ lattice, peak memory), pysph
     /// (Sod beside PySPH's gsph and magma2 on one thread; skipped, saying why,
     /// without a Python that has PySPH: $SPHMOOD_PYSPH_PYTHON, else python3).
-    #[arg(long, value_name = "K,...", value_delimiter = ',', default_value = "sod,lattice,blast,pysph", value_parser = parse_kind)]
+    #[arg(long, value_name = "K,...", value_delimiter = ',', default_value = "sod,lattice,blast,large,pysph", value_parser = parse_kind)]
     cases: Vec<Kind>,
-    /// Quick run: lattice sizes 10⁴ only, one repeat, no blast or pysph case.
+    /// Quick run: lattice sizes 10⁴ only, one repeat, no blast, large or pysph case.
     #[arg(long)]
     quick: bool,
     /// Lattice particle counts N (comma-separated); each is run on a ⌈√N⌉² lattice. Range 16..=10000000.
@@ -115,7 +128,7 @@ pub struct Args {
     #[arg(long = "threads-list", value_name = "K,...", value_delimiter = ',', default_value = "1,2", value_parser = parse_threads)]
     threads_list: Vec<usize>,
     /// Reconstruction degrees (comma-separated), each 0..=3; MOOD is on for degree ≥ 1.
-    #[arg(long, value_name = "D,...", value_delimiter = ',', default_value = "0,3", value_parser = parse_degree)]
+    #[arg(long, value_name = "D,...", value_delimiter = ',', default_value = "0,1,3", value_parser = parse_degree)]
     degree: Vec<usize>,
     /// Lattice particle motions (comma-separated): eulerian, lagrangian.
     #[arg(long, value_name = "M,...", value_delimiter = ',', default_value = "eulerian,lagrangian", value_parser = parse_motion)]
@@ -124,6 +137,9 @@ pub struct Args {
     /// `uniform` (the constant state, which MOOD should accept at once).
     #[arg(long, value_name = "F", default_value = "wave", value_parser = parse_field)]
     field: Field,
+    /// Particle count of the `large` case (a ⌈√N⌉² Eulerian lattice). Range 16..=10000000.
+    #[arg(long, value_name = "N", default_value_t = LARGE_SIZE, value_parser = parse_size)]
+    large_size: usize,
     /// Generators of the blast case's random particle set (default the paper's 74651). Range 3..=10000000.
     #[arg(long, value_name = "G", default_value_t = PAPER_GENERATORS, value_parser = parse_generators)]
     blast_generators: usize,
@@ -206,6 +222,9 @@ pub enum Kind {
     Lattice,
     /// BWP1 at `--blast-generators`, one step: peak memory.
     Blast,
+    /// The Eulerian lattice at `--large-size` (10⁶), degrees 1 and 3, one
+    /// step: the cost per particle-step against the 10⁴ lattice, and the peak memory.
+    Large,
     /// Sod beside PySPH ([`pysph`]).
     Pysph,
 }
@@ -215,9 +234,10 @@ fn parse_kind(s: &str) -> Result<Kind, String> {
         "sod" => Ok(Kind::Sod),
         "lattice" => Ok(Kind::Lattice),
         "blast" => Ok(Kind::Blast),
+        "large" => Ok(Kind::Large),
         "pysph" => Ok(Kind::Pysph),
         _ => Err(format!(
-            "expected `sod`, `lattice`, `blast` or `pysph`, got `{s}`"
+            "expected `sod`, `lattice`, `blast`, `large` or `pysph`, got `{s}`"
         )),
     }
 }
@@ -524,10 +544,15 @@ fn measure<const D: usize>(
     let gas = IdealGas::new(sc.gamma)?;
     let mut scheme =
         SphAleMood::<D>::new(gas, sc.scheme.clone(), sc.motion)?.with_exec(c.exec.clone());
-    let p0 = if c.warmup > 0 {
-        advance(&mut scheme, &c.particles, c.warmup).map_err(|e| format!("warm-up: {e}"))?
-    } else {
-        c.particles.clone()
+    let particles = c.particles.fixed.iter().filter(|f| !**f).count();
+    // The set-up's particles are dropped once warmed up (one state less at the peak).
+    let p0 = {
+        let input = c.particles;
+        if c.warmup > 0 {
+            advance(&mut scheme, &input, c.warmup).map_err(|e| format!("warm-up: {e}"))?
+        } else {
+            input
+        }
     };
     scheme.op.work = Work::default();
     scheme.op.phases = Phases::default();
@@ -535,8 +560,16 @@ fn measure<const D: usize>(
     let mut times = Vec::with_capacity(c.repeats);
     let mut cpus = Vec::with_capacity(c.repeats);
     let mut first: Option<(Work, MoodStats, Phases, u64)> = None;
+    let mut scheme = Some(scheme);
     for r in 0..c.repeats {
-        let mut s = scheme.clone();
+        // Every repeat starts from the warmed-up scheme; the last one takes
+        // it instead of a copy, so the peak memory is that of one scheme
+        // (a run holds one), not of the original and its copy.
+        let mut s = if r + 1 < c.repeats {
+            scheme.clone().ok_or("no scheme")?
+        } else {
+            scheme.take().ok_or("no scheme")?
+        };
         let cpu0 = cpu_seconds();
         let start = Instant::now();
         let steps = match c.steps {
@@ -573,7 +606,6 @@ fn measure<const D: usize>(
     }
     let (work, stats, phases, steps) = first.ok_or("no repeats")?;
     let t = median(&times);
-    let particles = c.particles.fixed.iter().filter(|f| !**f).count();
     let ps = (particles as u64 * steps).max(1) as f64;
     let cpu = (cpus.len() == times.len()).then(|| median(&cpus));
     let evals = work.neighbour_evaluations().max(1) as f64;
@@ -666,6 +698,9 @@ enum Config {
     Sod(usize),
     Lattice(usize, Motion, usize),
     Blast,
+    /// The `large` case: the Eulerian lattice of this many particles per
+    /// axis at this degree, one repeat.
+    Large(usize, usize),
 }
 
 impl Config {
@@ -674,7 +709,47 @@ impl Config {
             Config::Sod(d) => format!("sod 640 + 80, degree {d}"),
             Config::Lattice(n, m, d) => format!("lattice {n}², {}, degree {d}", motion_name(m)),
             Config::Blast => format!("blast BWP1, {} generators", cli.blast_generators),
+            Config::Large(n, d) => format!("large: lattice {n}², eulerian, degree {d}"),
         }
+    }
+
+    /// A lattice case of `n` particles per axis: `lattice` (`--steps` timed
+    /// steps, `repeats`) or `large` (one step, one repeat).
+    #[allow(clippy::too_many_arguments)]
+    fn lattice(
+        cli: &Args,
+        kind: Kind,
+        n: usize,
+        motion: Motion,
+        d: usize,
+        repeats: usize,
+        exec: &Exec,
+        reset: bool,
+    ) -> Result<(Measurement, Work), String> {
+        let (steps, repeats) = match kind {
+            Kind::Large => (1, 1),
+            _ => (cli.steps, repeats),
+        };
+        let scene = lattice_scene(n, motion, d, &cli.sets)?;
+        let gas = IdealGas::new(scene.gamma)?;
+        let mut particles = setup::build::<2>(&scene, None)?;
+        if cli.field == Field::Wave {
+            overlay_density(&mut particles, &gas);
+        }
+        measure(
+            CaseSetup {
+                kind,
+                case: format!("lattice {n}²"),
+                scene,
+                particles,
+                warmup: 1,
+                steps: Steps::Count(steps),
+                repeats,
+                n_axis: Some(n),
+                exec: exec.clone(),
+            },
+            reset,
+        )
     }
 
     fn run(&self, cli: &Args, repeats: usize, exec: &Exec) -> Result<(Measurement, Work), String> {
@@ -699,26 +774,10 @@ impl Config {
                 )
             }
             Config::Lattice(n, motion, d) => {
-                let scene = lattice_scene(n, motion, d, &cli.sets)?;
-                let gas = IdealGas::new(scene.gamma)?;
-                let mut particles = setup::build::<2>(&scene, None)?;
-                if cli.field == Field::Wave {
-                    overlay_density(&mut particles, &gas);
-                }
-                measure(
-                    CaseSetup {
-                        kind: Kind::Lattice,
-                        case: format!("lattice {n}²"),
-                        scene,
-                        particles,
-                        warmup: 1,
-                        steps: Steps::Count(cli.steps),
-                        repeats,
-                        n_axis: Some(n),
-                        exec: exec.clone(),
-                    },
-                    reset,
-                )
+                Self::lattice(cli, Kind::Lattice, n, motion, d, repeats, exec, reset)
+            }
+            Config::Large(n, d) => {
+                Self::lattice(cli, Kind::Large, n, Motion::Eulerian, d, 1, exec, reset)
             }
             Config::Blast => {
                 let scene = blast_scene(cli.blast_generators, &cli.sets)?;
@@ -772,6 +831,16 @@ fn plan(cli: &Args) -> Vec<(Config, Vec<usize>)> {
             Kind::Blast => {
                 if !cli.quick {
                     out.push((Config::Blast, vec![cli.threads_list[0]]));
+                }
+            }
+            Kind::Large => {
+                if !cli.quick {
+                    for d in LARGE_DEGREES {
+                        out.push((
+                            Config::Large(per_axis(cli.large_size), d),
+                            vec![cli.threads_list[0]],
+                        ));
+                    }
                 }
             }
             // Run after the others, by `pysph::section`.
@@ -1047,14 +1116,32 @@ mod tests {
 
     #[test]
     fn the_plan_follows_the_arguments() {
-        let c = Cli::try_parse_from(["bench", "--quick", "--cases", "sod,lattice,blast"]).unwrap();
+        let c = Cli::try_parse_from(["bench", "--quick"]).unwrap();
         let p = plan(&c.args);
-        // quick: Sod at degrees 0 and 3, the 10⁴ lattices (2 motions × 2 degrees), no blast.
-        assert_eq!(p.len(), 2 + 4);
+        // quick: Sod at degrees 0, 1 and 3, the 10⁴ lattices (2 motions × 3
+        // degrees), no blast and no large case.
+        assert_eq!(p.len(), 3 + 6);
         assert!(
-            p.iter()
-                .all(|(c, t)| !matches!(c, Config::Blast) && t == &vec![1, 2])
+            p.iter().all(|(c, t)| {
+                !matches!(c, Config::Blast | Config::Large(..)) && t == &vec![1, 2]
+            })
         );
+        // The large case: degrees 1 and 3 on the first thread count only.
+        let c = Cli::try_parse_from([
+            "bench",
+            "--cases",
+            "large",
+            "--large-size",
+            "40000",
+            "--threads-list",
+            "2,1",
+        ])
+        .unwrap();
+        let p = plan(&c.args);
+        assert_eq!(p.len(), 2);
+        assert!(matches!(p[0], (Config::Large(200, 1), ref t) if t == &vec![2]));
+        assert!(matches!(p[1], (Config::Large(200, 3), ref t) if t == &vec![2]));
+        assert!(Cli::try_parse_from(["bench", "--large-size", "15"]).is_err());
         let c =
             Cli::try_parse_from(["bench", "--cases", "blast", "--threads-list", "2,1"]).unwrap();
         let p = plan(&c.args);

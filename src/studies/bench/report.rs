@@ -2,7 +2,7 @@
 //! measurements. Presentation only: the numbers come from the study's module.
 
 use super::pysph::Section;
-use super::{Args, Field, Measurement};
+use super::{Args, Field, Kind, Measurement, per_axis};
 use crate::harness::provenance::Provenance;
 use std::fmt::Write as _;
 
@@ -57,10 +57,11 @@ pub(super) fn markdown(
     );
     let _ = writeln!(
         m,
-        "Cases (module docs of `src/study/bench.rs`): **sod** — 1D Sod, 640 | 80 equal-mass Lagrangian particles, the whole run to t = 0.2; **lattice** — {}, σ = 2, CFL 0.3, Rusanov, MOOD on (ρ-DMP, default cascade), one untimed warm-up step then {} timed step(s); **blast** — BWP1 cubic on the random set of {} generators, one step, for the peak memory. Median of the repeats. CPU = user + system of the process (all threads). Neighbour evaluations = flux + MLS stencil + pair-geometry evaluations (`Work`). Phases: share of the operator's wall time in neighbour search / geometry / MLS fits / flux / MOOD / rates / time step (%). Peak: resident memory of the case, set-up included. Speed-up: median wall time at {} thread(s) over that at k threads, called meaningful only when the 1-minute load stayed at or below the core count ({cores}).\n",
+        "Cases (module docs of `src/studies/bench/mod.rs`): **sod** — 1D Sod, 640 | 80 equal-mass Lagrangian particles, the whole run to t = 0.2; **lattice** — {}, σ = 2, CFL 0.3, Rusanov, MOOD on (ρ-DMP, default cascade), one untimed warm-up step then {} timed step(s); **blast** — BWP1 cubic on the random set of {} generators, one step, for the peak memory; **large** — the lattice case, Eulerian, at {} particles, degrees 1 and 3, one timed step, one repeat (section *Cost at scale*). Median of the repeats. CPU = user + system of the process (all threads). Neighbour evaluations = flux + MLS stencil + pair-geometry evaluations (`Work`). Phases: share of the operator's wall time in neighbour search / geometry / MLS fits / flux / MOOD / rates / time step (%). Peak: resident memory of the case, set-up included. Speed-up: median wall time at {} thread(s) over that at k threads, called meaningful only when the 1-minute load stayed at or below the core count ({cores}).\n",
         case_text(cli.field),
         cli.steps,
         cli.blast_generators,
+        per_axis(cli.large_size).pow(2),
         cli.threads_list[0]
     );
     if !cli.sets.is_empty() {
@@ -140,7 +141,80 @@ pub(super) fn markdown(
             x.capped_max
         );
     }
+    large_markdown(&mut m, ms);
     m
+}
+
+/// Largest CPU per particle-step of the `large` case over the 10⁴ lattice's
+/// (same degree, Eulerian, same threads) that counts as O(N) (issue 29).
+const LARGE_COST_RATIO: f64 = 1.3;
+/// Largest peak memory of the `large` case, MiB (issue 29: 4 GiB).
+const LARGE_PEAK_MIB: f64 = 4096.0;
+
+/// The section of the `large` case: its CPU per particle-step against the
+/// 10⁴ Eulerian lattice of the same degree and threads in the same run, and
+/// its peak memory, each against its bound.
+fn large_markdown(m: &mut String, ms: &[Measurement]) {
+    let large: Vec<&Measurement> = ms.iter().filter(|x| x.kind == Kind::Large).collect();
+    if large.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        m,
+        "\n**Cost at scale** (`large`): the Eulerian lattice of {} particles, one warm-up and one timed step, one repeat, against the 10⁴ Eulerian lattice of the same degree and threads in this run (`lattice`, N = 10000). Bounds: CPU per particle-step within {LARGE_COST_RATIO}× the 10⁴ case's, peak memory ≤ {} GiB.\n",
+        large[0].particles,
+        LARGE_PEAK_MIB / 1024.0
+    );
+    let _ = writeln!(
+        m,
+        "| degree | threads | CPU µs / particle-step | 10⁴: CPU µs / particle-step | ratio | CPU ns / neighbour eval | peak MiB | verdict |"
+    );
+    let _ = writeln!(m, "|---|---|---|---|---|---|---|---|");
+    for x in large {
+        let reference = ms.iter().find(|r| {
+            r.kind == Kind::Lattice
+                && r.n_axis == Some(100)
+                && r.motion == "eulerian"
+                && r.degree == x.degree
+                && r.threads == x.threads
+        });
+        let rcpu = reference.and_then(|r| r.cpu_us_per_particle_step);
+        let ratio = match (x.cpu_us_per_particle_step, rcpu) {
+            (Some(a), Some(b)) if b > 0.0 => Some(a / b),
+            _ => None,
+        };
+        let cost_ok = ratio.map(|r| r <= LARGE_COST_RATIO);
+        let peak_ok = x
+            .peak_mib
+            .filter(|_| !x.peak_is_process)
+            .map(|p| p <= LARGE_PEAK_MIB);
+        let verdict = match (cost_ok, peak_ok) {
+            (Some(true), Some(true)) => "both bounds met".to_string(),
+            (c, p) => {
+                let say = |ok: Option<bool>, what: &str| match ok {
+                    Some(true) => format!("{what} met"),
+                    Some(false) => format!("{what} **not met**"),
+                    None => format!("{what} not measured"),
+                };
+                format!("{}; {}", say(c, "cost"), say(p, "memory"))
+            }
+        };
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            x.degree,
+            x.threads,
+            opt(x.cpu_us_per_particle_step, 3),
+            rcpu.map(|v| format!("{v:.3}"))
+                .unwrap_or_else(|| "— (no 10⁴ Eulerian case of this degree in the run)".into()),
+            ratio
+                .map(|r| format!("{r:.2}×"))
+                .unwrap_or_else(|| "—".into()),
+            opt(x.cpu_ns_per_neighbour_evaluation, 1),
+            opt(x.peak_mib, 0),
+            verdict
+        );
+    }
 }
 
 /// One-line description of the lattice case.
@@ -225,4 +299,83 @@ pub(super) fn pysph_markdown(s: &Section) -> String {
         let _ = writeln!(m, "\nCost ratios per particle-step: {}.", pairs.join("; "));
     }
     m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{CaseSetup, Steps, lattice_scene, measure, overlay_density};
+    use super::*;
+    use crate::scene::setup;
+    use crate::solver::exec::Exec;
+    use crate::solver::particles::Motion;
+    use crate::solver::physics::IdealGas;
+
+    /// One measured small Eulerian lattice case, relabelled as `kind` of
+    /// `n_axis` particles per axis with the given CPU time and peak.
+    fn case(kind: Kind, n_axis: usize, degree: usize, cpu: f64, peak: f64) -> Measurement {
+        let exec = Exec::with_threads(1).unwrap();
+        let mut x = exec
+            .install(|| {
+                let scene = lattice_scene(8, Motion::Eulerian, degree, &[]).unwrap();
+                let gas = IdealGas::new(scene.gamma).unwrap();
+                let mut particles = setup::build::<2>(&scene, None).unwrap();
+                overlay_density(&mut particles, &gas);
+                let c = CaseSetup {
+                    kind,
+                    case: format!("lattice {n_axis}²"),
+                    scene,
+                    particles,
+                    warmup: 1,
+                    steps: Steps::Count(1),
+                    repeats: 1,
+                    n_axis: Some(n_axis),
+                    exec: exec.clone(),
+                };
+                measure(c, true)
+            })
+            .unwrap()
+            .0;
+        x.particles = n_axis * n_axis;
+        x.cpu_us_per_particle_step = Some(cpu);
+        x.peak_mib = Some(peak);
+        x
+    }
+
+    /// The section compares each `large` row with the 10⁴ Eulerian lattice of
+    /// its degree, and says which bound is met, missed or not measured.
+    #[test]
+    fn the_large_section_checks_both_bounds_against_the_small_lattice() {
+        let mut m = String::new();
+        large_markdown(&mut m, &[case(Kind::Lattice, 100, 1, 4.0, 50.0)]);
+        assert!(m.is_empty(), "no large row, no section: {m}");
+        let ms = [
+            case(Kind::Lattice, 100, 1, 4.0, 50.0),
+            case(Kind::Lattice, 100, 3, 8.0, 60.0),
+            case(Kind::Large, 1000, 1, 4.8, 3000.0),
+            case(Kind::Large, 1000, 3, 11.0, 4500.0),
+            case(Kind::Large, 1000, 2, 5.0, 100.0),
+        ];
+        large_markdown(&mut m, &ms);
+        let row = |d: usize| {
+            m.lines()
+                .find(|l| l.starts_with(&format!("| {d} | 1 |")))
+                .unwrap_or_else(|| panic!("no row of degree {d} in\n{m}"))
+                .to_string()
+        };
+        assert!(m.contains("1000000 particles"), "{m}");
+        let r1 = row(1);
+        assert!(
+            r1.contains("| 4.000 | 1.20× |") && r1.ends_with("| 3000 | both bounds met |"),
+            "{r1}"
+        );
+        let r3 = row(3);
+        assert!(r3.contains("| 8.000 | 1.38× |"), "{r3}");
+        assert!(
+            r3.ends_with("cost **not met**; memory **not met** |"),
+            "{r3}"
+        );
+        let r2 = row(2);
+        assert!(r2.contains("no 10⁴ Eulerian case of this degree"), "{r2}");
+        assert!(r2.ends_with("cost not measured; memory met |"), "{r2}");
+    }
 }
