@@ -56,9 +56,10 @@
 //! searches that rebuilt the candidate lists) per step, MOOD passes per stage
 //! (mean and largest, [`MoodStats`]), the peak resident memory of the case
 //! (`VmHWM` of `/proc/self/status`, reset through `/proc/self/clear_refs`
-//! before the case's set-up; the reset sets the peak to the resident set of the
-//! moment, which includes memory the allocator kept from earlier cases, so the
-//! figure is an upper bound and a small case after a large one reads high;
+//! before the case's set-up, after glibc's `malloc_trim` has returned the free
+//! memory of earlier cases; the reset sets the peak to the resident set of the
+//! moment, which includes what the allocator could not return, so the
+//! figure is an upper bound and a small case after a large one can read high;
 //! where the reset is refused, the process peak so far, marked), and the wall-time speed-up of each thread count against the
 //! first of `--threads-list`. Each configuration runs inside its own `rayon`
 //! pool of the given size.
@@ -353,8 +354,17 @@ pub fn cpu_seconds() -> Option<f64> {
 }
 
 /// Resets the process's peak resident set (`VmHWM`) to the current one by
-/// writing 5 to `/proc/self/clear_refs` (Linux); false if refused.
+/// writing 5 to `/proc/self/clear_refs` (Linux); false if refused. First hands
+/// the memory the allocator keeps from earlier cases back to the system
+/// (glibc's `malloc_trim`), so that the current resident set, where the new
+/// peak starts, holds little of theirs.
 fn reset_peak_memory() -> bool {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: malloc_trim takes no pointers and is thread-safe (glibc locks
+    // every arena it trims); it only returns free pages to the system.
+    unsafe {
+        libc::malloc_trim(0);
+    }
     std::fs::write("/proc/self/clear_refs", "5").is_ok()
 }
 
