@@ -1279,21 +1279,23 @@ impl<const D: usize> PairPass<'_, D> {
         let f = &self.faces;
         let k = self.ppd[pr.i].min(self.ppd[pr.j]);
         let limited = k == 1 && !self.lim.is_empty() && (self.lim[pr.i] || self.lim[pr.j]);
-        let (l, r) = if limited {
-            let half = (self.pos[pr.j] - self.pos[pr.i]) * 0.5;
-            let (tl, tr) = (half / self.h[pr.i], -half / self.h[pr.j]);
-            (
-                f.limited(pr.i, tl.as_slice()),
-                f.limited(pr.j, tr.as_slice()),
-            )
-        } else if k == 0 {
+        // A limited pair has k = 1, so k = 0 is never limited.
+        let (l, r) = if k == 0 {
             (None, None)
         } else {
             let half = (self.pos[pr.j] - self.pos[pr.i]) * 0.5;
-            (
-                f.at(pr.i, k, &half, self.h[pr.i]),
-                f.at(pr.j, k, &(-half), self.h[pr.j]),
-            )
+            if limited {
+                let (tl, tr) = (half / self.h[pr.i], -half / self.h[pr.j]);
+                (
+                    f.limited(pr.i, tl.as_slice()),
+                    f.limited(pr.j, tr.as_slice()),
+                )
+            } else {
+                (
+                    f.at(pr.i, k, &half, self.h[pr.i]),
+                    f.at(pr.j, k, &(-half), self.h[pr.j]),
+                )
+            }
         };
         let l = l.as_ref().unwrap_or(&f.face[pr.i]);
         let r = r.as_ref().unwrap_or(&f.face[pr.j]);

@@ -99,6 +99,8 @@ const MAX_THREADS: usize = 1024;
 pub const LARGE_SIZE: usize = 1_000_000;
 /// Degrees of the `large` case.
 pub const LARGE_DEGREES: [usize; 2] = [1, 3];
+/// Particle count of the `lattice` case the `large` case is compared with.
+pub const LARGE_REFERENCE_SIZE: usize = 10_000;
 /// The paper's generator count of the blast particle sets (§4.3).
 pub const PAPER_GENERATORS: usize = 74_651;
 
@@ -723,23 +725,17 @@ impl Config {
         }
     }
 
-    /// A lattice case of `n` particles per axis: `lattice` (`--steps` timed
-    /// steps, `repeats`) or `large` (one step, one repeat).
-    #[allow(clippy::too_many_arguments)]
+    /// A lattice case of `n` particles per axis, `steps` timed steps per
+    /// repeat: `lattice` (`--steps`, `--repeats`) or `large` (one and one).
     fn lattice(
         cli: &Args,
         kind: Kind,
-        n: usize,
-        motion: Motion,
-        d: usize,
+        (n, motion, d): (usize, Motion, usize),
+        steps: usize,
         repeats: usize,
         exec: &Exec,
         reset: bool,
     ) -> Result<(Measurement, Work), String> {
-        let (steps, repeats) = match kind {
-            Kind::Large => (1, 1),
-            _ => (cli.steps, repeats),
-        };
         let scene = lattice_scene(n, motion, d, &cli.sets)?;
         let gas = IdealGas::new(scene.gamma)?;
         let mut particles = setup::build::<2>(&scene, None)?;
@@ -784,10 +780,12 @@ impl Config {
                 )
             }
             Config::Lattice(n, motion, d) => {
-                Self::lattice(cli, Kind::Lattice, n, motion, d, repeats, exec, reset)
+                let case = (n, motion, d);
+                Self::lattice(cli, Kind::Lattice, case, cli.steps, repeats, exec, reset)
             }
             Config::Large(n, d) => {
-                Self::lattice(cli, Kind::Large, n, Motion::Eulerian, d, 1, exec, reset)
+                let case = (n, Motion::Eulerian, d);
+                Self::lattice(cli, Kind::Large, case, 1, 1, exec, reset)
             }
             Config::Blast => {
                 let scene = blast_scene(cli.blast_generators, &cli.sets)?;

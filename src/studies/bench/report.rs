@@ -2,7 +2,7 @@
 //! measurements. Presentation only: the numbers come from the study's module.
 
 use super::pysph::Section;
-use super::{Args, Field, Kind, Measurement, per_axis};
+use super::{Args, Field, Kind, LARGE_REFERENCE_SIZE, Measurement, per_axis};
 use crate::harness::provenance::Provenance;
 use std::fmt::Write as _;
 
@@ -161,7 +161,7 @@ fn large_markdown(m: &mut String, ms: &[Measurement]) {
     }
     let _ = writeln!(
         m,
-        "\n**Cost at scale** (`large`): the Eulerian lattice of {} particles, one warm-up and one timed step, one repeat, against the 10⁴ Eulerian lattice of the same degree and threads in this run (`lattice`, N = 10000). Bounds: CPU per particle-step within {LARGE_COST_RATIO}× the 10⁴ case's, peak memory ≤ {} GiB.\n",
+        "\n**Cost at scale** (`large`): the Eulerian lattice of {} particles, one warm-up and one timed step, one repeat, against the 10⁴ Eulerian lattice of the same degree and threads in this run (`lattice`, N = {LARGE_REFERENCE_SIZE}). Bounds: CPU per particle-step within {LARGE_COST_RATIO}× the 10⁴ case's, peak memory ≤ {} GiB.\n",
         large[0].particles,
         LARGE_PEAK_MIB / 1024.0
     );
@@ -173,7 +173,7 @@ fn large_markdown(m: &mut String, ms: &[Measurement]) {
     for x in large {
         let reference = ms.iter().find(|r| {
             r.kind == Kind::Lattice
-                && r.n_axis == Some(100)
+                && r.n_axis == Some(per_axis(LARGE_REFERENCE_SIZE))
                 && r.motion == "eulerian"
                 && r.degree == x.degree
                 && r.threads == x.threads
